@@ -1,0 +1,61 @@
+"""What a service sees of the world: images, depth, poses, camera matrices and a scene description."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from adaptpnp.contracts.common import Contract, DepthImage, EncodedImage, FiniteFloat, Pose
+from adaptpnp.contracts.scene import CameraIntrinsics
+
+
+class CameraInfo(Contract):
+    """The camera an observation was taken with, in both conventions people use."""
+
+    intrinsics: CameraIntrinsics = Field(description="Pinhole intrinsics in pixels.")
+    extrinsics: Pose = Field(description="Camera-to-world pose, OpenCV camera frame (x right, y down, z forward).")
+    view_matrix: list[FiniteFloat] = Field(
+        min_length=16, max_length=16, description="OpenGL view matrix, 16 floats column-major (pybullet's layout)."
+    )
+    projection_matrix: list[FiniteFloat] = Field(
+        min_length=16, max_length=16, description="OpenGL projection matrix, 16 floats column-major."
+    )
+
+
+class ObjectDescription(Contract):
+    """One body as the scene description reports it: what a perception stack would say of it."""
+
+    name: str = Field(description="Body name.")
+    role: str = Field(description="'object' for movable bodies, 'fixture' for static ones, 'table' for the support.")
+    shape: str = Field(description="Collision shape.")
+    size_m: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(description="Full extents along body axes, metres.")
+    position: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(description="Centre in the world frame, metres.")
+    yaw_deg: FiniteFloat = Field(description="Heading of the body's x axis about world z, degrees.")
+    upright: bool = Field(description="Whether the body's z axis points up (within 10 degrees).")
+
+
+class SceneDescription(Contract):
+    """A short structured description of the scene, plus the same as a sentence for a VLM prompt."""
+
+    text: str = Field(description="One paragraph describing the scene in words.")
+    bodies: list[ObjectDescription] = Field(description="Every table, fixture and object in view.")
+    table_top_z: FiniteFloat = Field(description="World z of the support surface, metres.")
+    table_bounds: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] = Field(
+        description="Table top extent (x_min, x_max, y_min, y_max), metres."
+    )
+    target_object: str = Field(description="The object the instruction is about.")
+    target_pose: Pose | None = Field(default=None, description="The object's target pose, when the goal is a pose.")
+    target_region_center: tuple[FiniteFloat, FiniteFloat, FiniteFloat] | None = Field(
+        default=None, description="Centre of the target region, when the goal is a region."
+    )
+    gripper_max_aperture_m: FiniteFloat = Field(description="Widest opening of the gripper, metres.")
+
+
+class Observation(Contract):
+    """One observation of the execution environment."""
+
+    rgb: EncodedImage = Field(description="Colour image from the observation camera.")
+    depth: DepthImage | None = Field(default=None, description="Depth image aligned with the colour image.")
+    camera: CameraInfo = Field(description="Camera matrices for back-projection.")
+    object_poses: dict[str, Pose] = Field(description="Current pose of every movable object.")
+    description: SceneDescription = Field(description="Structured scene description.")
+    sim_time_s: FiniteFloat = Field(default=0.0, description="Simulated time since the episode started, seconds.")

@@ -1,0 +1,238 @@
+"""Scene specification: everything needed to build a world, in the twin, the executor or a real cell.
+
+A scene spec is plain data. Benchmark tasks export one (``adaptpnp scene export``) and users
+bring their own through ``POST /v1/tasks`` with ``{"scene": {"spec": {...}}}``.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import StrEnum
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from adaptpnp.contracts.common import Contract, FiniteFloat, Pose
+from adaptpnp.geometry import box_corners, box_symmetries, cylinder_symmetries
+
+PositiveLength = Annotated[float, Field(gt=0.0, le=5.0, allow_inf_nan=False)]
+RGBA = tuple[
+    Annotated[float, Field(ge=0, le=1)],
+    Annotated[float, Field(ge=0, le=1)],
+    Annotated[float, Field(ge=0, le=1)],
+    Annotated[float, Field(ge=0, le=1)],
+]
+
+#: How far (metres) an object may dip below the table top before the scene is rejected.
+PENETRATION_TOLERANCE_M = 0.002
+
+
+class Shape(StrEnum):
+    """Primitive collision shapes the simulator can build without mesh files."""
+
+    box = "box"
+    cylinder = "cylinder"
+
+
+class RobotModel(StrEnum):
+    """Arms the executor knows (URDFs from ``pybullet_data``)."""
+
+    panda = "panda"
+
+
+class RobotSpec(Contract):
+    """The arm and where its base stands."""
+
+    model: RobotModel = Field(default=RobotModel.panda, description="Arm model.")
+    base_pose: Pose = Field(
+        default_factory=lambda: Pose(position=(0.0, 0.0, 0.0)),
+        description="Pose of the arm's base link in the world frame.",
+    )
+
+
+class TableSpec(Contract):
+    """A rectangular table whose top surface is the support plane of the scene."""
+
+    center: tuple[FiniteFloat, FiniteFloat] = Field(
+        default=(0.5, 0.0), description="World (x, y) of the table top's centre, metres."
+    )
+    size: tuple[PositiveLength, PositiveLength] = Field(
+        default=(1.0, 1.2), description="Extent of the table top along world x and y, metres."
+    )
+    height: Annotated[float, Field(ge=0.0, le=2.0, allow_inf_nan=False)] = Field(
+        default=0.0, description="World z of the table top, metres."
+    )
+    thickness: PositiveLength = Field(default=0.05, description="Thickness of the table slab, metres.")
+    friction: Annotated[float, Field(ge=0.0, le=5.0)] = Field(
+        default=0.5, description="Lateral friction coefficient (pybullet multiplies the two bodies' values)."
+    )
+
+
+class BodySpec(Contract):
+    """A rigid body: its shape, size and pose."""
+
+    name: str = Field(pattern=r"^[a-z][a-z0-9_]{0,31}$", description="Unique name, lower-case snake_case.")
+    shape: Shape = Field(default=Shape.box, description="Collision shape.")
+    size: tuple[PositiveLength, PositiveLength, PositiveLength] = Field(
+        description="Full extents along the body's x, y, z axes, metres (a cylinder: diameter, diameter, height)."
+    )
+    pose: Pose = Field(description="Pose of the body's centre in the world frame.")
+    friction: Annotated[float, Field(ge=0.0, le=5.0)] = Field(default=0.5, description="Lateral friction coefficient.")
+    color: RGBA = Field(default=(0.6, 0.6, 0.6, 1.0), description="RGBA colour in [0, 1].")
+
+    def symmetries(self) -> list[tuple[float, float, float, float]]:
+        """Body-frame rotations that leave the shape unchanged, for symmetry-aware orientation error."""
+        if self.shape is Shape.cylinder:
+            return cylinder_symmetries()
+        return box_symmetries(self.size)
+
+
+class FixtureSpec(BodySpec):
+    """A static body (wall, shelf, ramp, ...): never moves, infinite mass."""
+
+
+class ObjectSpec(BodySpec):
+    """A movable object."""
+
+    mass: Annotated[float, Field(gt=0.0, le=50.0, allow_inf_nan=False)] = Field(description="Mass in kilograms.")
+
+
+class CameraIntrinsics(Contract):
+    """Pinhole intrinsics in pixels."""
+
+    width: int = Field(default=320, gt=0, le=4096, description="Image width in pixels.")
+    height: int = Field(default=240, gt=0, le=4096, description="Image height in pixels.")
+    fx: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=277.0, description="Focal length x, px.")
+    fy: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=277.0, description="Focal length y, px.")
+    cx: FiniteFloat = Field(default=160.0, description="Principal point x, px.")
+    cy: FiniteFloat = Field(default=120.0, description="Principal point y, px.")
+    near: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=0.05, description="Near clip, metres.")
+    far: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=5.0, description="Far clip, metres.")
+
+    @model_validator(mode="after")
+    def _clip(self) -> CameraIntrinsics:
+        if self.far <= self.near:
+            raise ValueError("camera far clip must be greater than the near clip")
+        return self
+
+
+class CameraSpec(Contract):
+    """The observation camera: intrinsics and extrinsics.
+
+    The extrinsics are the camera-to-world pose in the OpenCV convention: camera x right,
+    y down, z along the optical axis.
+    """
+
+    intrinsics: CameraIntrinsics = Field(default_factory=CameraIntrinsics, description="Pinhole intrinsics.")
+    extrinsics: Pose = Field(description="Camera-to-world pose (OpenCV camera frame: x right, y down, z forward).")
+
+
+class Region(Contract):
+    """An axis-aligned box region in the world frame."""
+
+    center: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(description="Centre (x, y, z), metres.")
+    half_extents: tuple[PositiveLength, PositiveLength, PositiveLength] = Field(
+        description="Half extents along world x, y, z, metres."
+    )
+
+    def contains(self, point: tuple[float, float, float] | list[float]) -> bool:
+        """Whether a world point lies inside the region."""
+        return all(abs(p - c) <= h for p, c, h in zip(point, self.center, self.half_extents, strict=True))
+
+
+class Tolerances(Contract):
+    """Success thresholds for alignment tasks."""
+
+    position_m: Annotated[float, Field(gt=0.0, le=1.0)] = Field(
+        default=0.03, description="Maximum distance between object centre and target centre, metres."
+    )
+    orientation_deg: Annotated[float, Field(gt=0.0, le=180.0)] = Field(
+        default=10.0,
+        description="Maximum geodesic orientation error, degrees, minimised over the object's symmetries.",
+    )
+
+
+class TargetSpec(Contract):
+    """Where an object must end up: a 6D pose (alignment) or a region (tool tasks)."""
+
+    object: str = Field(description="Name of the movable object the target is for.")
+    pose: Pose | None = Field(default=None, description="Target 6D pose; give exactly one of pose and region.")
+    region: Region | None = Field(default=None, description="Target region the object's centre must lie in.")
+    tolerances: Tolerances = Field(default_factory=Tolerances, description="Success thresholds for a pose target.")
+
+    @model_validator(mode="after")
+    def _one_of(self) -> TargetSpec:
+        if (self.pose is None) == (self.region is None):
+            raise ValueError("target needs exactly one of 'pose' and 'region'")
+        return self
+
+
+class SceneSpec(Contract):
+    """A complete scene: arm, table, static fixtures, movable objects, camera and target."""
+
+    name: str = Field(default="custom", max_length=64, description="Human name of the scene.")
+    kind: Literal["alignment", "extrinsic_dexterity", "tool_use", "custom"] = Field(
+        default="custom", description="Task family, as in the paper's Table I."
+    )
+    robot: RobotSpec = Field(default_factory=RobotSpec, description="The arm.")
+    table: TableSpec = Field(default_factory=TableSpec, description="The support table.")
+    fixtures: list[FixtureSpec] = Field(default_factory=list, max_length=32, description="Static bodies.")
+    objects: list[ObjectSpec] = Field(min_length=1, max_length=16, description="Movable objects.")
+    camera: CameraSpec = Field(description="Observation camera.")
+    target: TargetSpec = Field(description="The goal.")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> SceneSpec:
+        names = [b.name for b in self.fixtures] + [o.name for o in self.objects]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise ValueError(f"body names must be unique; repeated: {', '.join(dupes)}")
+        if "table" in names:
+            raise ValueError("'table' is reserved for the support table; rename that body")
+        if self.target.object not in {o.name for o in self.objects}:
+            raise ValueError(
+                f"target object {self.target.object!r} is not one of the movable objects "
+                f"({', '.join(o.name for o in self.objects)})"
+            )
+        top = self.table.height
+        cx, cy = self.table.center
+        hx, hy = self.table.size[0] / 2, self.table.size[1] / 2
+        for body in [*self.fixtures, *self.objects]:
+            corners = box_corners(body.pose.position, body.pose.orientation, body.size)
+            over_table = (
+                corners[:, 0].max() > cx - hx
+                and corners[:, 0].min() < cx + hx
+                and corners[:, 1].max() > cy - hy
+                and corners[:, 1].min() < cy + hy
+            )
+            lowest = float(corners[:, 2].min())
+            if over_table and lowest < top - PENETRATION_TOLERANCE_M and float(corners[:, 2].max()) > top - self.table.thickness:
+                raise ValueError(
+                    f"{body.name!r} reaches {1000 * (top - lowest):.1f} mm into the table (top at z={top:.3f} m); "
+                    "raise it so its lowest point is at or above the table top"
+                )
+        return self
+
+    def object(self, name: str) -> ObjectSpec:
+        """The movable object called ``name``; ``KeyError`` with the known names otherwise."""
+        for o in self.objects:
+            if o.name == name:
+                return o
+        raise KeyError(f"no movable object {name!r}; the scene has {', '.join(o.name for o in self.objects)}")
+
+    def body_names(self) -> list[str]:
+        """Names of all fixtures and movable objects."""
+        return [b.name for b in self.fixtures] + [o.name for o in self.objects]
+
+
+def orientation_error_deg(spec: ObjectSpec, orientation: tuple[float, ...], target: tuple[float, ...]) -> float:
+    """Symmetry-aware geodesic orientation error in degrees."""
+    from adaptpnp.geometry import symmetric_orientation_error
+
+    return math.degrees(symmetric_orientation_error(orientation, target, spec.symmetries()))
+
+
+def position_error_m(position: tuple[float, ...], target: tuple[float, ...]) -> float:
+    """Euclidean distance between two points, metres."""
+    return float(np.linalg.norm(np.asarray(position, dtype=float) - np.asarray(target, dtype=float)))

@@ -1,0 +1,208 @@
+"""Pose and rotation math shared by every service (numpy only, no simulator).
+
+Conventions: positions in metres in the world frame, quaternions as (x, y, z, w),
+angles in radians. A pose is a (position, quaternion) pair, composed like
+pybullet-planning's ``multiply``/``invert``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+
+import numpy as np
+
+Vec3 = tuple[float, float, float]
+Quat = tuple[float, float, float, float]
+
+IDENTITY_QUAT: Quat = (0.0, 0.0, 0.0, 1.0)
+
+
+def quat_normalize(q: Sequence[float]) -> Quat:
+    """Return ``q`` scaled to unit norm; raise ``ValueError`` for a (near) zero quaternion."""
+    arr = np.asarray(q, dtype=float)
+    n = float(np.linalg.norm(arr))
+    if not math.isfinite(n) or n < 1e-9:
+        raise ValueError("quaternion has zero norm; give a unit quaternion (x, y, z, w)")
+    arr = arr / n
+    return (float(arr[0]), float(arr[1]), float(arr[2]), float(arr[3]))
+
+
+def quat_multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
+    """Hamilton product ``a * b`` (apply ``b`` first, then ``a``)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
+def quat_conjugate(q: Sequence[float]) -> Quat:
+    """Inverse of a unit quaternion."""
+    x, y, z, w = q
+    return (-x, -y, -z, w)
+
+
+def quat_from_axis_angle(axis: Sequence[float], angle: float) -> Quat:
+    """Quaternion for a rotation of ``angle`` radians about ``axis``."""
+    ax = np.asarray(axis, dtype=float)
+    ax = ax / np.linalg.norm(ax)
+    s = math.sin(angle / 2.0)
+    return (float(ax[0] * s), float(ax[1] * s), float(ax[2] * s), math.cos(angle / 2.0))
+
+
+def quat_from_yaw(yaw: float) -> Quat:
+    """Rotation of ``yaw`` radians about world z."""
+    return (0.0, 0.0, math.sin(yaw / 2.0), math.cos(yaw / 2.0))
+
+
+def quat_from_euler(roll: float, pitch: float, yaw: float) -> Quat:
+    """Quaternion from extrinsic x-y-z (roll, pitch, yaw) angles, as pybullet's ``getQuaternionFromEuler``."""
+    q = quat_from_axis_angle((1, 0, 0), roll)
+    q = quat_multiply(quat_from_axis_angle((0, 1, 0), pitch), q)
+    return quat_multiply(quat_from_axis_angle((0, 0, 1), yaw), q)
+
+
+def quat_to_matrix(q: Sequence[float]) -> np.ndarray:
+    """3x3 rotation matrix of a unit quaternion."""
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_to_quat(m: np.ndarray) -> Quat:
+    """Unit quaternion (x, y, z, w) of a 3x3 rotation matrix (Shepperd's method)."""
+    m = np.asarray(m, dtype=float)
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    if tr > 0:
+        s = math.sqrt(tr + 1.0) * 2
+        w, x = 0.25 * s, (m[2, 1] - m[1, 2]) / s
+        y, z = (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s
+    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
+        s = math.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2]) * 2
+        w, x = (m[2, 1] - m[1, 2]) / s, 0.25 * s
+        y, z = (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s
+    elif m[1, 1] > m[2, 2]:
+        s = math.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2]) * 2
+        w, x = (m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s
+        y, z = 0.25 * s, (m[1, 2] + m[2, 1]) / s
+    else:
+        s = math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1]) * 2
+        w, x = (m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s
+        y, z = (m[1, 2] + m[2, 1]) / s, 0.25 * s
+    return quat_normalize((x, y, z, w))
+
+
+def rotate(q: Sequence[float], v: Sequence[float]) -> np.ndarray:
+    """Rotate vector ``v`` by quaternion ``q``."""
+    return quat_to_matrix(q) @ np.asarray(v, dtype=float)
+
+
+def pose_multiply(a: tuple[Sequence[float], Sequence[float]], b: tuple[Sequence[float], Sequence[float]]) -> tuple[Vec3, Quat]:
+    """Compose poses: ``a * b`` maps frame b's coordinates through a."""
+    pa, qa = a
+    pb, qb = b
+    p = np.asarray(pa, dtype=float) + rotate(qa, pb)
+    return (float(p[0]), float(p[1]), float(p[2])), quat_multiply(qa, qb)
+
+
+def pose_invert(a: tuple[Sequence[float], Sequence[float]]) -> tuple[Vec3, Quat]:
+    """Inverse of a rigid transform."""
+    p, q = a
+    qi = quat_conjugate(q)
+    pi = -rotate(qi, p)
+    return (float(pi[0]), float(pi[1]), float(pi[2])), qi
+
+
+def yaw_of(q: Sequence[float]) -> float:
+    """Heading (radians) of the body x axis projected on the world xy plane."""
+    x_axis = quat_to_matrix(q)[:, 0]
+    return math.atan2(x_axis[1], x_axis[0])
+
+
+def wrap_angle(a: float) -> float:
+    """Wrap an angle to [-pi, pi)."""
+    return (a + math.pi) % (2 * math.pi) - math.pi
+
+
+def quat_angle(a: Sequence[float], b: Sequence[float]) -> float:
+    """Geodesic distance (radians, in [0, pi]) between two unit quaternions."""
+    d = abs(float(np.dot(np.asarray(a, dtype=float), np.asarray(b, dtype=float))))
+    return 2.0 * math.acos(min(1.0, d))
+
+
+def box_symmetries(size: Sequence[float], tol: float = 1e-4) -> list[Quat]:
+    """Proper rotations mapping a cuboid of extents ``size`` (x, y, z) onto itself.
+
+    A box with three distinct extents has the four-element group {identity, 180 degrees
+    about x, y, z}; equal extents add the 90-degree (and diagonal) rotations.
+    """
+    sx, sy, sz = (float(s) for s in size)
+    candidates: list[Quat] = []
+    # the 24 rotations of the cube: permutation matrices with sign, det +1
+    import itertools
+
+    for perm in itertools.permutations(range(3)):
+        for signs in itertools.product((1, -1), repeat=3):
+            m = np.zeros((3, 3))
+            for row, col in enumerate(perm):
+                m[row, col] = signs[row]
+            if np.linalg.det(m) < 0.5:
+                continue
+            ext = np.abs(m) @ np.array([sx, sy, sz])
+            if np.allclose(ext, [sx, sy, sz], atol=tol):
+                candidates.append(matrix_to_quat(m))
+    return candidates
+
+
+def cylinder_symmetries(steps: int = 72) -> list[Quat]:
+    """Discretised symmetry group of a cylinder about its z axis, plus the flip about x."""
+    out: list[Quat] = []
+    for k in range(steps):
+        qz = quat_from_axis_angle((0, 0, 1), 2 * math.pi * k / steps)
+        out.append(qz)
+        out.append(quat_multiply(qz, quat_from_axis_angle((1, 0, 0), math.pi)))
+    return out
+
+
+def symmetric_orientation_error(q: Sequence[float], q_target: Sequence[float], symmetries: Iterable[Sequence[float]]) -> float:
+    """Geodesic orientation error (radians) to the target, minimised over the object's symmetries.
+
+    ``symmetries`` are body-frame rotations ``g`` with ``q * g`` indistinguishable from ``q``.
+    """
+    best = math.pi
+    for g in symmetries:
+        best = min(best, quat_angle(quat_multiply(q, g), q_target))
+    return best
+
+
+def box_corners(position: Sequence[float], q: Sequence[float], size: Sequence[float]) -> np.ndarray:
+    """The eight world-frame corners of a box of full extents ``size`` at a pose."""
+    half = np.asarray(size, dtype=float) / 2.0
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+    local = signs * half
+    return local @ quat_to_matrix(q).T + np.asarray(position, dtype=float)
+
+
+def farthest_point_sampling(points: np.ndarray, k: int, seed: int = 0) -> np.ndarray:
+    """Indices of ``k`` points chosen by farthest point sampling, starting from a seeded random point."""
+    pts = np.asarray(points, dtype=float)
+    n = len(pts)
+    if n == 0 or k <= 0:
+        return np.zeros(0, dtype=int)
+    rng = np.random.default_rng(seed)
+    chosen = [int(rng.integers(n))]
+    d = np.linalg.norm(pts - pts[chosen[0]], axis=1)
+    while len(chosen) < min(k, n):
+        i = int(np.argmax(d))
+        chosen.append(i)
+        d = np.minimum(d, np.linalg.norm(pts - pts[i], axis=1))
+    return np.asarray(chosen, dtype=int)
