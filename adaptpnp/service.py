@@ -1,0 +1,164 @@
+"""What every HTTP service shares: error handling, body limits, operation ids, health answers.
+
+Routes stay thin: they parse contracts, call domain code and map :class:`ServiceError` to a
+``Problem`` body. No route ever answers a bare 500 traceback.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Any
+
+from fastapi import FastAPI, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
+from fastapi.routing import APIRoute
+from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+from adaptpnp.contracts.common import ErrorCode, Problem
+
+log = logging.getLogger("adaptpnp.service")
+
+#: Default cap on request bodies, bytes (a scene spec with images is far below this).
+DEFAULT_MAX_BODY_BYTES = 4 * 1024 * 1024
+
+
+class ServiceError(Exception):
+    """A failure with an HTTP status, a closed-set code and a message that says what to do."""
+
+    def __init__(self, status: int, code: ErrorCode, message: str) -> None:
+        super().__init__(message)
+        self.status = status
+        self.code = code
+        self.message = message
+
+
+def _operation_id(route: APIRoute) -> str:
+    """Stable operation ids: the route function's name."""
+    return route.name
+
+
+PROBLEM_RESPONSES: dict[int | str, dict[str, Any]] = {
+    400: {"model": Problem, "description": "The request could not be processed as sent."},
+    404: {"model": Problem, "description": "No such resource."},
+    413: {"model": Problem, "description": "The body is larger than the service accepts."},
+    422: {"model": Problem, "description": "The body or parameters failed validation; `errors` says where."},
+    500: {"model": Problem, "description": "An internal error; the message says what failed."},
+}
+
+
+def _problem(status: int, detail: str, code: ErrorCode, errors: list[dict[str, Any]] | None = None) -> JSONResponse:
+    body = Problem(detail=detail, code=code, errors=errors or [])
+    return JSONResponse(status_code=status, content=body.model_dump(mode="json"))
+
+
+def _json_safe_errors(errors: Any) -> list[dict[str, Any]]:
+    out = []
+    for err in errors:
+        item = {k: v for k, v in dict(err).items() if k in ("loc", "msg", "type")}
+        item["loc"] = [str(p) for p in item.get("loc", [])]
+        out.append(item)
+    return out
+
+
+class BodySizeLimit:
+    """Pure ASGI middleware answering 413 when a request body exceeds ``max_bytes``.
+
+    Checks ``Content-Length`` up front and counts streamed (chunked) bodies as they arrive.
+    """
+
+    def __init__(self, app: ASGIApp, max_bytes: int) -> None:
+        self.app = app
+        self.max_bytes = max_bytes
+
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        for name, value in scope.get("headers", []):
+            if name == b"content-length":
+                try:
+                    declared = int(value)
+                except ValueError:
+                    declared = -1
+                if declared > self.max_bytes or declared < 0:
+                    await self._reject(send)
+                    return
+        seen = 0
+        too_big = False
+
+        async def limited_receive() -> Message:
+            nonlocal seen, too_big
+            message = await receive()
+            if message["type"] == "http.request":
+                seen += len(message.get("body", b""))
+                if seen > self.max_bytes:
+                    too_big = True
+                    raise _BodyTooLarge
+            return message
+
+        try:
+            await self.app(scope, limited_receive, send)
+        except _BodyTooLarge:
+            await self._reject(send)
+
+    async def _reject(self, send: Send) -> None:
+        response = _problem(
+            413,
+            f"request body exceeds {self.max_bytes} bytes; send a smaller body",
+            ErrorCode.invalid_request,
+        )
+        await send(
+            {"type": "http.response.start", "status": 413, "headers": [(b"content-type", b"application/json")]}
+        )
+        await send({"type": "http.response.body", "body": response.body})
+
+
+class _BodyTooLarge(Exception):
+    pass
+
+
+def create_service_app(
+    *,
+    title: str,
+    description: str,
+    version: str = "0.1.0",
+    max_body_bytes: int = DEFAULT_MAX_BODY_BYTES,
+    lifespan: Callable[[FastAPI], Any] | None = None,
+) -> FastAPI:
+    """A FastAPI app with the project's error model, body limit and stable operation ids."""
+    app = FastAPI(
+        title=title,
+        description=description,
+        version=version,
+        generate_unique_id_function=_operation_id,
+        responses=PROBLEM_RESPONSES,
+        lifespan=lifespan,
+    )
+
+    @app.exception_handler(ServiceError)
+    async def _service_error(_: Request, exc: ServiceError) -> JSONResponse:
+        return _problem(exc.status, exc.message, exc.code)
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = _json_safe_errors(exc.errors())
+        first = errors[0] if errors else {"loc": [], "msg": "invalid request"}
+        where = ".".join(p for p in first["loc"] if p != "body") or "body"
+        return _problem(422, f"invalid request at {where}: {first['msg']}", ErrorCode.invalid_request, errors)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http_error(_: Request, exc: StarletteHTTPException) -> JSONResponse:
+        code = ErrorCode.invalid_request if exc.status_code < 500 else ErrorCode.internal_error
+        return _problem(exc.status_code, str(exc.detail), code)
+
+    @app.exception_handler(Exception)
+    async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
+        log.exception("unhandled error")
+        return _problem(500, f"internal error: {type(exc).__name__}: {exc}", ErrorCode.internal_error)
+
+    app.add_middleware(BodySizeLimit, max_bytes=max_body_bytes)
+    return app
+
