@@ -1,0 +1,141 @@
+"""Pinhole camera math (numpy only): OpenCV intrinsics and extrinsics, OpenGL matrices, projection.
+
+Conventions:
+- Extrinsics are the camera-to-world pose in the OpenCV camera frame (x right, y down, z forward).
+- Pixel centres are at integer coordinates (u right, v down), as in OpenCV.
+- Depth is the distance along the optical axis (camera z), metres.
+- The OpenGL view and projection matrices are flattened column-major, pybullet's layout.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from collections.abc import Sequence
+
+import numpy as np
+
+from adaptpnp.contracts.common import DepthImage, EncodedImage, Pose
+from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec
+from adaptpnp.geometry import matrix_to_quat, quat_to_matrix
+
+_CV_TO_GL = np.diag([1.0, -1.0, -1.0])
+
+
+def look_at(eye: Sequence[float], target: Sequence[float], up: Sequence[float] = (0.0, 0.0, 1.0)) -> Pose:
+    """Camera-to-world pose (OpenCV frame) of a camera at ``eye`` looking at ``target``.
+
+    ``up`` is the world direction that should appear towards the top of the image.
+    """
+    eye_v = np.asarray(eye, dtype=float)
+    z = np.asarray(target, dtype=float) - eye_v
+    z /= np.linalg.norm(z)
+    x = np.cross(z, np.asarray(up, dtype=float))
+    if np.linalg.norm(x) < 1e-9:
+        raise ValueError("camera 'up' is parallel to the viewing direction; pick another up vector")
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    rot = np.stack([x, y, z], axis=1)
+    return Pose(position=tuple(eye_v.tolist()), orientation=matrix_to_quat(rot))
+
+
+def extrinsic_matrix(extrinsics: Pose) -> np.ndarray:
+    """4x4 camera-to-world transform (OpenCV frame)."""
+    t = np.eye(4)
+    t[:3, :3] = quat_to_matrix(extrinsics.orientation)
+    t[:3, 3] = extrinsics.position
+    return t
+
+
+def view_matrix(extrinsics: Pose) -> list[float]:
+    """OpenGL view matrix (world-to-camera, GL frame), column-major."""
+    cam_to_world = extrinsic_matrix(extrinsics)
+    cam_to_world[:3, :3] = cam_to_world[:3, :3] @ _CV_TO_GL
+    view = np.linalg.inv(cam_to_world)
+    return [float(v) for v in view.T.reshape(-1)]
+
+
+def projection_matrix(k: CameraIntrinsics) -> list[float]:
+    """OpenGL projection matrix matching the pinhole intrinsics (pixel centres at integers), column-major."""
+    w, h, n, f = k.width, k.height, k.near, k.far
+    cx, cy = k.cx + 0.5, k.cy + 0.5
+    proj = np.array(
+        [
+            [2 * k.fx / w, 0.0, 1 - 2 * cx / w, 0.0],
+            [0.0, 2 * k.fy / h, 2 * cy / h - 1, 0.0],
+            [0.0, 0.0, -(f + n) / (f - n), -2 * f * n / (f - n)],
+            [0.0, 0.0, -1.0, 0.0],
+        ]
+    )
+    return [float(v) for v in proj.T.reshape(-1)]
+
+
+def depth_from_buffer(zbuf: np.ndarray, k: CameraIntrinsics) -> np.ndarray:
+    """Metric depth (camera z, metres) from an OpenGL depth buffer in [0, 1]."""
+    n, f = k.near, k.far
+    z = np.asarray(zbuf, dtype=np.float64)
+    return (f * n / (f - (f - n) * z)).astype(np.float32)
+
+
+def project(points_world: np.ndarray | Sequence[float], camera: CameraSpec) -> np.ndarray:
+    """Pixel coordinates (u, v) and depth of world points: returns an (N, 3) array of u, v, depth."""
+    pts = np.atleast_2d(np.asarray(points_world, dtype=float))
+    world_to_cam = np.linalg.inv(extrinsic_matrix(camera.extrinsics))
+    pc = pts @ world_to_cam[:3, :3].T + world_to_cam[:3, 3]
+    k = camera.intrinsics
+    z = pc[:, 2]
+    u = k.fx * pc[:, 0] / z + k.cx
+    v = k.fy * pc[:, 1] / z + k.cy
+    return np.stack([u, v, z], axis=1)
+
+
+def deproject(u: float, v: float, depth: float, camera: CameraSpec) -> np.ndarray:
+    """World point of pixel (u, v) at the given depth (metres along the optical axis)."""
+    k = camera.intrinsics
+    pc = np.array([(u - k.cx) / k.fx * depth, (v - k.cy) / k.fy * depth, depth, 1.0])
+    return (extrinsic_matrix(camera.extrinsics) @ pc)[:3]
+
+
+def pixel_to_world(u: float, v: float, depth_image: np.ndarray, camera: CameraSpec) -> np.ndarray:
+    """Back-project a pixel through a depth image; ``ValueError`` when it is outside the image or has no depth."""
+    k = camera.intrinsics
+    if not (0 <= u <= k.width - 1 and 0 <= v <= k.height - 1):
+        raise ValueError(f"pixel ({u:.1f}, {v:.1f}) is outside the {k.width}x{k.height} image")
+    d = float(depth_image[round(v), round(u)])
+    if not np.isfinite(d) or d >= k.far * 0.999:
+        raise ValueError(f"pixel ({u:.0f}, {v:.0f}) has no depth (background); pick a pixel on a surface")
+    return deproject(u, v, d, camera)
+
+
+def encode_png(rgb: np.ndarray) -> EncodedImage:
+    """An HxWx3 uint8 array as a base64 PNG contract."""
+    from PIL import Image
+
+    arr = np.ascontiguousarray(np.asarray(rgb, dtype=np.uint8)[:, :, :3])
+    buf = io.BytesIO()
+    Image.fromarray(arr, mode="RGB").save(buf, format="PNG", compress_level=3)
+    return EncodedImage(width=arr.shape[1], height=arr.shape[0], data=base64.b64encode(buf.getvalue()).decode())
+
+
+def decode_png(image: EncodedImage) -> np.ndarray:
+    """The HxWx3 uint8 array of an encoded PNG."""
+    from PIL import Image
+
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(image.data))).convert("RGB"))
+
+
+def png_bytes(image: EncodedImage) -> bytes:
+    """Raw PNG bytes of an encoded image (for writing artefact files)."""
+    return base64.b64decode(image.data)
+
+
+def encode_depth(depth: np.ndarray) -> DepthImage:
+    """An HxW float array (metres) as a depth contract."""
+    arr = np.ascontiguousarray(np.asarray(depth, dtype="<f4"))
+    return DepthImage(width=arr.shape[1], height=arr.shape[0], data=base64.b64encode(arr.tobytes()).decode())
+
+
+def decode_depth(depth: DepthImage) -> np.ndarray:
+    """The HxW float32 array (metres) of a depth contract."""
+    raw = base64.b64decode(depth.data)
+    return np.frombuffer(raw, dtype="<f4").reshape(depth.height, depth.width)

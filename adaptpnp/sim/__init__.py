@@ -1,0 +1,1 @@
+"""The physics core shared by the twin and the executor (pybullet)."""
