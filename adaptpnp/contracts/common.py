@@ -78,6 +78,7 @@ class ErrorCode(StrEnum):
     not_grasped = "not_grasped"
     timeout = "timeout"
     no_feasible_subgoal = "no_feasible_subgoal"
+    target_not_met = "target_not_met"  # every step ran, but the final pose misses the task target
     invalid_plan = "invalid_plan"
     planner_error = "planner_error"
     invalid_request = "invalid_request"
