@@ -134,9 +134,12 @@ def wrap_angle(a: float) -> float:
 
 
 def quat_angle(a: Sequence[float], b: Sequence[float]) -> float:
-    """Geodesic distance (radians, in [0, pi]) between two unit quaternions."""
-    d = abs(float(np.dot(np.asarray(a, dtype=float), np.asarray(b, dtype=float))))
-    return 2.0 * math.acos(min(1.0, d))
+    """Geodesic distance (radians, in [0, pi]) between two unit quaternions.
+
+    Computed as ``2 atan2(|v|, |w|)`` of the relative rotation, accurate near zero where ``acos`` is not.
+    """
+    rx, ry, rz, rw = quat_multiply(quat_conjugate(a), b)
+    return 2.0 * math.atan2(math.sqrt(rx * rx + ry * ry + rz * rz), abs(rw))
 
 
 def box_symmetries(size: Sequence[float], tol: float = 1e-4) -> list[Quat]:
