@@ -106,7 +106,9 @@ def rotate(q: Sequence[float], v: Sequence[float]) -> np.ndarray:
     return quat_to_matrix(q) @ np.asarray(v, dtype=float)
 
 
-def pose_multiply(a: tuple[Sequence[float], Sequence[float]], b: tuple[Sequence[float], Sequence[float]]) -> tuple[Vec3, Quat]:
+def pose_multiply(
+    a: tuple[Sequence[float], Sequence[float]], b: tuple[Sequence[float], Sequence[float]]
+) -> tuple[Vec3, Quat]:
     """Compose poses: ``a * b`` maps frame b's coordinates through a."""
     pa, qa = a
     pb, qb = b
@@ -176,7 +178,9 @@ def cylinder_symmetries(steps: int = 72) -> list[Quat]:
     return out
 
 
-def symmetric_orientation_error(q: Sequence[float], q_target: Sequence[float], symmetries: Iterable[Sequence[float]]) -> float:
+def symmetric_orientation_error(
+    q: Sequence[float], q_target: Sequence[float], symmetries: Iterable[Sequence[float]]
+) -> float:
     """Geodesic orientation error (radians) to the target, minimised over the object's symmetries.
 
     ``symmetries`` are body-frame rotations ``g`` with ``q * g`` indistinguishable from ``q``.

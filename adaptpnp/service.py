@@ -96,12 +96,12 @@ class BodySizeLimit:
                 seen += len(message.get("body", b""))
                 if seen > self.max_bytes:
                     too_big = True
-                    raise _BodyTooLarge
+                    raise _BodyTooLargeError
             return message
 
         try:
             await self.app(scope, limited_receive, send)
-        except _BodyTooLarge:
+        except _BodyTooLargeError:
             await self._reject(send)
 
     async def _reject(self, send: Send) -> None:
@@ -110,13 +110,11 @@ class BodySizeLimit:
             f"request body exceeds {self.max_bytes} bytes; send a smaller body",
             ErrorCode.invalid_request,
         )
-        await send(
-            {"type": "http.response.start", "status": 413, "headers": [(b"content-type", b"application/json")]}
-        )
+        await send({"type": "http.response.start", "status": 413, "headers": [(b"content-type", b"application/json")]})
         await send({"type": "http.response.body", "body": response.body})
 
 
-class _BodyTooLarge(Exception):
+class _BodyTooLargeError(Exception):
     pass
 
 
@@ -161,4 +159,3 @@ def create_service_app(
 
     app.add_middleware(BodySizeLimit, max_bytes=max_body_bytes)
     return app
-

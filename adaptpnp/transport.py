@@ -36,9 +36,7 @@ class InProcessTransport(httpx.BaseTransport):
     async def _send(self, request: httpx.Request) -> httpx.Response:
         response = await self._asgi.handle_async_request(request)
         body = await response.aread()
-        return httpx.Response(
-            status_code=response.status_code, headers=response.headers, content=body, request=request
-        )
+        return httpx.Response(status_code=response.status_code, headers=response.headers, content=body, request=request)
 
     def handle_request(self, request: httpx.Request) -> httpx.Response:
         """Run one request through the app and return the fully read response."""

@@ -53,7 +53,9 @@ class CustomScene(Contract):
 class TaskOptions(Contract):
     """Knobs of one episode."""
 
-    max_replans: Annotated[int, Field(ge=0, le=10)] = Field(default=3, description="Replans allowed after the first plan.")
+    max_replans: Annotated[int, Field(ge=0, le=10)] = Field(
+        default=3, description="Replans allowed after the first plan."
+    )
     n_candidates: Annotated[int, Field(ge=1, le=4096)] = Field(default=64, description="Sub-goal candidates per step.")
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] | None = Field(
         default=None, description="Seed of sampling and skills; default: the scene seed."

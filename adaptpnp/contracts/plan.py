@@ -91,7 +91,9 @@ class PlanRequest(Contract):
 
     instruction: str = Field(min_length=1, max_length=2000, description="The task instruction.")
     observation: Observation = Field(description="The current observation.")
-    history: list[AttemptRecord] = Field(default_factory=list, max_length=16, description="Earlier attempts, oldest first.")
+    history: list[AttemptRecord] = Field(
+        default_factory=list, max_length=16, description="Earlier attempts, oldest first."
+    )
     seed: int = Field(default=0, description="Seed for any sampling the backend does.")
 
 

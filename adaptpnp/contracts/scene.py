@@ -207,7 +207,11 @@ class SceneSpec(Contract):
                 and corners[:, 1].min() < cy + hy
             )
             lowest = float(corners[:, 2].min())
-            if over_table and lowest < top - PENETRATION_TOLERANCE_M and float(corners[:, 2].max()) > top - self.table.thickness:
+            if (
+                over_table
+                and lowest < top - PENETRATION_TOLERANCE_M
+                and float(corners[:, 2].max()) > top - self.table.thickness
+            ):
                 raise ValueError(
                     f"{body.name!r} reaches {1000 * (top - lowest):.1f} mm into the table (top at z={top:.3f} m); "
                     "raise it so its lowest point is at or above the table top"

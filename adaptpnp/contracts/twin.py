@@ -16,7 +16,8 @@ class SampleRequest(Contract):
 
     scene: SceneSpec = Field(description="The scene to rehearse in (the twin builds it without the arm).")
     object_poses: dict[str, Pose] = Field(
-        default_factory=dict, description="Current poses of movable objects; objects not listed stay at the spec's pose."
+        default_factory=dict,
+        description="Current poses of movable objects; objects not listed stay at the spec's pose.",
     )
     step: PlanStep = Field(description="The step to sample a sub-goal for.")
     anchor: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(description="World point to sample around, metres.")
@@ -46,7 +47,9 @@ class Candidate(Contract):
     pose: Pose = Field(description="Settled object pose.")
     score: FiniteFloat = Field(description="Ranking score, higher is better.")
     scores: dict[str, FiniteFloat] = Field(default_factory=dict, description="Score terms the ranking combined.")
-    image: EncodedImage | None = Field(default=None, description="Visual prompt: the candidate drawn translucent, numbered.")
+    image: EncodedImage | None = Field(
+        default=None, description="Visual prompt: the candidate drawn translucent, numbered."
+    )
 
 
 class SampleResult(Contract):

@@ -17,7 +17,9 @@ from adaptpnp.sim.world import TABLE_NAME, World
 PANDA_MAX_APERTURE_M = 0.08
 
 
-def render(client: int, camera: CameraSpec, *, segmentation: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+def render(
+    client: int, camera: CameraSpec, *, segmentation: bool = False
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """RGB (HxWx3 uint8), metric depth (HxW float32) and optionally the segmentation mask of a client."""
     k = camera.intrinsics
     flags = 0 if segmentation else p.ER_NO_SEGMENTATION_MASK
@@ -55,7 +57,12 @@ def describe(world: World, *, gripper_aperture_m: float = PANDA_MAX_APERTURE_M) 
     """
     spec = world.spec
     t = spec.table
-    bounds = (t.center[0] - t.size[0] / 2, t.center[0] + t.size[0] / 2, t.center[1] - t.size[1] / 2, t.center[1] + t.size[1] / 2)
+    bounds = (
+        t.center[0] - t.size[0] / 2,
+        t.center[0] + t.size[0] / 2,
+        t.center[1] - t.size[1] / 2,
+        t.center[1] + t.size[1] / 2,
+    )
     bodies: list[ObjectDescription] = [
         ObjectDescription(
             name=TABLE_NAME,
@@ -68,7 +75,8 @@ def describe(world: World, *, gripper_aperture_m: float = PANDA_MAX_APERTURE_M) 
         )
     ]
     lines = [
-        f"A table top at z={t.height:.3f} m spans x {bounds[0]:.2f} to {bounds[1]:.2f} m and y {bounds[2]:.2f} to {bounds[3]:.2f} m;"
+        f"A table top at z={t.height:.3f} m spans x {bounds[0]:.2f} to {bounds[1]:.2f} m"
+        f" and y {bounds[2]:.2f} to {bounds[3]:.2f} m;"
         f" the robot base stands at ({spec.robot.base_pose.position[0]:.2f}, {spec.robot.base_pose.position[1]:.2f})."
     ]
     for role, items in (("fixture", spec.fixtures), ("object", spec.objects)):
@@ -210,9 +218,17 @@ def draw_target(rgb: np.ndarray, spec: SceneSpec) -> np.ndarray:
     target = spec.target
     if target.pose is not None:
         size = spec.object(target.object).size
-        return overlay_ghost(rgb, spec.camera, target.pose.position, target.pose.orientation, size, color=(60, 220, 120), alpha=0.35)
+        return overlay_ghost(
+            rgb, spec.camera, target.pose.position, target.pose.orientation, size, color=(60, 220, 120), alpha=0.35
+        )
     assert target.region is not None
     r = target.region
     return overlay_ghost(
-        rgb, spec.camera, r.center, (0.0, 0.0, 0.0, 1.0), tuple(2 * h for h in r.half_extents), color=(250, 220, 40), alpha=0.35
+        rgb,
+        spec.camera,
+        r.center,
+        (0.0, 0.0, 0.0, 1.0),
+        tuple(2 * h for h in r.half_extents),
+        color=(250, 220, 40),
+        alpha=0.35,
     )

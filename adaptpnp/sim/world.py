@@ -65,7 +65,9 @@ class World:
         t = self.spec.table
         half = [t.size[0] / 2, t.size[1] / 2, t.thickness / 2]
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=self.client)
-        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=(0.78, 0.66, 0.5, 1), physicsClientId=self.client)
+        vis = p.createVisualShape(
+            p.GEOM_BOX, halfExtents=half, rgbaColor=(0.78, 0.66, 0.5, 1), physicsClientId=self.client
+        )
         bid = p.createMultiBody(
             0.0,
             col,
@@ -81,7 +83,9 @@ class World:
         if body.shape is Shape.cylinder:
             radius, height = body.size[0] / 2, body.size[2]
             col = p.createCollisionShape(p.GEOM_CYLINDER, radius=radius, height=height, physicsClientId=cid)
-            vis = p.createVisualShape(p.GEOM_CYLINDER, radius=radius, length=height, rgbaColor=body.color, physicsClientId=cid)
+            vis = p.createVisualShape(
+                p.GEOM_CYLINDER, radius=radius, length=height, rgbaColor=body.color, physicsClientId=cid
+            )
         else:
             half = [s / 2 for s in body.size]
             col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=cid)

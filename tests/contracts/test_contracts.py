@@ -40,7 +40,7 @@ def test_benchmark_reset_is_seeded() -> None:
     assert get("box").make_scene(5) == get("box").make_scene(5)
     assert get("box").make_scene(5) != get("box").make_scene(6)
     assert "box" in names()
-    with pytest.raises(KeyError, match="known benchmarks: .*box"):
+    with pytest.raises(KeyError, match=r"known benchmarks: .*box"):
         get("nope")
 
 
@@ -52,7 +52,10 @@ def test_benchmark_reset_is_seeded() -> None:
         (lambda s: s["objects"][0]["pose"].update(position=[0.5, 0.0, 0.0]), "into the table"),
         (lambda s: s["target"].update(object="ghost"), "not one of the movable objects"),
         (lambda s: s["objects"].append(dict(s["objects"][0])), "unique"),
-        (lambda s: s["target"].update(region={"center": [0.5, 0, 0.05], "half_extents": [0.1, 0.1, 0.1]}), "exactly one"),
+        (
+            lambda s: s["target"].update(region={"center": [0.5, 0, 0.05], "half_extents": [0.1, 0.1, 0.1]}),
+            "exactly one",
+        ),
     ],
 )
 def test_malformed_scenes_are_rejected_with_a_reason(mutate, message: str) -> None:
@@ -91,7 +94,9 @@ def test_orientation_error_is_geodesic_and_symmetry_aware() -> None:
 def test_plan_check_names_unknown_objects_and_primitives() -> None:
     with pytest.raises(ValidationError, match="primitive"):
         PlanSkeleton.model_validate({"steps": [{"primitive": "teleport", "object": "box"}]})
-    plan = PlanSkeleton.model_validate({"steps": [{"primitive": "push", "object": "crate", "params": {"place": "target"}}]})
+    plan = PlanSkeleton.model_validate(
+        {"steps": [{"primitive": "push", "object": "crate", "params": {"place": "target"}}]}
+    )
     with pytest.raises(InvalidPlanError, match="unknown object 'crate'"):
         check_plan(plan, ["box"])
     check_plan(PlanSkeleton.model_validate({"steps": [{"primitive": "release"}]}), ["box"])
@@ -107,6 +112,13 @@ def test_task_create_accepts_both_scene_forms_and_rejects_unknown_fields() -> No
 
 
 def test_error_codes_are_a_closed_set() -> None:
-    assert {"ik_failure", "collision", "out_of_reach", "no_grasp_found", "slipped", "push_stalled", "object_fell", "timeout"} <= {
-        c.value for c in ErrorCode
-    }
+    assert {
+        "ik_failure",
+        "collision",
+        "out_of_reach",
+        "no_grasp_found",
+        "slipped",
+        "push_stalled",
+        "object_fell",
+        "timeout",
+    } <= {c.value for c in ErrorCode}

@@ -1,0 +1,296 @@
+"""Typed synchronous HTTP clients of the planner, twin and executor services.
+
+One method per endpoint, taking and returning the wire contracts. Every call has an explicit
+timeout. A 4xx/5xx answer raises :class:`ServiceCallError` carrying the ``ErrorInfo`` parsed
+from the service's ``Problem`` body; a connection failure or timeout raises it with code
+``service_unavailable`` (connection) or ``timeout`` and a message naming the service and URL.
+
+Embedded mode passes an in-process ``httpx`` transport (or a ready ``httpx.Client``), so the
+same client code talks to an ASGI app in this process or to a server across the network::
+
+    planner = PlannerClient("http://planner", transport=in_process_transport)
+    plan = planner.plan(PlanRequest(...))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Self, TypeVar
+
+import httpx
+from pydantic import BaseModel, ValidationError
+
+from adaptpnp.contracts import (
+    EpisodeCreate,
+    EpisodeInfo,
+    ErrorCode,
+    ErrorInfo,
+    ExecutionFeedback,
+    Health,
+    Observation,
+    PlanRequest,
+    PlanResponse,
+    Problem,
+    ReflectRequest,
+    ReflectResponse,
+    SampleRequest,
+    SampleResult,
+    SelectRequest,
+    SelectResponse,
+    StepRequest,
+)
+
+M = TypeVar("M", bound=BaseModel)
+
+#: Seconds to establish a connection to any service.
+CONNECT_TIMEOUT_S = 5.0
+#: Seconds a health probe may take.
+HEALTH_TIMEOUT_S = 3.0
+
+
+class ServiceCallError(Exception):
+    """A downstream service answered 4xx/5xx, could not be reached, or answered something unreadable.
+
+    ``status`` is the HTTP status, or 503 when no answer came (connection refused, DNS, timeout);
+    ``error`` is the closed-set code and message; ``service`` and ``url`` say who was called.
+    """
+
+    def __init__(self, status: int, error: ErrorInfo, *, service: str = "", url: str = "") -> None:
+        super().__init__(f"{service or 'service'} {url}: {status} {error.code.value}: {error.message}")
+        self.status = status
+        self.error = error
+        self.service = service
+        self.url = url
+
+
+def _error_from_response(service: str, response: httpx.Response) -> ErrorInfo:
+    try:
+        problem = Problem.model_validate_json(response.content)
+        return ErrorInfo(code=problem.code, message=problem.detail)
+    except ValidationError:
+        snippet = response.text[:300].strip() or "(empty body)"
+        code = ErrorCode.internal_error if response.status_code >= 500 else ErrorCode.invalid_request
+        return ErrorInfo(
+            code=code,
+            message=f"{service} answered {response.status_code} without a Problem body: {snippet}",
+        )
+
+
+class ServiceClient:
+    """Base of the typed clients: one ``httpx.Client`` per instance, JSON in and out, errors mapped.
+
+    Give ``client`` to share an existing ``httpx.Client`` (it is then not closed by :meth:`close`),
+    or ``transport`` (e.g. an in-process ASGI transport) to build a client over it.
+    ``timeout_s`` is the read timeout of the slow operations (plan, sample, step).
+    """
+
+    service = "service"
+    default_timeout_s = 60.0
+
+    def __init__(
+        self,
+        base_url: str,
+        *,
+        client: httpx.Client | None = None,
+        transport: httpx.BaseTransport | None = None,
+        timeout_s: float | None = None,
+    ) -> None:
+        if client is not None and transport is not None:
+            raise ValueError("give either client or transport, not both")
+        self.base_url = base_url.rstrip("/")
+        self.timeout_s = float(timeout_s if timeout_s is not None else self.default_timeout_s)
+        self._owns_client = client is None
+        self._client = client or httpx.Client(transport=transport)
+
+    # -- plumbing -------------------------------------------------------------------------------
+    def _timeout(self, read_s: float) -> httpx.Timeout:
+        return httpx.Timeout(read_s, connect=min(CONNECT_TIMEOUT_S, read_s))
+
+    def _request(
+        self,
+        method: str,
+        path: str,
+        *,
+        body: BaseModel | None = None,
+        params: dict[str, Any] | None = None,
+        timeout_s: float | None = None,
+        allow_status: tuple[int, ...] = (),
+    ) -> httpx.Response:
+        url = f"{self.base_url}{path}"
+        content = body.model_dump_json().encode() if body is not None else None
+        headers = {"content-type": "application/json"} if content is not None else {}
+        try:
+            response = self._client.request(
+                method,
+                url,
+                content=content,
+                headers=headers,
+                params=params,
+                timeout=self._timeout(timeout_s if timeout_s is not None else self.timeout_s),
+            )
+        except httpx.TimeoutException as exc:
+            if isinstance(exc, httpx.ConnectTimeout | httpx.PoolTimeout):
+                raise self._unavailable(url, exc) from exc
+            raise ServiceCallError(
+                503,
+                ErrorInfo(
+                    code=ErrorCode.timeout,
+                    message=f"{self.service} at {url} did not answer in time ({type(exc).__name__}); "
+                    "check that it is running and not overloaded, or raise its timeout",
+                ),
+                service=self.service,
+                url=url,
+            ) from exc
+        except httpx.TransportError as exc:
+            raise self._unavailable(url, exc) from exc
+        if response.status_code >= 400 and response.status_code not in allow_status:
+            raise ServiceCallError(
+                response.status_code, _error_from_response(self.service, response), service=self.service, url=url
+            )
+        return response
+
+    def _unavailable(self, url: str, exc: Exception) -> ServiceCallError:
+        return ServiceCallError(
+            503,
+            ErrorInfo(
+                code=ErrorCode.service_unavailable,
+                message=f"cannot reach the {self.service} service at {url} ({type(exc).__name__}: {exc}); "
+                "start it or fix its URL in the settings",
+            ),
+            service=self.service,
+            url=url,
+        )
+
+    def _parse(self, model: type[M], response: httpx.Response) -> M:
+        try:
+            return model.model_validate_json(response.content)
+        except ValidationError as exc:
+            raise ServiceCallError(
+                502,
+                ErrorInfo(
+                    code=ErrorCode.internal_error,
+                    message=f"{self.service} at {response.request.url} answered a body that is not a valid "
+                    f"{model.__name__}: {exc.errors()[0]['msg'] if exc.errors() else exc}",
+                ),
+                service=self.service,
+                url=str(response.request.url),
+            ) from exc
+
+    def _call(self, model: type[M], method: str, path: str, **kwargs: Any) -> M:
+        return self._parse(model, self._request(method, path, **kwargs))
+
+    # -- shared endpoints -----------------------------------------------------------------------
+    def healthz(self) -> Health:
+        """``GET /healthz``: whether the process is alive."""
+        return self._call(Health, "GET", "/healthz", timeout_s=HEALTH_TIMEOUT_S)
+
+    def readyz(self) -> Health:
+        """``GET /readyz``: whether the service's dependencies are up (a 503 Health answer is returned, not raised)."""
+        return self._call(Health, "GET", "/readyz", timeout_s=HEALTH_TIMEOUT_S, allow_status=(503,))
+
+    def close(self) -> None:
+        """Close the underlying ``httpx.Client`` if this instance created it."""
+        if self._owns_client:
+            self._client.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+class PlannerClient(ServiceClient):
+    """Client of the planner service (plan, reflect, select)."""
+
+    service = "planner"
+    default_timeout_s = 180.0
+
+    def plan(self, request: PlanRequest) -> PlanResponse:
+        """``POST /v1/plan``: a plan skeleton for the instruction and observation."""
+        return self._call(PlanResponse, "POST", "/v1/plan", body=request)
+
+    def reflect(self, request: ReflectRequest) -> ReflectResponse:
+        """``POST /v1/reflect``: why a step failed and what to do differently."""
+        return self._call(ReflectResponse, "POST", "/v1/reflect", body=request)
+
+    def select(self, request: SelectRequest) -> SelectResponse:
+        """``POST /v1/select``: pick one of the rendered sub-goal candidates."""
+        return self._call(SelectResponse, "POST", "/v1/select", body=request)
+
+
+class TwinClient(ServiceClient):
+    """Client of the digital twin service (sub-goal sampling)."""
+
+    service = "twin"
+    default_timeout_s = 300.0
+
+    def sample(self, request: SampleRequest) -> SampleResult:
+        """``POST /v1/sample``: settled, feasible, ranked sub-goal candidates."""
+        return self._call(SampleResult, "POST", "/v1/sample", body=request)
+
+
+class ExecutorClient(ServiceClient):
+    """Client of the executor service (episodes, observations, steps)."""
+
+    service = "executor"
+    default_timeout_s = 600.0
+
+    def create_episode(self, request: EpisodeCreate) -> EpisodeInfo:
+        """``POST /v1/episodes``: build the scene (a repeated id returns the existing episode)."""
+        return self._call(EpisodeInfo, "POST", "/v1/episodes", body=request, timeout_s=120.0)
+
+    def get_episode(self, episode_id: str) -> EpisodeInfo:
+        """``GET /v1/episodes/{episode_id}``."""
+        return self._call(EpisodeInfo, "GET", f"/v1/episodes/{episode_id}", timeout_s=30.0)
+
+    def observation(self, episode_id: str, *, depth: bool = False) -> Observation:
+        """``GET /v1/episodes/{episode_id}/observation``: image, poses, camera and scene description."""
+        return self._call(
+            Observation,
+            "GET",
+            f"/v1/episodes/{episode_id}/observation",
+            params={"depth": "true" if depth else "false"},
+            timeout_s=60.0,
+        )
+
+    def step(self, episode_id: str, request: StepRequest) -> ExecutionFeedback:
+        """``POST /v1/episodes/{episode_id}/steps``: execute one step (idempotent by ``step_id``)."""
+        return self._call(ExecutionFeedback, "POST", f"/v1/episodes/{episode_id}/steps", body=request)
+
+    def delete_episode(self, episode_id: str) -> None:
+        """``DELETE /v1/episodes/{episode_id}``: free the episode's simulation."""
+        self._request("DELETE", f"/v1/episodes/{episode_id}", timeout_s=30.0)
+
+
+@dataclass
+class Clients:
+    """The three downstream clients the gateway's episode loop uses."""
+
+    planner: PlannerClient
+    twin: TwinClient
+    executor: ExecutorClient
+
+    @classmethod
+    def from_urls(
+        cls,
+        planner_url: str,
+        twin_url: str,
+        executor_url: str,
+        *,
+        transports: dict[str, httpx.BaseTransport] | None = None,
+    ) -> Clients:
+        """Clients over the network, or over in-process transports keyed ``planner``/``twin``/``executor``."""
+        t = transports or {}
+        return cls(
+            planner=PlannerClient(planner_url, transport=t.get("planner")),
+            twin=TwinClient(twin_url, transport=t.get("twin")),
+            executor=ExecutorClient(executor_url, transport=t.get("executor")),
+        )
+
+    def close(self) -> None:
+        """Close all three clients."""
+        for c in (self.planner, self.twin, self.executor):
+            close = getattr(c, "close", None)
+            if close is not None:
+                close()
