@@ -1,0 +1,122 @@
+"""HTTP adapter of the planner: thin routes over a :class:`PlannerBackend`.
+
+Run it with ``uvicorn --factory services.planner.app:create_app --port 8001``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Annotated, Any, TypeVar
+
+from fastapi import Depends, FastAPI, Request
+
+from adaptpnp.contracts import (
+    ErrorCode,
+    Health,
+    PlanRequest,
+    PlanResponse,
+    Problem,
+    ReflectRequest,
+    ReflectResponse,
+    SelectRequest,
+    SelectResponse,
+)
+from adaptpnp.service import ServiceError, create_service_app
+from services.planner.backends import PlannerBackend, PlannerError, make_backend
+from services.planner.settings import PlannerSettings
+
+T = TypeVar("T")
+
+BACKEND_ERRORS: dict[int | str, dict[str, Any]] = {
+    502: {
+        "model": Problem,
+        "description": "The planner backend could not answer: the VLM endpoint failed or kept giving invalid "
+        "answers (code planner_error or service_unavailable); the detail says what was wrong.",
+    },
+}
+
+DESCRIPTION = """\
+Task planner, reflector and sub-goal selector of AdaptPNP.
+
+- `POST /v1/plan`: a plan skeleton (primitives push, rotate, grasp, moveto, release with discrete parameters)
+  for an instruction, an observation and the earlier attempts.
+- `POST /v1/reflect`: why a step failed, and advice for the replan.
+- `POST /v1/select`: which rendered sub-goal candidate to execute; `index` is always one of the candidates'
+  numbers.
+
+Backends: `offline` (deterministic rules, no network) and `openai` (any OpenAI-compatible chat-completions
+endpoint). Errors are `Problem` bodies; a backend failure is a 502 with code `planner_error` or
+`service_unavailable`.
+"""
+
+
+def get_backend(request: Request) -> PlannerBackend:
+    """The app's backend (a dependency, so tests and embedders can override it)."""
+    return request.app.state.backend
+
+
+Backend = Annotated[PlannerBackend, Depends(get_backend)]
+
+
+def _call(fn: Callable[[], T]) -> T:
+    try:
+        return fn()
+    except PlannerError as exc:
+        status = 422 if exc.code is ErrorCode.invalid_request else 502
+        raise ServiceError(status, exc.code, exc.message) from exc
+
+
+def create_app(settings: PlannerSettings | None = None, backend: PlannerBackend | None = None) -> FastAPI:
+    """The planner's FastAPI app; ``backend`` defaults to the one ``settings`` names."""
+    settings = settings or PlannerSettings()
+    backend = backend if backend is not None else make_backend(settings)
+    app = create_service_app(title="AdaptPNP planner", description=DESCRIPTION)
+    app.state.settings = settings
+    app.state.backend = backend
+
+    @app.post("/v1/plan", response_model=PlanResponse, responses=BACKEND_ERRORS, tags=["planner"])
+    def plan(body: PlanRequest, backend: Backend) -> PlanResponse:
+        """Generate a plan skeleton for the instruction from the observation and the earlier attempts."""
+        return _call(lambda: backend.plan(body))
+
+    @app.post("/v1/reflect", response_model=ReflectResponse, responses=BACKEND_ERRORS, tags=["planner"])
+    def reflect(body: ReflectRequest, backend: Backend) -> ReflectResponse:
+        """Explain why a plan step failed and advise the next plan."""
+        return _call(lambda: backend.reflect(body))
+
+    @app.post("/v1/select", response_model=SelectResponse, responses=BACKEND_ERRORS, tags=["planner"])
+    def select(body: SelectRequest, backend: Backend) -> SelectResponse:
+        """Choose one of the rendered sub-goal candidates of the current step."""
+        answer = _call(lambda: backend.select(body))
+        numbers = [c.index for c in body.candidates]
+        if answer.index not in numbers:
+            raise ServiceError(
+                502,
+                ErrorCode.planner_error,
+                f"backend {answer.backend!r} chose candidate {answer.index}, which was not offered ({numbers})",
+            )
+        return answer
+
+    @app.get("/healthz", response_model=Health, tags=["health"])
+    def healthz() -> Health:
+        """Liveness: the process answers."""
+        return Health(status="ok", checks={"process": "ok"})
+
+    @app.get("/readyz", response_model=Health, tags=["health"])
+    def readyz() -> Health:
+        """Readiness: the backend is configured (the VLM endpoint is not called)."""
+        start = time.perf_counter()
+        s: PlannerSettings = app.state.settings
+        name = getattr(app.state.backend, "name", s.backend)
+        checks = {"backend": name}
+        ok = True
+        if name == "openai":
+            if s.openai_base_url.startswith(("http://", "https://")) and s.openai_model:
+                checks["endpoint"] = f"configured ({s.openai_model})"
+            else:
+                ok = False
+                checks["endpoint"] = "PLANNER_OPENAI_BASE_URL must be an http(s) URL"
+        return Health(status="ok" if ok else "unavailable", checks=checks, elapsed_s=time.perf_counter() - start)
+
+    return app

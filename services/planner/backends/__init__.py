@@ -1,0 +1,20 @@
+"""Planner backends and the factory that picks one from the settings."""
+
+from __future__ import annotations
+
+from services.planner.backends.base import PlannerBackend, PlannerError
+from services.planner.settings import PlannerSettings
+
+
+def make_backend(settings: PlannerSettings) -> PlannerBackend:
+    """The backend ``settings.backend`` names: ``offline`` (no network) or ``openai``."""
+    if settings.backend == "openai":
+        from services.planner.backends.openai import OpenAIBackend
+
+        return OpenAIBackend(settings)
+    from services.planner.backends.offline import OfflineBackend
+
+    return OfflineBackend()
+
+
+__all__ = ["PlannerBackend", "PlannerError", "make_backend"]

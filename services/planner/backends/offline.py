@@ -1,0 +1,620 @@
+"""The offline planner: deterministic rules over the scene description and the attempt history.
+
+No network, no randomness, no benchmark names: it reads only ``observation.description`` (a
+:class:`SceneDescription`) and the history of earlier attempts, as a VLM would read the prompt.
+
+Planning follows the paper's loop. With no feedback the plan is the simplest one, a direct
+pick-and-place (``grasp``, ``moveto(place="target")``, ``release``); physical feasibility is left
+to execution. After a failure the latest error code picks an ordered list of alternative
+*strategies* from :data:`REPLAN_RULES` (then :data:`DEFAULT_ORDER`); the first that applies to the
+scene is planned, untried plans before ones that failed differently. A plan that already failed
+with the latest error code (the same way), or failed twice, is never proposed again. Lessons from
+the whole history also apply: once a direct grasp of an object found no grasp, plans that grasp it
+where it lies are skipped. When nothing is left, ``PlannerError(planner_error)`` says so.
+
+The ``seed`` of a request is not used: the rules have no randomness.
+
+Place words the plans use (the gateway resolves them to anchor points; see :data:`PLACES`):
+``"target"`` (the target pose or region), ``"nearest table edge"`` (an overhang at the table edge
+nearest the object), ``"toward target"`` (a point between the object and its target, inside the
+arm's reach), ``"nearest fixture"`` (against the static fixture nearest the object).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from adaptpnp.contracts import (
+    AttemptRecord,
+    ErrorCode,
+    ObjectDescription,
+    PlanRequest,
+    PlanResponse,
+    PlanSkeleton,
+    PlanStep,
+    Primitive,
+    Reflection,
+    ReflectRequest,
+    ReflectResponse,
+    SceneDescription,
+    SelectRequest,
+    SelectResponse,
+    check_plan,
+)
+from adaptpnp.geometry import quat_to_matrix, wrap_angle, yaw_of
+from services.planner.backends.base import PlannerError, check_candidates, movable_object_names
+
+#: Place words of the offline planner's plans, with what they mean (the gateway grounds them).
+PLACES: dict[str, str] = {
+    "target": "the target pose (or region) of the object",
+    "nearest table edge": "a pose overhanging the table edge nearest the object, so a gripper can reach under it",
+    "toward target": "a pose between the object and its target, inside the arm's reach",
+    "nearest fixture": "against the static fixture nearest the object (tilt about the contact edge)",
+}
+
+#: Selection score: position error (m) + YAW_WEIGHT_M_PER_RAD * symmetry-blind yaw error (rad).
+#: One success tolerance of each counts the same: 3 cm of position error weighs as much as 10 degrees of yaw.
+YAW_WEIGHT_M_PER_RAD = 0.03 / math.radians(10.0)
+
+#: An object counts as a tool when its longest horizontal side is this many times its shortest ...
+TOOL_ASPECT = 2.5
+#: ... and at least this long, metres.
+TOOL_MIN_LENGTH_M = 0.15
+
+
+def _step(primitive: Primitive, obj: str | None = None, **params: str) -> PlanStep:
+    return PlanStep(primitive=primitive, object=obj, params=dict(params))
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What the rules need from a scene description, computed once."""
+
+    d: SceneDescription
+    obj: ObjectDescription
+    fixtures: list[ObjectDescription]
+    others: list[ObjectDescription]
+
+    @classmethod
+    def of(cls, d: SceneDescription) -> Scene:
+        by_name = {b.name: b for b in d.bodies}
+        if d.target_object not in by_name or by_name[d.target_object].role != "object":
+            raise PlannerError(
+                ErrorCode.invalid_request,
+                f"the scene description's target object {d.target_object!r} is not among its movable objects "
+                f"({', '.join(movable_object_names(d)) or 'none'}); describe the scene with the target object in it",
+            )
+        return cls(
+            d=d,
+            obj=by_name[d.target_object],
+            fixtures=[b for b in d.bodies if b.role == "fixture"],
+            others=[b for b in d.bodies if b.role == "object" and b.name != d.target_object],
+        )
+
+    @property
+    def name(self) -> str:
+        return self.obj.name
+
+    def target_point(self) -> tuple[float, float, float] | None:
+        if self.d.target_pose is not None:
+            return tuple(self.d.target_pose.position)  # type: ignore[return-value]
+        return self.d.target_region_center
+
+    def _on_table_xy(self, x: float, y: float) -> bool:
+        x0, x1, y0, y1 = self.d.table_bounds
+        return x0 <= x <= x1 and y0 <= y <= y1
+
+    def target_upright(self) -> bool:
+        if self.d.target_pose is None:
+            return True
+        return float(quat_to_matrix(self.d.target_pose.orientation)[2, 2]) > math.cos(math.radians(10))
+
+    def target_on_surface(self) -> bool:
+        """Whether the target rests on the table top (a pose at resting height, or a region at table level)."""
+        p = self.target_point()
+        if p is None or not self._on_table_xy(p[0], p[1]):
+            return False
+        height = p[2] - self.d.table_top_z
+        slack = 0.05 if self.d.target_pose is None else 0.02
+        return -0.01 <= height <= max(self.obj.size_m) / 2 + slack
+
+    def planar_target(self) -> bool:
+        """Whether a push (SE(2): x, y, yaw on the table) can in principle reach the target."""
+        return self.target_on_surface() and self.obj.upright == self.target_upright()
+
+    def horizontal_extents(self) -> tuple[float, float]:
+        sx, sy, _ = self.obj.size_m
+        return (min(sx, sy), max(sx, sy)) if self.obj.upright else tuple(sorted(self.obj.size_m)[:2])  # type: ignore[return-value]
+
+    def tool(self) -> ObjectDescription | None:
+        """An elongated movable object that could serve as a hook or pusher, if any (longest first)."""
+        tools = []
+        for b in self.others:
+            lo, hi = sorted(b.size_m[:2])
+            if hi >= TOOL_MIN_LENGTH_M and hi >= TOOL_ASPECT * lo:
+                tools.append(b)
+        return max(tools, key=lambda b: (max(b.size_m[:2]), b.name)) if tools else None
+
+    def nearest_edge(self) -> tuple[str, float]:
+        x, y, _ = self.obj.position
+        x0, x1, y0, y1 = self.d.table_bounds
+        edges = {"-x": x - x0, "+x": x1 - x, "-y": y - y0, "+y": y1 - y}
+        side = min(edges, key=lambda k: (edges[k], k))
+        return side, edges[side]
+
+    def nearest_fixture(self) -> tuple[ObjectDescription, float] | None:
+        if not self.fixtures:
+            return None
+        x, y, _ = self.obj.position
+
+        def dist(b: ObjectDescription) -> float:
+            return math.hypot(b.position[0] - x, b.position[1] - y)
+
+        f = min(self.fixtures, key=lambda b: (dist(b), b.name))
+        return f, dist(f)
+
+
+@dataclass(frozen=True)
+class Strategy:
+    """One way of solving the task, as a plan builder with an applicability test."""
+
+    name: str
+    summary: str
+    build: Callable[[Scene], list[PlanStep] | None]
+    grasps_in_place: bool = False
+
+
+def _pick_and_place(s: Scene) -> list[PlanStep]:
+    return [
+        _step(Primitive.grasp, s.name),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
+def _regrasp(s: Scene) -> list[PlanStep]:
+    return [
+        _step(Primitive.grasp, s.name, approach="alternate"),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
+def _push_to_target(s: Scene) -> list[PlanStep] | None:
+    return [_step(Primitive.push, s.name, place="target")] if s.planar_target() else None
+
+
+def _push_retry(s: Scene) -> list[PlanStep] | None:
+    return [_step(Primitive.push, s.name, place="target", contact="alternate")] if s.planar_target() else None
+
+
+def _edge_then_grasp(s: Scene) -> list[PlanStep]:
+    return [
+        _step(Primitive.push, s.name, place="nearest table edge"),
+        _step(Primitive.grasp, s.name),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
+def _push_closer_then_pick(s: Scene) -> list[PlanStep] | None:
+    if s.target_point() is None:
+        return None
+    return [
+        _step(Primitive.push, s.name, place="toward target"),
+        _step(Primitive.grasp, s.name),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
+def _rotate_to_target(s: Scene) -> list[PlanStep] | None:
+    if s.d.target_pose is None or not s.target_on_surface() or s.obj.upright == s.target_upright():
+        return None
+    return [_step(Primitive.rotate, s.name, place="target")]
+
+
+def _rotate_then_pick(s: Scene) -> list[PlanStep] | None:
+    if not s.fixtures:
+        return None
+    return [
+        _step(Primitive.rotate, s.name, place="nearest fixture"),
+        _step(Primitive.grasp, s.name),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
+def _use_tool(s: Scene) -> list[PlanStep] | None:
+    tool = s.tool()
+    if tool is None or s.target_point() is None:
+        return None
+    return [
+        _step(Primitive.grasp, tool.name),
+        _step(Primitive.push, s.name, place="target", tool=tool.name),
+        _step(Primitive.release),
+    ]
+
+
+STRATEGIES: dict[str, Strategy] = {
+    s.name: s
+    for s in (
+        Strategy(
+            "pick_and_place", "grasp the object and carry it to the target", _pick_and_place, grasps_in_place=True
+        ),
+        Strategy("regrasp", "grasp again from another approach, then carry it", _regrasp, grasps_in_place=True),
+        Strategy("push_to_target", "push it over the table to the target (non-prehensile, SE(2))", _push_to_target),
+        Strategy("push_retry", "push it to the target again, from another contact face", _push_retry),
+        Strategy(
+            "edge_then_grasp", "push it to overhang the nearest table edge, then grasp the overhang", _edge_then_grasp
+        ),
+        Strategy("push_closer_then_pick", "push it toward the target into reach, then pick it", _push_closer_then_pick),
+        Strategy("rotate_to_target", "rotate it about a support edge into the target orientation", _rotate_to_target),
+        Strategy(
+            "rotate_then_pick", "tilt it against the nearest fixture to expose an edge, then pick", _rotate_then_pick
+        ),
+        Strategy("use_tool", "grasp the elongated object as a tool and push the target object with it", _use_tool),
+    )
+}
+
+#: Replanning rules: (error code, failed primitive or None for any) -> strategies to try, in order.
+#: The first that applies to the scene and has not failed the same way wins; DEFAULT_ORDER follows.
+REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] = {
+    # too wide / too thin to grasp where it lies: push it (pose on the table), or make it graspable first
+    (ErrorCode.no_grasp_found, None): ("push_to_target", "edge_then_grasp", "rotate_then_pick", "rotate_to_target"),
+    # fingers closed on nothing, or the object slid out while carried: grasp differently, or stop grasping
+    (ErrorCode.not_grasped, None): ("regrasp", "push_to_target", "edge_then_grasp"),
+    (ErrorCode.slipped, None): ("push_to_target", "regrasp", "edge_then_grasp"),
+    # the arm cannot reach the object or the target: push toward the target first, or extend reach with a tool
+    (ErrorCode.out_of_reach, None): ("push_to_target", "push_closer_then_pick", "use_tool"),
+    (ErrorCode.out_of_reach, Primitive.push): ("use_tool", "push_closer_then_pick", "pick_and_place"),
+    # the object stopped following the pusher: push again from another face, or carry it instead
+    (ErrorCode.push_stalled, None): ("push_retry", "pick_and_place", "edge_then_grasp"),
+    # no joint solution / contact with the scene: a push needs another contact; a grasp or carry another primitive
+    (ErrorCode.ik_failure, Primitive.push): ("push_retry", "pick_and_place", "use_tool"),
+    (ErrorCode.ik_failure, None): ("push_to_target", "rotate_to_target", "edge_then_grasp", "use_tool"),
+    (ErrorCode.collision, Primitive.push): ("push_retry", "pick_and_place", "edge_then_grasp"),
+    (ErrorCode.collision, None): ("push_to_target", "edge_then_grasp", "rotate_then_pick"),
+    # knocked over or off the table: place it gently instead of shoving it
+    (ErrorCode.object_fell, None): ("pick_and_place", "push_retry", "push_to_target"),
+    (ErrorCode.timeout, None): ("push_retry", "push_to_target", "pick_and_place"),
+    # the twin found no stable sub-goal for the step: change primitive
+    (ErrorCode.no_feasible_subgoal, None): ("push_to_target", "pick_and_place", "edge_then_grasp", "rotate_to_target"),
+    # every step ran but the goal was not met: refine with another push
+    (None, None): ("push_retry", "push_to_target", "pick_and_place"),
+}
+
+#: Fallback order after the rule's own strategies: simplest first.
+DEFAULT_ORDER: tuple[str, ...] = (
+    "pick_and_place",
+    "push_to_target",
+    "edge_then_grasp",
+    "push_closer_then_pick",
+    "rotate_to_target",
+    "rotate_then_pick",
+    "use_tool",
+    "push_retry",
+    "regrasp",
+)
+
+
+def _signature(steps: list[PlanStep]) -> tuple[str, ...]:
+    return tuple(s.model_dump_json() for s in steps)
+
+
+def _failed_primitive(a: AttemptRecord) -> Primitive | None:
+    if a.failed_step is None or not 0 <= a.failed_step < len(a.plan.steps):
+        return None
+    return a.plan.steps[a.failed_step].primitive
+
+
+def _code(a: AttemptRecord) -> ErrorCode | None:
+    return a.error.code if a.error is not None else None
+
+
+def _fmt(p: tuple[float, ...] | list[float]) -> str:
+    return "(" + ", ".join(f"{v:.3f}" for v in p) + ")"
+
+
+def _yaw_sym_deg(obj: ObjectDescription) -> float:
+    """Yaw period of the object's footprint: 360 / (its rotational symmetry order about z), degrees."""
+    if obj.shape == "cylinder":
+        return 0.0
+    sx, sy, _ = obj.size_m
+    return 90.0 if abs(sx - sy) < 1e-4 else 180.0
+
+
+def _yaw_error(yaw: float, target: float, period_deg: float) -> float:
+    """Symmetry-blind heading error (radians): headings a multiple of ``period_deg`` apart count as equal."""
+    if period_deg <= 0.0:
+        return 0.0
+    order = 360.0 / period_deg
+    return abs(wrap_angle((yaw - target) * order)) / order
+
+
+class OfflineBackend:
+    """Deterministic planner, reflector and selector (see the module docstring for the rules)."""
+
+    name = "offline"
+
+    # ------------------------------------------------------------------ planning
+
+    def plan(self, request: PlanRequest) -> PlanResponse:
+        scene = Scene.of(request.observation.description)
+        history = request.history
+        failures: dict[tuple[str, ...], list[ErrorCode | None]] = {}
+        for a in history:
+            failures.setdefault(_signature(a.plan.steps), []).append(_code(a))
+        latest = _code(history[-1]) if history else None
+        ungraspable_in_place = {
+            a.plan.steps[0].object
+            for a in history
+            if _code(a) is ErrorCode.no_grasp_found and a.plan.steps and a.plan.steps[0].primitive is Primitive.grasp
+        }
+
+        if not history:
+            order: tuple[str, ...] = ("pick_and_place",)
+            rule_text = (
+                "There is no execution feedback yet, so I start with the simplest plan: a direct pick-and-place."
+            )
+        else:
+            last = history[-1]
+            code, prim = _code(last), _failed_primitive(last)
+            order = REPLAN_RULES.get((code, prim)) or REPLAN_RULES.get((code, None)) or DEFAULT_ORDER
+            rule_text = (
+                f"The last attempt failed with {code.value if code else 'an unmet goal'}"
+                f"{f' during {prim.value}' if prim else ''}; for that the alternatives are, in order: "
+                + ", ".join(STRATEGIES[n].summary for n in order)
+                + "."
+            )
+
+        names = list(dict.fromkeys([*order, *DEFAULT_ORDER]))
+        skipped: list[str] = []
+        options: list[tuple[int, int, Strategy, list[PlanStep]]] = []
+        for rank, n in enumerate(names):
+            strategy = STRATEGIES[n]
+            steps = strategy.build(scene)
+            if steps is None:
+                continue
+            sig = _signature(steps)
+            past = failures.get(sig, [])
+            if latest in past or len(past) >= 2:
+                skipped.append(f"{strategy.summary} (already failed this way)")
+                continue
+            if strategy.grasps_in_place and scene.name in ungraspable_in_place:
+                skipped.append(f"{strategy.summary} (no grasp was found where it lies)")
+                continue
+            options.append((len(past), rank, strategy, steps))
+        if not options:
+            raise PlannerError(
+                ErrorCode.planner_error,
+                f"the offline planner has no untried plan left for {scene.name!r} after {len(history)} attempts "
+                f"({'; '.join(skipped)}); change the scene or use the openai backend",
+            )
+        _, _, chosen, steps = min(options, key=lambda o: (o[0], o[1]))
+        plan = PlanSkeleton(steps=steps, reasoning="")
+        check_plan(plan, movable_object_names(scene.d))
+        reasoning = self._reasoning(request, scene, rule_text, skipped, chosen, steps)
+        return PlanResponse(plan=PlanSkeleton(steps=steps, reasoning=reasoning), backend=self.name, model="rules-v1")
+
+    def _reasoning(
+        self,
+        request: PlanRequest,
+        s: Scene,
+        rule_text: str,
+        skipped: list[str],
+        chosen: Strategy,
+        steps: list[PlanStep],
+    ) -> str:
+        d = s.d
+        lines = [f"Instruction: {request.instruction}"]
+        # 1. object identities
+        ids = [
+            f"'{b.name}' ({b.role}, {b.shape} {b.size_m[0]:.3f} x {b.size_m[1]:.3f} x {b.size_m[2]:.3f} m"
+            f"{'' if b.upright else ', tilted'})"
+            for b in d.bodies
+            if b.role != "table"
+        ]
+        lines.append(f"1. Object identities: {'; '.join(ids)}. The object to manipulate is '{s.name}'.")
+        # 2. spatial relations
+        rel = []
+        tp = s.target_point()
+        x, y, _ = s.obj.position
+        if tp is not None:
+            dist = math.dist(s.obj.position, tp)
+            kind = "target pose" if d.target_pose is not None else "target region centre"
+            rel.append(f"'{s.name}' is at {_fmt(s.obj.position)}, {dist:.3f} m from its {kind} {_fmt(tp)}")
+            if d.target_pose is not None:
+                dyaw = math.degrees(wrap_angle(math.radians(s.obj.yaw_deg) - yaw_of(d.target_pose.orientation)))
+                rel.append(f"its heading differs from the target's by {abs(dyaw):.0f} deg")
+        side, gap = s.nearest_edge()
+        rel.append(f"the nearest table edge ({side}) is {gap:.3f} m from its centre")
+        nf = s.nearest_fixture()
+        if nf is not None:
+            rel.append(f"the nearest fixture '{nf[0].name}' is {nf[1]:.3f} m away")
+        for b in s.others:
+            rel.append(f"'{b.name}' lies {math.hypot(b.position[0] - x, b.position[1] - y):.3f} m from it")
+        lines.append(f"2. Spatial relations: {'; '.join(rel)}.")
+        # 3. environment features
+        lo, hi = s.horizontal_extents()
+        env = [
+            f"the table top is at z={d.table_top_z:.3f} m spanning x {d.table_bounds[0]:.2f}..{d.table_bounds[1]:.2f}, "
+            f"y {d.table_bounds[2]:.2f}..{d.table_bounds[3]:.2f} m",
+            f"the gripper opens to {d.gripper_max_aperture_m:.3f} m; '{s.name}' measures {lo:.3f} x {hi:.3f} m "
+            f"across and {s.obj.size_m[2]:.3f} m high",
+        ]
+        if tp is not None:
+            env.append(
+                "the target rests on the table surface"
+                if s.target_on_surface()
+                else "the target is off the table surface"
+            )
+        tool = s.tool()
+        if tool is not None:
+            env.append(f"'{tool.name}' is long and thin and could serve as a tool")
+        lines.append(f"3. Environment features: {'; '.join(env)}.")
+        # 4. feedback
+        if request.history:
+            fb = []
+            for a in request.history:
+                plan_text = " -> ".join(st.label() for st in a.plan.steps)
+                where = f" at step {a.failed_step}" if a.failed_step is not None else ""
+                err = f"{a.error.code.value}: {a.error.message}" if a.error else "the goal was not met"
+                item = f"attempt {a.attempt} [{plan_text}] failed{where} ({err})"
+                if a.reflection is not None:
+                    item += f"; reflection: {a.reflection.cause} Advice: {a.reflection.advice}"
+                fb.append(item)
+            lines.append(f"4. Execution feedback: {' | '.join(fb)}")
+        else:
+            lines.append("4. Execution feedback: none yet.")
+        # 5. decision
+        lines.append(f"5. Decision: {rule_text}")
+        if skipped:
+            lines.append(f"   Skipped: {'; '.join(skipped)}.")
+        lines.append(f"   I choose to {chosen.summary}.")
+        lines.append("Plan: " + " -> ".join(st.label() for st in steps))
+        return "\n".join(lines)
+
+    # ---------------------------------------------------------------- reflection
+
+    def reflect(self, request: ReflectRequest) -> ReflectResponse:
+        d = request.observation.description
+        scene = Scene.of(d)
+        if request.failed_step >= len(request.plan.steps):
+            raise PlannerError(
+                ErrorCode.invalid_request,
+                f"failed_step {request.failed_step} is past the plan's last step ({len(request.plan.steps) - 1})",
+            )
+        step = request.plan.steps[request.failed_step]
+        by_name = {b.name: b for b in d.bodies}
+        obj = by_name.get(step.object or "", scene.obj)
+        lo = min(obj.size_m[:2]) if obj.upright else sorted(obj.size_m)[0]
+        aperture = d.gripper_max_aperture_m
+        planar = scene.planar_target()
+        code = request.error.code
+        where = f"Step {request.failed_step} ({step.label()}) failed with {code.value}: {request.error.message}."
+
+        if code is ErrorCode.no_grasp_found:
+            if lo > aperture:
+                cause = (
+                    f"'{obj.name}' is {lo:.3f} m across at its narrowest horizontal side, wider than the gripper's "
+                    f"{aperture:.3f} m opening, so no parallel-jaw grasp fits around it."
+                )
+            elif obj.size_m[2] < 0.02:
+                cause = (
+                    f"'{obj.name}' is only {obj.size_m[2]:.3f} m thick and lies flat on the table; the fingers cannot "
+                    "get under or around it."
+                )
+            else:
+                cause = (
+                    f"'{obj.name}' ({lo:.3f} m across) would fit the {aperture:.3f} m opening, so the approach must be "
+                    "blocked: fixtures or neighbours leave no collision-free grasp."
+                )
+            advice = (
+                "Do not grasp it where it lies. Push it to the target pose on the table "
+                "with a single non-prehensile push."
+                if planar
+                else "Make it graspable first: push it to overhang the nearest table edge "
+                "(or tilt it against a fixture), then grasp the exposed part."
+            )
+        elif code is ErrorCode.out_of_reach:
+            tp = scene.target_point()
+            cause = (
+                f"The arm cannot reach the pose needed for {step.label()}: '{obj.name}' at {_fmt(obj.position)}"
+                + (f", target at {_fmt(tp)}" if tp is not None else "")
+                + " lies outside its workspace."
+            )
+            tool = scene.tool()
+            advice = "Push the object toward the target first, into the arm's reach" + (
+                f", or grasp '{tool.name}' and use it as a tool." if tool is not None else "."
+            )
+        elif code is ErrorCode.ik_failure:
+            cause = (
+                f"No joint configuration realises the end-effector pose of {step.label()}: the wrist orientation it "
+                "needs is outside the arm's joint limits at that position."
+            )
+            advice = (
+                "Use a primitive with a different approach: push from another contact face, or, if the pose needs a "
+                "flip, rotate the object about a support edge."
+            )
+        elif code is ErrorCode.collision:
+            near = scene.nearest_fixture()
+            cause = f"The arm or the object hit the scene during {step.label()}" + (
+                f"; the fixture '{near[0].name}' is {near[1]:.3f} m from the object." if near else "."
+            )
+            advice = "Approach from the free side or switch primitive so the motion clears the fixtures and neighbours."
+        elif code is ErrorCode.push_stalled:
+            cause = (
+                f"'{obj.name}' stopped following the pusher: friction or a blocking contact held it, or the contact "
+                "point slid off the face."
+            )
+            advice = "Push again from the current pose using another contact face, or carry the object instead."
+        elif code in (ErrorCode.slipped, ErrorCode.not_grasped):
+            cause = (
+                f"The grasp on '{obj.name}' did not hold ({lo:.3f} m across, gripper opening {aperture:.3f} m): the "
+                "fingers closed on too little of it or it slid out while carried."
+            )
+            advice = (
+                "Push it to the target instead of carrying it."
+                if planar
+                else "Grasp again closer to its centre of mass from another approach."
+            )
+        elif code is ErrorCode.object_fell:
+            cause = f"'{obj.name}' toppled or left the table during {step.label()}."
+            advice = (
+                "Move it more gently: carry it with a grasp, or push with shorter strokes away from the table edge."
+            )
+        elif code is ErrorCode.no_feasible_subgoal:
+            cause = f"The digital twin found no stable, reachable sub-goal pose for {step.label()}."
+            advice = "Choose a primitive or place whose result can rest stably on the table."
+        elif code is ErrorCode.timeout:
+            cause = f"{step.label()} ran out of its time budget before reaching the sub-goal."
+            advice = "Retry from the current pose, which is closer to the goal, or use a more direct primitive."
+        else:
+            cause = f"The step could not run ({code.value})."
+            advice = "Replan with a different primitive."
+        return ReflectResponse(reflection=Reflection(cause=f"{where} {cause}", advice=advice), backend=self.name)
+
+    # ----------------------------------------------------------------- selection
+
+    def select(self, request: SelectRequest) -> SelectResponse:
+        check_candidates(request.candidates)
+        d = request.description
+        step = request.step
+        about_target = step.params.get("place") == "target" and step.object in (None, d.target_object)
+        best_ranked = min(request.candidates, key=lambda c: c.index)
+        if about_target and d.target_pose is not None:
+            obj = next((b for b in d.bodies if b.name == d.target_object), None)
+            period = _yaw_sym_deg(obj) if obj is not None else 180.0
+            target_yaw = yaw_of(d.target_pose.orientation)
+
+            def score(c):  # type: ignore[no-untyped-def]
+                pos = math.dist(c.pose.position, d.target_pose.position)  # type: ignore[union-attr]
+                yaw = _yaw_error(yaw_of(c.pose.orientation), target_yaw, period)
+                return pos + YAW_WEIGHT_M_PER_RAD * yaw, pos, yaw
+
+            scored = sorted(((score(c), c.index, c) for c in request.candidates), key=lambda t: (t[0][0], t[1]))
+            (total, pos, yaw), _, best = scored[0]
+            reasoning = (
+                f"Step {step.label()} should bring '{d.target_object}' to its target pose; candidate {best.index} is "
+                f"nearest it: {pos * 100:.1f} cm and {math.degrees(yaw):.1f} deg away (score {total:.4f} = position "
+                f"error + {YAW_WEIGHT_M_PER_RAD:.3f} m/rad x yaw error, yaw modulo {period:.0f} deg)."
+            )
+            return SelectResponse(index=best.index, reasoning=reasoning, backend=self.name)
+        if about_target and d.target_region_center is not None:
+            c0 = d.target_region_center
+            best = min(request.candidates, key=lambda c: (math.dist(c.pose.position, c0), c.index))
+            dist = math.dist(best.pose.position, c0)
+            reasoning = (
+                f"Step {step.label()} should bring '{d.target_object}' into its target region; candidate {best.index} "
+                f"is nearest the region centre ({dist * 100:.1f} cm)."
+            )
+            return SelectResponse(index=best.index, reasoning=reasoning, backend=self.name)
+        return SelectResponse(
+            index=best_ranked.index,
+            reasoning=f"Step {step.label()} has no target to compare against; I take the twin's best-ranked candidate "
+            f"{best_ranked.index}.",
+            backend=self.name,
+        )

@@ -1,0 +1,59 @@
+"""Settings of the planner service (environment variables prefixed ``PLANNER_``)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import AliasChoices, Field, SecretStr, model_validator
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class PlannerSettings(BaseSettings):
+    """Everything the planner service reads from its environment.
+
+    The OpenAI API key is read from ``PLANNER_OPENAI_API_KEY`` or, failing that, the usual ``OPENAI_API_KEY``.
+    It is never logged nor echoed (a ``SecretStr``).
+    """
+
+    model_config = SettingsConfigDict(env_prefix="PLANNER_", extra="ignore", populate_by_name=True)
+
+    backend: Literal["offline", "openai"] = Field(
+        default="offline",
+        description="Planner backend: 'offline' (built-in deterministic rules, no network) or 'openai' "
+        "(an OpenAI-compatible chat-completions endpoint: OpenAI, vLLM, Ollama, ...).",
+    )
+    host: str = Field(default="127.0.0.1", description="Interface the HTTP server binds to.")
+    port: Annotated[int, Field(ge=1, le=65535)] = Field(default=8001, description="TCP port of the HTTP server.")
+    openai_base_url: str = Field(
+        default="https://api.openai.com/v1",
+        description="Base URL of the OpenAI-compatible API; requests go to '{base_url}/chat/completions'.",
+    )
+    openai_model: str = Field(
+        default="gpt-4o", min_length=1, description="Model name for planning, reflection and selection."
+    )
+    openai_api_key: SecretStr | None = Field(
+        default=None,
+        validation_alias=AliasChoices("openai_api_key", "PLANNER_OPENAI_API_KEY", "OPENAI_API_KEY"),
+        description="API key sent as 'Authorization: Bearer'; also read from OPENAI_API_KEY. "
+        "Leave unset for local servers that need none.",
+    )
+    grounding_model: str | None = Field(
+        default=None,
+        description="Model name for 2D grounding (pixel localisation); default: the same as openai_model.",
+    )
+    timeout_s: Annotated[float, Field(gt=0, le=600)] = Field(
+        default=30.0,
+        description="Timeout of one HTTP request to the VLM endpoint, seconds (read; connect is capped at 10 s).",
+    )
+    max_retries: Annotated[int, Field(ge=0, le=10)] = Field(
+        default=2, description="Retries after a 429, a 5xx or a transport error, with exponential backoff and jitter."
+    )
+    temperature: Annotated[float, Field(ge=0.0, le=2.0)] = Field(
+        default=0.0, description="Sampling temperature sent to the VLM."
+    )
+
+    @model_validator(mode="after")
+    def _default_grounding_model(self) -> PlannerSettings:
+        if not self.grounding_model:
+            self.grounding_model = self.openai_model
+        return self
