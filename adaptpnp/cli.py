@@ -164,9 +164,19 @@ def build_parser() -> argparse.ArgumentParser:
     export.add_argument("--out", default=None, help="write to this file instead of stdout")
     export.set_defaults(func=cmd_scene_export)
 
+    settings = sub.add_parser("settings", help="print every environment setting as markdown tables")
+    settings.set_defaults(func=cmd_settings)
+
     bench = sub.add_parser("benchmarks", help="list the benchmark tasks")
     bench.set_defaults(func=cmd_benchmarks)
     return parser
+
+
+def cmd_settings(_: argparse.Namespace) -> int:
+    from adaptpnp.settings_doc import settings_markdown
+
+    print(settings_markdown())
+    return 0
 
 
 def cmd_benchmarks(_: argparse.Namespace) -> int:

@@ -1,0 +1,205 @@
+"""Embedded mode: all four services in one process, the same code as the distributed stack.
+
+The gateway, planner, twin and executor apps are the real FastAPI apps; the gateway's clients
+reach the others over in-process HTTP transports (no sockets). Records live in an in-memory
+Redis (``fakeredis``: the gateway's one store code path, without a server) and jobs run inline
+in the caller's thread, one at a time, in queue order. ``adaptpnp demo`` is a thin wrapper.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import fakeredis
+import httpx
+
+from adaptpnp.clients import Clients
+from adaptpnp.contracts import ErrorCode, Event, Job, JobKind, Task, TaskCreate
+from adaptpnp.transport import InProcessTransport
+
+
+#: Task errors that mean the system could not run the task (exit 2), not that the task failed (exit 1).
+INFRASTRUCTURE_ERRORS = frozenset({ErrorCode.internal_error, ErrorCode.service_unavailable, ErrorCode.invalid_request})
+
+
+class EmbeddedStack:
+    """The whole system in this process. Use as a context manager."""
+
+    def __init__(self, artifact_dir: Path, *, planner_backend: str = "offline") -> None:
+        from services.executor.app import create_app as executor_app
+        from services.executor.settings import ExecutorSettings
+        from services.gateway.app import create_app as gateway_app
+        from services.gateway.queue import InlineQueue
+        from services.gateway.settings import GatewaySettings
+        from services.planner.app import create_app as planner_app
+        from services.planner.settings import PlannerSettings
+        from services.twin.app import create_app as twin_app
+        from services.twin.settings import TwinSettings
+
+        self.artifact_dir = Path(artifact_dir)
+        self._transports = {
+            "planner": InProcessTransport(planner_app(PlannerSettings(backend=planner_backend))).start(),
+            "twin": InProcessTransport(twin_app(TwinSettings(mode="inline"))).start(),
+            "executor": InProcessTransport(executor_app(ExecutorSettings())).start(),
+        }
+        self.clients = Clients.from_urls(
+            "http://planner.embedded", "http://twin.embedded", "http://executor.embedded", transports=self._transports
+        )
+        self.queue = InlineQueue()
+        settings = GatewaySettings(artifact_dir=str(self.artifact_dir), key_prefix="embedded")
+        self.gateway_app = gateway_app(settings, redis=fakeredis.FakeRedis(), queue=self.queue, clients=self.clients)
+        self._gateway_transport = InProcessTransport(self.gateway_app).start()
+        self.http = httpx.Client(transport=self._gateway_transport, base_url="http://gateway.embedded", timeout=600)
+        self.store = self.gateway_app.state.store
+
+    def submit(self, body: TaskCreate | dict[str, Any]) -> str:
+        """``POST /v1/tasks``; returns the task id (raises with the Problem detail on a 4xx)."""
+        payload = body.model_dump(mode="json") if isinstance(body, TaskCreate) else body
+        r = self.http.post("/v1/tasks", json=payload)
+        if r.status_code != 202:
+            raise ValueError(f"the gateway refused the task ({r.status_code}): {r.json().get('detail', r.text)}")
+        return str(r.json()["task_id"])
+
+    def run(self, task_id: str, on_event: Callable[[Event], None] | None = None) -> Task:
+        """Run queued jobs one by one until the queue is empty, reporting each new event."""
+        last = "0-0"
+        while True:
+            ran = self.queue.drain(max_jobs=1)
+            for event in self.store.read_events(task_id, after=last, count=1000):
+                last = event.id
+                if on_event is not None:
+                    on_event(event)
+            if ran == 0:
+                break
+        return self.task(task_id)
+
+    def task(self, task_id: str) -> Task:
+        """``GET /v1/tasks/{id}``."""
+        return Task.model_validate(self.http.get(f"/v1/tasks/{task_id}").json())
+
+    def jobs(self, task_id: str) -> list[Job]:
+        """``GET /v1/tasks/{id}/jobs``."""
+        return [Job.model_validate(j) for j in self.http.get(f"/v1/tasks/{task_id}/jobs").json()["jobs"]]
+
+    def close(self) -> None:
+        """Stop every in-process app."""
+        self.http.close()
+        self._gateway_transport.close()
+        self.clients.close()
+        for t in self._transports.values():
+            t.close()
+
+    def __enter__(self) -> EmbeddedStack:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+
+def build_report(stack: EmbeddedStack, task: Task, benchmark: str, seed: int, wall_s: float) -> dict[str, Any]:
+    """The demo's report: outcome, errors and, per attempt, the plan, the chosen sub-goals and any error."""
+    attempts: dict[int, dict[str, Any]] = {}
+    images: list[str] = []
+    for job in stack.jobs(task.id):
+        a = attempts.setdefault(job.attempt, {"attempt": job.attempt, "plan": None, "subgoals": [], "error": None})
+        for value in job.summary.values():
+            if isinstance(value, str) and value.endswith(".png"):
+                images.append(value)
+        if job.kind is JobKind.plan:
+            output = stack.store.get_output(job.id) or {}
+            a["plan"] = output.get("plan") or {"steps": job.summary.get("plan")}
+        elif job.kind is JobKind.sample:
+            for view in job.summary.get("candidates", []) or []:
+                if isinstance(view, dict) and view.get("image"):
+                    images.append(view["image"])
+        elif job.kind is JobKind.select:
+            a["subgoals"].append(
+                {"step_index": job.step_index, "candidate": job.summary.get("index"), "pose": job.summary.get("pose")}
+            )
+        elif job.kind is JobKind.reflect:
+            a["reflection"] = {"cause": job.summary.get("cause"), "advice": job.summary.get("advice")}
+        if job.error is not None and a["error"] is None:
+            a["error"] = {"job": job.kind.value, "step_index": job.step_index, **job.error.model_dump(mode="json")}
+    result = task.result
+    return {
+        "task": benchmark,
+        "task_id": task.id,
+        "seed": seed,
+        "status": task.status.value,
+        "success": bool(result and result.success),
+        "position_error_m": result.position_error_m if result else None,
+        "orientation_error_deg": result.orientation_error_deg if result else None,
+        "replans": result.replans if result else task.attempt,
+        "message": result.message if result else (task.error.message if task.error else ""),
+        "wall_s": round(wall_s, 2),
+        "infrastructure_error": bool(task.error and task.error.code in INFRASTRUCTURE_ERRORS),
+        "attempts": [attempts[k] for k in sorted(attempts)],
+        "images": sorted(set(images)),
+    }
+
+
+def _print_event(event: Event) -> None:
+    data = event.data
+    if event.type == "task.progress":
+        print(f"  .. {data.get('message', '')}", flush=True)
+    elif event.type in ("job.started",):
+        step = "" if data.get("step_index") is None else f" step {data['step_index']}"
+        print(f"[{data.get('kind', '?'):>7}] attempt {data.get('attempt')}{step} started", flush=True)
+    elif event.type == "job.failed":
+        err = data.get("error") or {}
+        print(f"[{data.get('kind', '?'):>7}] failed: {err.get('code')}: {err.get('message')}", flush=True)
+    elif event.type.startswith("task.") and event.type != "task.running":
+        print(f"[   task] {event.type.split('.', 1)[1]}", flush=True)
+
+
+def run_demo(
+    *,
+    task: str,
+    seed: int,
+    out: Path,
+    instruction: str | None = None,
+    max_replans: int = 3,
+    planner_backend: str = "offline",
+    quiet: bool = False,
+) -> int:
+    """``adaptpnp demo``: exit 0 when the task succeeded, 1 when it failed, 2 on an error."""
+    from adaptpnp.benchmarks import get
+
+    try:
+        bench = get(task)
+    except KeyError as exc:
+        print(exc.args[0], file=sys.stderr)
+        return 2
+    out.mkdir(parents=True, exist_ok=True)
+    body = {
+        "instruction": instruction or bench.instruction,
+        "scene": {"benchmark": task, "seed": seed},
+        "options": {"max_replans": max_replans},
+    }
+    started = time.monotonic()
+    try:
+        with EmbeddedStack(out / "artifacts", planner_backend=planner_backend) as stack:
+            if not quiet:
+                print(f"AdaptPNP demo: {task} seed {seed}, embedded stack (planner: {planner_backend})", flush=True)
+            task_id = stack.submit(body)
+            final = stack.run(task_id, on_event=None if quiet else _print_event)
+            report = build_report(stack, final, task, seed, time.monotonic() - started)
+    except Exception as exc:  # an error, not a task failure: exit 2 with what went wrong
+        print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    (out / "report.json").write_text(json.dumps(report, indent=2) + "\n")
+    pe, oe = report["position_error_m"], report["orientation_error_deg"]
+    errors = f"position error {pe * 100:.1f} cm, orientation error {oe:.1f} deg, " if pe is not None else ""
+    print(
+        f"{task} seed {seed}: {'SUCCEEDED' if report['success'] else 'FAILED'} ({errors}"
+        f"{report['replans']} replans, {report['wall_s']:.1f} s); report: {out / 'report.json'}",
+        flush=True,
+    )
+    if report["status"] not in ("succeeded", "failed") or report["infrastructure_error"]:
+        return 2
+    return 0 if report["success"] else 1
