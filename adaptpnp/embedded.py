@@ -22,7 +22,6 @@ from adaptpnp.clients import Clients
 from adaptpnp.contracts import ErrorCode, Event, Job, JobKind, Task, TaskCreate
 from adaptpnp.transport import InProcessTransport
 
-
 #: Task errors that mean the system could not run the task (exit 2), not that the task failed (exit 1).
 INFRASTRUCTURE_ERRORS = frozenset({ErrorCode.internal_error, ErrorCode.service_unavailable, ErrorCode.invalid_request})
 
