@@ -33,7 +33,7 @@ class PlannerSettings(BaseSettings):
     )
     openai_api_key: SecretStr | None = Field(
         default=None,
-        validation_alias=AliasChoices("openai_api_key", "PLANNER_OPENAI_API_KEY", "OPENAI_API_KEY"),
+        validation_alias=AliasChoices("PLANNER_OPENAI_API_KEY", "OPENAI_API_KEY"),
         description="API key sent as 'Authorization: Bearer'; also read from OPENAI_API_KEY. "
         "Leave unset for local servers that need none.",
     )
