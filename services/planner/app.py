@@ -6,7 +6,8 @@ Run it with ``uvicorn --factory services.planner.app:create_app --port 8001``.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import AsyncIterator, Callable
+from contextlib import asynccontextmanager
 from typing import Annotated, Any, TypeVar
 
 from fastapi import Depends, FastAPI, Request
@@ -70,8 +71,17 @@ def _call(fn: Callable[[], T]) -> T:
 def create_app(settings: PlannerSettings | None = None, backend: PlannerBackend | None = None) -> FastAPI:
     """The planner's FastAPI app; ``backend`` defaults to the one ``settings`` names."""
     settings = settings or PlannerSettings()
+    owned = backend is None
     backend = backend if backend is not None else make_backend(settings)
-    app = create_service_app(title="AdaptPNP planner", description=DESCRIPTION)
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        yield
+        close = getattr(backend, "close", None)
+        if owned and callable(close):
+            close()  # the HTTP pool of a backend this app made
+
+    app = create_service_app(title="AdaptPNP planner", description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings
     app.state.backend = backend
 
