@@ -150,7 +150,10 @@ def create_service_app(
     @app.exception_handler(StarletteHTTPException)
     async def _http_error(_: Request, exc: StarletteHTTPException) -> JSONResponse:
         code = ErrorCode.invalid_request if exc.status_code < 500 else ErrorCode.internal_error
-        return _problem(exc.status_code, str(exc.detail), code)
+        response = _problem(exc.status_code, str(exc.detail), code)
+        for name, value in (exc.headers or {}).items():  # e.g. Allow on a 405
+            response.headers[name] = value
+        return response
 
     @app.exception_handler(Exception)
     async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
