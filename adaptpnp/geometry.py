@@ -21,8 +21,13 @@ IDENTITY_QUAT: Quat = (0.0, 0.0, 0.0, 1.0)
 def quat_normalize(q: Sequence[float]) -> Quat:
     """Return ``q`` scaled to unit norm; raise ``ValueError`` for a (near) zero quaternion."""
     arr = np.asarray(q, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("quaternion components must be finite numbers")
+    scale = float(np.max(np.abs(arr)))
+    if scale > 0:
+        arr = arr / scale  # avoids overflow in the norm of huge (finite) components
     n = float(np.linalg.norm(arr))
-    if not math.isfinite(n) or n < 1e-9:
+    if scale == 0 or n < 1e-9:
         raise ValueError("quaternion has zero norm; give a unit quaternion (x, y, z, w)")
     arr = arr / n
     return (float(arr[0]), float(arr[1]), float(arr[2]), float(arr[3]))
