@@ -27,7 +27,7 @@ def quat_normalize(q: Sequence[float]) -> Quat:
     if scale > 0:
         arr = arr / scale  # avoids overflow in the norm of huge (finite) components
     n = float(np.linalg.norm(arr))
-    if scale == 0 or n < 1e-9:
+    if scale == 0 or n * scale < 1e-9:
         raise ValueError("quaternion has zero norm; give a unit quaternion (x, y, z, w)")
     arr = arr / n
     return (float(arr[0]), float(arr[1]), float(arr[2]), float(arr[3]))

@@ -20,6 +20,11 @@ class SampleRequest(Contract):
         description="Current poses of movable objects; objects not listed stay at the spec's pose.",
     )
     step: PlanStep = Field(description="The step to sample a sub-goal for.")
+    next_step: PlanStep | None = Field(
+        default=None,
+        description="The step after this one, if any; ranking favours candidates that suit it (e.g. an overhang "
+        "before a grasp).",
+    )
     anchor: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(description="World point to sample around, metres.")
     anchor_yaw: FiniteFloat | None = Field(
         default=None, description="Heading to sample around, radians; default: the object's current heading."
