@@ -48,3 +48,19 @@ def settings_markdown() -> str:
             parts.append(f"| {env} | {_default(field.get_default(call_default_factory=True))} | {desc} |")
         parts.append("")
     return "\n".join(parts)
+
+
+def refresh_readme(path: str = "README.md") -> None:
+    """Rewrite the settings section of the README between its markers."""
+    from pathlib import Path
+
+    readme = Path(path)
+    text = readme.read_text()
+    start, end = "<!-- settings:begin -->\n", "<!-- settings:end -->"
+    head, rest = text.split(start, 1)
+    _, tail = rest.split(end, 1)
+    readme.write_text(f"{head}{start}{settings_markdown().strip()}\n{end}{tail}")
+
+
+if __name__ == "__main__":
+    refresh_readme()
