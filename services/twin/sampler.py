@@ -1,0 +1,650 @@
+"""Sub-goal pose sampling in the digital twin: generate, settle, filter, merge, rank, render.
+
+Plain Python with typed inputs; no FastAPI, no Celery. The HTTP app and the Celery worker are thin
+adapters around :func:`sample` and :func:`evaluate_chunk`.
+
+Pipeline of one :class:`~adaptpnp.contracts.twin.SampleRequest`:
+
+1. **Validate** the request (:func:`validate_request`): the step's primitive must have a sampler,
+   its object must be a movable object, the anchor must lie above the support surface (the table
+   top in issue 2; issue 4 adds fixtures as supports via a ray cast).
+2. **Generate** candidate placements (:func:`generate`). Candidate ``k`` is drawn from its own
+   generator seeded by ``(seed, k)``, so a candidate is the same whichever chunk evaluates it.
+   ``push`` and ``moveto``: (x, y, yaw) uniform in the disc of ``position_radius_m`` around the
+   anchor and ``anchor_yaw +- yaw_range_rad``, keeping the object's current resting face
+   (roll/pitch) and its height above the support; candidate 0 is the anchor itself. For ``moveto``
+   this is the subset of stable placements on the current face; the full 6D set (other faces,
+   held-object placements) comes with issue 4. ``rotate`` (rotations about a support edge),
+   ``grasp`` and ``release`` have no sampler yet and fail with ``invalid_request``.
+3. **Evaluate** chunks of sample ids (:func:`evaluate_chunk`): each candidate is placed in a
+   per-process cached world and simulated until every movable object's linear and angular speeds
+   stay under thresholds for a window, with a step cap. Infeasible candidates are rejected with
+   one reason each: ``interpenetrating`` (more than 2 mm into the table, a fixture or another
+   object at placement), ``fell_off`` (its centre dropped below the table top), ``unsettled``
+   (never came to rest within the step cap), ``outside_workspace`` (settled with its centre outside
+   the table's bounds), ``toppled`` (left its resting face: the body's up direction turned more
+   than 10 degrees), ``disturbed`` (another movable object was knocked more than 1 cm or 5 degrees).
+4. **Merge** the chunk results (:func:`merge`), checking every sample id was evaluated exactly once.
+5. **Rank** the feasible ones (:func:`services.twin.ranking.rank`) and **render** the top ``k``
+   (:func:`services.twin.prompts.render_prompts`).
+
+Between candidates the world is reset by teleporting: every movable body is parked far apart,
+one collision pass drops their contact manifolds, then all are placed again. That erases the
+solver's warm-start history, so a candidate's outcome is bit-for-bit the same in a fresh world,
+after any other candidates, in any process running the same pybullet build. The stated
+tolerance of determinism across chunkings (and machines) is 1e-6 m and 1e-6 rad.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import threading
+import time
+from collections import Counter, OrderedDict
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import pybullet as p
+from pydantic import BaseModel, ConfigDict, Field
+
+from adaptpnp.contracts.common import ErrorCode, Pose
+from adaptpnp.contracts.plan import Primitive
+from adaptpnp.contracts.scene import ObjectSpec, SceneSpec
+from adaptpnp.contracts.twin import SampleRequest, SampleResult
+from adaptpnp.geometry import box_corners, quat_from_yaw, quat_multiply, quat_to_matrix, wrap_angle
+from adaptpnp.sim.world import World
+
+# -- errors ---------------------------------------------------------------------------------------
+
+_STATUS = {
+    ErrorCode.invalid_request: 422,
+    ErrorCode.no_feasible_subgoal: 422,
+    ErrorCode.timeout: 504,
+    ErrorCode.service_unavailable: 503,
+    ErrorCode.internal_error: 500,
+}
+
+
+class TwinError(Exception):
+    """A sampling failure with a closed-set code, an HTTP status and a message that says what to do.
+
+    The HTTP app maps it one to one onto :class:`adaptpnp.service.ServiceError`.
+    """
+
+    def __init__(self, code: ErrorCode, message: str, status: int | None = None) -> None:
+        super().__init__(message)
+        self.code = code
+        self.message = message
+        self.status = status if status is not None else _STATUS.get(code, 500)
+
+
+# -- feasibility parameters -----------------------------------------------------------------------
+
+#: Rejection reasons, in the order they are checked after settling (``interpenetrating`` before).
+REJECTION_REASONS = ("interpenetrating", "fell_off", "unsettled", "outside_workspace", "toppled", "disturbed")
+
+
+@dataclass(frozen=True)
+class SettleParams:
+    """Thresholds of settling and of the feasibility filter."""
+
+    lin_tol: float = 0.005  #: m/s: every movable object slower than this ...
+    ang_tol: float = math.radians(3.0)  #: rad/s: ... and turning slower than this ...
+    window: int = 24  #: ... for this many consecutive steps (0.1 s) counts as settled
+    max_steps: int = 480  #: step cap (2 s of simulated time); not settled by then: ``unsettled``
+    penetration_m: float = 0.002  #: deeper overlap than this at placement: ``interpenetrating``
+    topple_deg: float = 10.0  #: the body's up direction turned more than this: ``toppled``
+    disturb_m: float = 0.01  #: another object moved more than this ...
+    disturb_deg: float = 5.0  #: ... or turned more than this: ``disturbed``
+    fall_check_every: int = 24  #: steps between checks for a candidate falling off the table
+
+
+DEFAULT_SETTLE = SettleParams()
+
+# Parking spot of bodies during a reset: far below the table and far apart from each other.
+_PARK_ORIGIN = (0.0, 0.0, -1000.0)
+_PARK_SPACING_M = 50.0
+
+
+# -- chunk results (the wire format between workers and the orchestrator) -----------------------
+
+
+class Outcome(BaseModel):
+    """What happened to one candidate: feasible with its settled pose, or rejected with a reason."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    sample_id: int = Field(ge=0, description="Index of the candidate in the seeded stream.")
+    reason: str | None = Field(default=None, description="Rejection reason; none when feasible.")
+    pose: Pose | None = Field(default=None, description="Settled object pose, for feasible candidates.")
+    steps: int = Field(default=0, ge=0, description="Physics steps simulated.")
+
+    @property
+    def feasible(self) -> bool:
+        """Whether the candidate passed the feasibility filter."""
+        return self.reason is None
+
+
+class ChunkResult(BaseModel):
+    """The outcomes of one chunk of sample ids, and who computed them."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    outcomes: list[Outcome] = Field(description="One outcome per sample id of the chunk, in request order.")
+    pid: int = Field(description="Process id that evaluated the chunk.")
+    elapsed_s: float = Field(description="Wall time of the chunk, seconds.")
+    task_id: str | None = Field(default=None, description="Celery task id, when a worker ran the chunk.")
+    hostname: str | None = Field(default=None, description="Celery worker node name, when a worker ran the chunk.")
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Rejected candidates by reason."""
+        return dict(Counter(o.reason for o in self.outcomes if o.reason is not None))
+
+
+# -- request validation ---------------------------------------------------------------------------
+
+
+def _table_bounds(spec: SceneSpec) -> tuple[float, float, float, float]:
+    t = spec.table
+    return (
+        t.center[0] - t.size[0] / 2,
+        t.center[0] + t.size[0] / 2,
+        t.center[1] - t.size[1] / 2,
+        t.center[1] + t.size[1] / 2,
+    )
+
+
+#: An anchor this far below the table top is rejected (it is not on a surface).
+ANCHOR_BELOW_TOP_M = 0.02
+#: An anchor this far above the table top is rejected (no support surface near the point).
+ANCHOR_ABOVE_TOP_M = 0.5
+
+
+def validate_request(request: SampleRequest) -> ObjectSpec:
+    """The object the step acts on; :class:`TwinError` (``invalid_request``) naming what is wrong otherwise."""
+    spec = request.scene
+    step = request.step
+    if step.primitive not in GENERATORS:
+        supported = ", ".join(sorted(p.value for p in GENERATORS))
+        raise TwinError(
+            ErrorCode.invalid_request,
+            f"the twin cannot sample sub-goals for primitive {step.primitive.value!r} yet (it samples: {supported}); "
+            "rotate sampling about support edges arrives with issue 4, and grasp/release need no sub-goal pose",
+        )
+    names = [o.name for o in spec.objects]
+    if step.object is None:
+        raise TwinError(
+            ErrorCode.invalid_request, f"step {step.label()} names no object; give one of: {', '.join(names)}"
+        )
+    if step.object not in names:
+        raise TwinError(
+            ErrorCode.invalid_request,
+            f"step {step.label()} acts on unknown object {step.object!r}; the scene's movable objects are "
+            f"{', '.join(names)}",
+        )
+    unknown = sorted(set(request.object_poses) - set(names))
+    if unknown:
+        raise TwinError(
+            ErrorCode.invalid_request,
+            f"object_poses names {', '.join(map(repr, unknown))}, which are not movable objects of the scene "
+            f"({', '.join(names)})",
+        )
+    x0, x1, y0, y1 = _table_bounds(spec)
+    ax, ay, az = request.anchor
+    if not (x0 < ax < x1 and y0 < ay < y1):
+        raise TwinError(
+            ErrorCode.invalid_request,
+            f"anchor ({ax:.3f}, {ay:.3f}) is not above the support surface: the table top spans x {x0:.3f} to "
+            f"{x1:.3f} m and y {y0:.3f} to {y1:.3f} m; ground the anchor on the table",
+        )
+    top = spec.table.height
+    if az < top - ANCHOR_BELOW_TOP_M:
+        raise TwinError(
+            ErrorCode.invalid_request,
+            f"anchor z={az:.3f} m is {1000 * (top - az):.0f} mm below the table top (z={top:.3f} m); "
+            "the anchor must lie on a surface",
+        )
+    if az > top + ANCHOR_ABOVE_TOP_M:
+        raise TwinError(
+            ErrorCode.invalid_request,
+            f"anchor z={az:.3f} m is {az - top:.2f} m above the table top: no support surface near the point",
+        )
+    return spec.object(step.object)
+
+
+def current_poses(request: SampleRequest) -> dict[str, Pose]:
+    """Pose of every movable object: the request's ``object_poses``, else the spec's pose."""
+    return {o.name: request.object_poses.get(o.name, o.pose) for o in request.scene.objects}
+
+
+# -- generation -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Placement:
+    """A candidate pose of the step's object, before simulation."""
+
+    sample_id: int
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+
+
+def heading_of(q: Sequence[float]) -> float:
+    """Heading (radians) of a body: its x axis projected on the world xy plane.
+
+    When the x axis stands (nearly) vertical, the y axis's heading minus 90 degrees, so a heading
+    is defined on every resting face; it is the same convention as :func:`adaptpnp.geometry.yaw_of`
+    whenever the x axis is horizontal enough to have one.
+    """
+    m = quat_to_matrix(q)
+    if math.hypot(m[0, 0], m[1, 0]) > 0.2:
+        return math.atan2(m[1, 0], m[0, 0])
+    return wrap_angle(math.atan2(m[1, 1], m[0, 1]) - math.pi / 2)
+
+
+def with_heading(q: Sequence[float], yaw: float) -> tuple[float, float, float, float]:
+    """``q`` turned about world z so its heading is ``yaw``; roll and pitch (the resting face) are kept."""
+    dq = quat_from_yaw(yaw - heading_of(q))
+    out = quat_multiply(dq, q)
+    return (float(out[0]), float(out[1]), float(out[2]), float(out[3]))
+
+
+def resting_offset(obj: ObjectSpec, orientation: Sequence[float]) -> float:
+    """Height of the object's centre above its lowest point at an orientation (the same for any heading)."""
+    corners = box_corners((0.0, 0.0, 0.0), orientation, obj.size)
+    return float(-corners[:, 2].min())
+
+
+def anchor_heading(request: SampleRequest, current: Pose) -> float:
+    """The heading sampled around: ``anchor_yaw``, else the object's current heading."""
+    return float(request.anchor_yaw) if request.anchor_yaw is not None else heading_of(current.orientation)
+
+
+def candidate_rng(seed: int, sample_id: int) -> np.random.Generator:
+    """The generator of candidate ``sample_id``: seeded by ``(seed, sample_id)`` only."""
+    return np.random.default_rng(np.random.SeedSequence([seed % 2**64, sample_id]))
+
+
+def generate_se2(request: SampleRequest, sample_ids: Sequence[int]) -> list[Placement]:
+    """(x, y, yaw) around the anchor on the current resting face, at the current height above the support.
+
+    Position: uniform in the disc of ``position_radius_m`` around the anchor's (x, y). Heading:
+    uniform in ``anchor_yaw +- yaw_range_rad``. Candidate 0 is the anchor itself.
+    """
+    assert request.step.object is not None
+    obj = request.scene.object(request.step.object)
+    current = current_poses(request)[obj.name]
+    yaw0 = anchor_heading(request, current)
+    z = request.scene.table.height + resting_offset(obj, current.orientation)
+    ax, ay, _ = request.anchor
+    radius, yaw_range = request.position_radius_m, request.yaw_range_rad
+    out = []
+    for k in sample_ids:
+        if k == 0:
+            x, y, yaw = ax, ay, yaw0
+        else:
+            u = candidate_rng(request.seed, k).random(3)
+            r, theta = radius * math.sqrt(u[0]), 2.0 * math.pi * u[1]
+            x, y = ax + r * math.cos(theta), ay + r * math.sin(theta)
+            yaw = yaw0 + yaw_range * (2.0 * u[2] - 1.0)
+        out.append(Placement(int(k), (float(x), float(y), float(z)), with_heading(current.orientation, yaw)))
+    return out
+
+
+#: Candidate generators by primitive. Issue 4 adds ``rotate`` (about support edges) and a full 6D ``moveto``.
+GENERATORS: dict[Primitive, Callable[[SampleRequest, Sequence[int]], list[Placement]]] = {
+    Primitive.push: generate_se2,
+    Primitive.moveto: generate_se2,
+}
+
+
+def generate(request: SampleRequest, sample_ids: Sequence[int]) -> list[Placement]:
+    """The candidate placements of ``sample_ids`` for the request's primitive."""
+    gen = GENERATORS.get(request.step.primitive)
+    if gen is None:
+        validate_request(request)  # raises the "not supported" error
+    assert gen is not None
+    return gen(request, sample_ids)
+
+
+# -- worlds ---------------------------------------------------------------------------------------
+
+
+def _up_in_body(q: Sequence[float]) -> np.ndarray:
+    """World up expressed in the body frame (which face points down, in effect)."""
+    return quat_to_matrix(q)[2, :]
+
+
+def _angle_between(a: np.ndarray, b: np.ndarray) -> float:
+    return math.acos(max(-1.0, min(1.0, float(np.dot(a, b)))))
+
+
+def _quat_angle(a: Sequence[float], b: Sequence[float]) -> float:
+    d = abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])
+    return 2.0 * math.acos(min(1.0, d))
+
+
+class TwinWorld:
+    """A cached pybullet world of one scene (no arm), with the candidate reset and settle loop.
+
+    Not thread-safe by itself: hold :attr:`lock` around every use.
+    """
+
+    def __init__(self, spec: SceneSpec) -> None:
+        self.spec = spec
+        self.world = World(spec)
+        self.lock = threading.Lock()
+        self.object_ids = {name: self.world.body_id(name) for name in self.world.object_names}
+        others = ["table", *(f.name for f in spec.fixtures)]
+        self.static_ids = [self.world.body_id(n) for n in others]
+        self.bounds = _table_bounds(spec)
+        self.top = spec.table.height
+
+    @property
+    def client(self) -> int:
+        """The pybullet client id (-1 once closed)."""
+        return self.world.client
+
+    def close(self) -> None:
+        """Disconnect the pybullet client."""
+        self.world.close()
+
+    def place_all(self, poses: dict[str, tuple[Sequence[float], Sequence[float]]]) -> None:
+        """Reset every movable object to a pose with zero velocity and no contact history.
+
+        Parks all movable bodies far apart, runs one collision pass so Bullet drops their contact
+        manifolds (and with them the solver's warm-start), then places them.
+        """
+        cid = self.client
+        for i, bid in enumerate(self.object_ids.values()):
+            park = (_PARK_ORIGIN[0] + _PARK_SPACING_M * i, _PARK_ORIGIN[1], _PARK_ORIGIN[2])
+            p.resetBasePositionAndOrientation(bid, park, (0.0, 0.0, 0.0, 1.0), physicsClientId=cid)
+        p.performCollisionDetection(physicsClientId=cid)
+        for name, bid in self.object_ids.items():
+            pos, orn = poses[name]
+            p.resetBasePositionAndOrientation(bid, pos, orn, physicsClientId=cid)
+            p.resetBaseVelocity(bid, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), physicsClientId=cid)
+            p.changeDynamics(bid, -1, activationState=p.ACTIVATION_STATE_WAKE_UP, physicsClientId=cid)
+
+    def penetration(self, name: str) -> float:
+        """Deepest overlap (metres, positive) of a movable object with anything else, at the current poses."""
+        cid = self.client
+        bid = self.object_ids[name]
+        deepest = 0.0
+        others = self.static_ids + [b for n, b in self.object_ids.items() if n != name]
+        for other in others:
+            for pt in p.getClosestPoints(bid, other, distance=0.0, physicsClientId=cid):
+                deepest = max(deepest, -float(pt[8]))
+        return deepest
+
+    def evaluate(
+        self,
+        name: str,
+        placement: Placement,
+        current: dict[str, Pose],
+        params: SettleParams = DEFAULT_SETTLE,
+    ) -> Outcome:
+        """Place one candidate among the other objects at their current poses, settle and classify it."""
+        cid = self.client
+        poses = {n: pose.as_tuple() for n, pose in current.items()}
+        poses[name] = (placement.position, placement.orientation)
+        self.place_all(poses)
+        sid = placement.sample_id
+        if self.penetration(name) > params.penetration_m:
+            return Outcome(sample_id=sid, reason="interpenetrating")
+
+        bid = self.object_ids[name]
+        ids = list(self.object_ids.values())
+        lin2, ang2 = params.lin_tol**2, params.ang_tol**2
+        fall_z = self.top - 0.05
+        calm, steps, settled, fell = 0, 0, False, False
+        while steps < params.max_steps:
+            p.stepSimulation(physicsClientId=cid)
+            steps += 1
+            still = True
+            for b in ids:
+                lin, ang = p.getBaseVelocity(b, physicsClientId=cid)
+                if (
+                    lin[0] * lin[0] + lin[1] * lin[1] + lin[2] * lin[2] >= lin2
+                    or ang[0] * ang[0] + ang[1] * ang[1] + ang[2] * ang[2] >= ang2
+                ):
+                    still = False
+                    break
+            if still:
+                calm += 1
+                if calm >= params.window:
+                    settled = True
+                    break
+            else:
+                calm = 0
+                if steps % params.fall_check_every == 0:
+                    z = p.getBasePositionAndOrientation(bid, physicsClientId=cid)[0][2]
+                    if z < fall_z:
+                        fell = True
+                        break
+        pos, orn = p.getBasePositionAndOrientation(bid, physicsClientId=cid)
+        x0, x1, y0, y1 = self.bounds
+        if fell or pos[2] < self.top:
+            return Outcome(sample_id=sid, reason="fell_off", steps=steps)
+        if not settled:
+            return Outcome(sample_id=sid, reason="unsettled", steps=steps)
+        if not (x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1):
+            return Outcome(sample_id=sid, reason="outside_workspace", steps=steps)
+        tilt = _angle_between(_up_in_body(orn), _up_in_body(placement.orientation))
+        if math.degrees(tilt) > params.topple_deg:
+            return Outcome(sample_id=sid, reason="toppled", steps=steps)
+        for other, other_bid in self.object_ids.items():
+            if other == name:
+                continue
+            opos, oorn = p.getBasePositionAndOrientation(other_bid, physicsClientId=cid)
+            ref_pos, ref_orn = poses[other]
+            moved = math.dist(opos, ref_pos)
+            turned = math.degrees(_quat_angle(oorn, ref_orn))
+            if moved > params.disturb_m or turned > params.disturb_deg:
+                return Outcome(sample_id=sid, reason="disturbed", steps=steps)
+        return Outcome(sample_id=sid, pose=Pose(position=pos, orientation=orn), steps=steps)
+
+
+def scene_key(spec: SceneSpec) -> str:
+    """Cache key of a scene: a hash of its canonical JSON."""
+    return hashlib.sha256(spec.model_dump_json().encode()).hexdigest()
+
+
+class WorldCache:
+    """Per-process LRU of :class:`TwinWorld` keyed by the scene spec's hash; evicted worlds are closed."""
+
+    def __init__(self, maxsize: int = 4) -> None:
+        self.maxsize = maxsize
+        self._worlds: OrderedDict[str, TwinWorld] = OrderedDict()
+        self._lock = threading.Lock()
+        self._pid = os.getpid()
+        self.builds = 0
+
+    def get(self, spec: SceneSpec) -> TwinWorld:
+        """The world of ``spec``, built on first use."""
+        key = scene_key(spec)
+        with self._lock:
+            if self._pid != os.getpid():  # inherited through fork: pybullet clients do not survive it
+                self._worlds.clear()
+                self._pid = os.getpid()
+            world = self._worlds.get(key)
+            if world is not None:
+                self._worlds.move_to_end(key)
+                return world
+            world = TwinWorld(spec)
+            self.builds += 1
+            self._worlds[key] = world
+            while len(self._worlds) > self.maxsize:
+                _, old = self._worlds.popitem(last=False)
+                with old.lock:
+                    old.close()
+            return world
+
+    def clear(self) -> None:
+        """Close every cached world."""
+        with self._lock:
+            for world in self._worlds.values():
+                with world.lock:
+                    world.close()
+            self._worlds.clear()
+
+    def __len__(self) -> int:
+        return len(self._worlds)
+
+
+#: The process's world cache (each Celery worker process and the HTTP process has its own).
+WORLDS = WorldCache()
+
+
+# -- chunk evaluation -----------------------------------------------------------------------------
+
+
+def evaluate_chunk(
+    request: SampleRequest,
+    sample_ids: Sequence[int],
+    *,
+    cache: WorldCache | None = None,
+    params: SettleParams = DEFAULT_SETTLE,
+) -> ChunkResult:
+    """Simulate the candidates ``sample_ids`` of a request and classify each (the unit of work of a worker)."""
+    t0 = time.perf_counter()
+    obj = validate_request(request)
+    placements = generate(request, sample_ids)
+    current = current_poses(request)
+    world = (cache or WORLDS).get(request.scene)
+    with world.lock:
+        outcomes = [world.evaluate(obj.name, pl, current, params) for pl in placements]
+    return ChunkResult(outcomes=outcomes, pid=os.getpid(), elapsed_s=time.perf_counter() - t0)
+
+
+# -- runners, merging, orchestration --------------------------------------------------------------
+
+
+class Runner(Protocol):
+    """Runs chunks of a request somewhere and returns one :class:`ChunkResult` per chunk, in order."""
+
+    def run(self, request: SampleRequest, chunks: list[list[int]]) -> list[ChunkResult]:
+        """Evaluate every chunk."""
+        ...
+
+
+class InlineRunner:
+    """Evaluates the chunks one after the other in this process (the embedded default).
+
+    Each result goes through the same JSON round trip as a Celery result, so both runners hand
+    :func:`merge` identical data.
+    """
+
+    def __init__(self, cache: WorldCache | None = None) -> None:
+        self.cache = cache
+
+    def run(self, request: SampleRequest, chunks: list[list[int]]) -> list[ChunkResult]:
+        """Evaluate every chunk in process."""
+        out = []
+        for ids in chunks:
+            result = evaluate_chunk(request, ids, cache=self.cache)
+            out.append(ChunkResult.model_validate_json(result.model_dump_json()))
+        return out
+
+
+def make_chunks(n: int, size: int) -> list[list[int]]:
+    """Sample ids ``0..n-1`` cut into consecutive chunks of at most ``size``."""
+    return [list(range(i, min(i + size, n))) for i in range(0, n, size)]
+
+
+@dataclass
+class Evaluation:
+    """Merged outcomes of a whole request, one per sample id, in id order."""
+
+    outcomes: list[Outcome]
+    chunks: list[ChunkResult] = field(default_factory=list)
+
+    @property
+    def feasible(self) -> list[Outcome]:
+        """Feasible outcomes, in id order."""
+        return [o for o in self.outcomes if o.feasible]
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Rejected candidates by reason, in the order the filter checks them."""
+        counts = Counter(o.reason for o in self.outcomes if o.reason is not None)
+        return {r: counts[r] for r in (*REJECTION_REASONS, *sorted(counts)) if counts.get(r)}
+
+
+def merge(request: SampleRequest, results: Sequence[ChunkResult]) -> Evaluation:
+    """Merge chunk results, checking that every sample id was evaluated exactly once."""
+    seen: dict[int, Outcome] = {}
+    dupes: set[int] = set()
+    for result in results:
+        for o in result.outcomes:
+            if o.sample_id in seen:
+                dupes.add(o.sample_id)
+            seen[o.sample_id] = o
+    expected = set(range(request.n_candidates))
+    missing = sorted(expected - set(seen))
+    extra = sorted(set(seen) - expected)
+    if dupes or missing or extra:
+        raise TwinError(
+            ErrorCode.internal_error,
+            f"chunk results do not cover the {request.n_candidates} sample ids exactly once "
+            f"(duplicated: {sorted(dupes)[:10]}, missing: {missing[:10]}, unexpected: {extra[:10]})",
+        )
+    return Evaluation(outcomes=[seen[k] for k in range(request.n_candidates)], chunks=list(results))
+
+
+def evaluate_all(request: SampleRequest, runner: Runner | None = None) -> Evaluation:
+    """Validate, chunk, run and merge: every candidate of a request evaluated once."""
+    validate_request(request)
+    chunks = make_chunks(request.n_candidates, request.chunk_size)
+    results = (runner or InlineRunner()).run(request, chunks)
+    if len(results) != len(chunks):
+        raise TwinError(
+            ErrorCode.internal_error, f"the runner returned {len(results)} chunk results for {len(chunks)} chunks"
+        )
+    return merge(request, results)
+
+
+def no_feasible_message(request: SampleRequest, evaluation: Evaluation) -> str:
+    """Why no candidate survived, with the rejection counts and what to try."""
+    ax, ay, az = request.anchor
+    counts = ", ".join(f"{reason}: {n}" for reason, n in evaluation.rejected.items())
+    return (
+        f"none of the {request.n_candidates} {request.step.primitive.value} candidates for "
+        f"{request.step.object!r} around ({ax:.3f}, {ay:.3f}, {az:.3f}) is feasible (rejected {counts}); "
+        "choose another anchor, widen position_radius_m or yaw_range_rad, or sample more candidates"
+    )
+
+
+def sample(request: SampleRequest, runner: Runner | None = None, *, cache: WorldCache | None = None) -> SampleResult:
+    """Sub-goal candidates of one plan step: feasible, settled, ranked, the top ``k`` rendered.
+
+    Raises :class:`TwinError`: ``invalid_request`` for a bad request, ``no_feasible_subgoal`` when
+    every candidate was rejected (the message carries the counts), ``timeout`` /
+    ``service_unavailable`` / ``internal_error`` from the runner.
+    """
+    from services.twin.prompts import render_prompts
+    from services.twin.ranking import rank, select_top
+
+    t0 = time.perf_counter()
+    evaluation = evaluate_all(request, runner)
+    feasible = evaluation.feasible
+    if not feasible:
+        raise TwinError(ErrorCode.no_feasible_subgoal, no_feasible_message(request, evaluation))
+    top = select_top(request, rank(request, feasible), request.top_k)
+    candidates = [c.to_contract(i) for i, c in enumerate(top)]
+    if request.render:
+        images = render_prompts(request, candidates, cache=cache)
+        candidates = [c.model_copy(update={"image": img}) for c, img in zip(candidates, images, strict=True)]
+    return SampleResult(
+        candidates=candidates,
+        n_sampled=len(evaluation.outcomes),
+        n_feasible=len(feasible),
+        rejected=evaluation.rejected,
+        elapsed_s=time.perf_counter() - t0,
+        chunks=len(evaluation.chunks),
+    )

@@ -1,0 +1,70 @@
+"""Scenes and requests the twin tests share."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from adaptpnp.benchmarks import get
+from adaptpnp.contracts import FixtureSpec, ObjectSpec, PlanStep, Pose, SampleRequest, SceneSpec
+from adaptpnp.geometry import quat_from_yaw
+
+
+def box_scene(seed: int = 0) -> SceneSpec:
+    """The Box benchmark scene."""
+    return get("box").make_scene(seed)
+
+
+def push_request(spec: SceneSpec | None = None, **overrides: Any) -> SampleRequest:
+    """A push request for the box around its target (no renders unless asked)."""
+    spec = spec or box_scene()
+    assert spec.target.pose is not None
+    fields: dict[str, Any] = {
+        "scene": spec,
+        "step": PlanStep(primitive="push", object="box", params={"place": "target"}),
+        "anchor": spec.target.pose.position,
+        "n_candidates": 64,
+        "chunk_size": 16,
+        "render": False,
+        "seed": 7,
+    }
+    fields.update(overrides)
+    return SampleRequest(**fields)
+
+
+def clutter_scene(seed: int = 0, extra: int = 5) -> SceneSpec:
+    """The Box scene with ``extra`` small movable blocks and a wall fixture around the target (six objects)."""
+    spec = box_scene(seed)
+    blocks = []
+    for i in range(extra):
+        angle = 2 * math.pi * i / max(extra, 1)
+        x, y = 0.30 + 0.09 * math.cos(angle), -0.30 + 0.09 * math.sin(angle)
+        blocks.append(
+            ObjectSpec(
+                name=f"block{i}",
+                size=(0.04, 0.04, 0.04),
+                mass=0.1,
+                color=(0.2, 0.3 + 0.1 * i, 0.8, 1.0),
+                pose=Pose(position=(x, y, 0.02), orientation=quat_from_yaw(0.3 * i)),
+            )
+        )
+    wall = FixtureSpec(
+        name="wall", size=(0.30, 0.03, 0.10), pose=Pose(position=(0.75, 0.30, 0.05)), color=(0.5, 0.5, 0.55, 1.0)
+    )
+    data = spec.model_dump(mode="json")
+    data["objects"] += [b.model_dump(mode="json") for b in blocks]
+    data["fixtures"] = [wall.model_dump(mode="json")]
+    data["name"] = f"box-clutter-{seed}"
+    return SceneSpec.model_validate(data)
+
+
+def edge_scene() -> SceneSpec:
+    """The Box scene plus a 10 x 10 x 8 cm block fixture at (0.60, 0.30) and a tall thin movable pole."""
+    spec = box_scene()
+    data = spec.model_dump(mode="json")
+    block = FixtureSpec(name="block", size=(0.10, 0.10, 0.08), pose=Pose(position=(0.60, 0.30, 0.04)))
+    pole = ObjectSpec(name="pole", size=(0.03, 0.03, 0.20), mass=0.2, pose=Pose(position=(0.30, 0.40, 0.10)))
+    data["fixtures"] = [block.model_dump(mode="json")]
+    data["objects"].append(pole.model_dump(mode="json"))
+    data["name"] = "box-edge"
+    return SceneSpec.model_validate(data)
