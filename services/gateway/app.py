@@ -1,0 +1,362 @@
+"""The gateway's HTTP API: tasks, their jobs and events, benchmarks, health.
+
+Routes are thin: they parse the contracts, call the :class:`~services.gateway.store.Store` and the
+queue, and map domain errors to ``Problem`` answers. The episode loop itself runs in jobs
+(:mod:`services.gateway.loop`), inline (embedded mode) or in Celery workers (distributed mode).
+
+An unknown benchmark name in ``POST /v1/tasks`` is answered ``422`` (the body is well-formed but
+names nothing we know; ``404`` is kept for URLs naming a missing task), with the known names
+in the message.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import re
+import time
+import uuid
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Annotated, Any
+
+import redis as redis_lib
+from fastapi import FastAPI, Header, Path, Request, Response
+from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse, StreamingResponse
+
+from adaptpnp.clients import Clients, ServiceCallError
+from adaptpnp.contracts import (
+    BenchmarkInfo,
+    BenchmarkList,
+    BenchmarkScene,
+    ErrorCode,
+    ErrorInfo,
+    Event,
+    Health,
+    JobList,
+    Problem,
+    SceneSpec,
+    Status,
+    Task,
+    TaskAccepted,
+    TaskCreate,
+)
+from adaptpnp.service import ServiceError, create_service_app
+from services.gateway.loop import JobRunner, first_job
+from services.gateway.queue import CeleryQueue, JobQueue
+from services.gateway.settings import GatewaySettings
+from services.gateway.store import (
+    TERMINAL_TASK_EVENTS,
+    IdempotencyConflictError,
+    Store,
+    TaskFinishedError,
+    TaskNotFoundError,
+    body_hash,
+    utcnow,
+)
+
+log = logging.getLogger("adaptpnp.gateway.app")
+
+TASK_ID_PATTERN = r"^[A-Za-z0-9_.:-]{1,128}$"
+EVENT_ID_RE = re.compile(r"^\d{1,20}-\d{1,20}$")
+IDEMPOTENCY_KEY_PATTERN = r"^[\x21-\x7e]{1,255}$"
+
+DESCRIPTION = """Public REST API of AdaptPNP: submit a manipulation task (an instruction plus a benchmark
+name and seed, or a full scene spec), follow its episode loop as jobs and server-sent events, read the
+outcome. Errors are `Problem` bodies with a closed-set `code`."""
+
+TaskId = Annotated[str, Path(pattern=TASK_ID_PATTERN, description="Task id, as answered by POST /v1/tasks.")]
+
+
+def _problem_response(description: str) -> dict[str, Any]:
+    return {"model": Problem, "description": description}
+
+
+def _resolve_benchmark(name: str, seed: int) -> SceneSpec:
+    from adaptpnp import benchmarks
+
+    try:
+        bench = benchmarks.get(name)
+    except KeyError as exc:
+        message = exc.args[0] if exc.args else f"unknown benchmark {name!r}"
+        raise ServiceError(
+            422, ErrorCode.invalid_request, f"{message}; see GET /v1/benchmarks for the known benchmarks"
+        ) from exc
+    try:
+        return bench.make_scene(seed)
+    except ValueError as exc:
+        raise ServiceError(422, ErrorCode.invalid_request, f"benchmark {name!r} seed {seed}: {exc}") from exc
+
+
+def _sse(event: Event) -> str:
+    data = json.dumps(event.model_dump(mode="json"), separators=(",", ":"))
+    return f"id: {event.id}\nevent: {event.type}\ndata: {data}\n\n"
+
+
+def create_app(
+    settings: GatewaySettings | None = None,
+    *,
+    redis: redis_lib.Redis | None = None,
+    queue: JobQueue | None = None,
+    clients: Clients | None = None,
+) -> FastAPI:
+    """The gateway app.
+
+    Defaults (distributed mode): a Redis client from ``settings.redis_url``, a :class:`CeleryQueue`
+    and HTTP clients of the three services from the settings' URLs. Embedded mode and tests inject
+    ``redis`` (e.g. ``fakeredis.FakeRedis()``), ``queue`` (an :class:`InlineQueue`, which is bound to
+    this app's runner if it has no handler yet) and ``clients``. The store, queue, runner and
+    clients are on ``app.state`` (``store``, ``queue``, ``runner``, ``clients``, ``settings``).
+    """
+    s = settings or GatewaySettings()
+    own_clients = clients is None
+    r = redis if redis is not None else redis_lib.Redis.from_url(s.redis_url)
+    store = Store(r, s.key_prefix, event_ttl_s=s.event_ttl_s, idempotency_ttl_s=s.idempotency_ttl_s)
+    q: JobQueue = queue if queue is not None else CeleryQueue()
+    cl = clients if clients is not None else Clients.from_urls(s.planner_url, s.twin_url, s.executor_url)
+    runner = JobRunner(store, q, cl, s.artifact_dir, cleanup_episodes=s.cleanup_episodes)
+    bind = getattr(q, "bind", None)
+    if bind is not None and not getattr(q, "bound", True):
+        bind(runner.run)
+
+    @asynccontextmanager
+    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        yield
+        if own_clients:
+            cl.close()
+
+    app = create_service_app(
+        title="AdaptPNP gateway", description=DESCRIPTION, max_body_bytes=s.max_body_bytes, lifespan=lifespan
+    )
+    app.state.settings = s
+    app.state.store = store
+    app.state.queue = q
+    app.state.clients = cl
+    app.state.runner = runner
+
+    @app.post(
+        "/v1/tasks",
+        status_code=202,
+        response_model=TaskAccepted,
+        responses={409: _problem_response("The Idempotency-Key was used before with a different body.")},
+        summary="Submit a task",
+    )
+    def create_task(
+        body: TaskCreate,
+        response: Response,
+        idempotency_key: Annotated[
+            str | None,
+            Header(
+                alias="Idempotency-Key",
+                pattern=IDEMPOTENCY_KEY_PATTERN,
+                description="Optional client key (1-255 printable ASCII characters): resending the same key with "
+                "the same body answers the same task id (header Idempotent-Replayed: true) and creates nothing; "
+                "the same key with a different body is answered 409.",
+            ),
+        ] = None,
+    ) -> TaskAccepted:
+        """Accept a task: resolve its scene, record it with its first plan job, and enqueue that job.
+
+        The scene is `{"benchmark": name, "seed": n}` (an unknown name is answered 422 listing the known
+        ones) or `{"spec": SceneSpec}`. Nothing is written when the request is rejected.
+        """
+        if isinstance(body.scene, BenchmarkScene):
+            scene = _resolve_benchmark(body.scene.benchmark, body.scene.seed)
+            source, benchmark, scene_seed = "benchmark", body.scene.benchmark, body.scene.seed
+        else:
+            scene, source, benchmark, scene_seed = body.scene.spec, "custom", None, 0
+        now = utcnow()
+        task = Task(
+            id=str(uuid.uuid4()),
+            instruction=body.instruction,
+            scene_source=source,
+            benchmark=benchmark,
+            seed=body.options.seed if body.options.seed is not None else scene_seed,
+            options=body.options,
+            status=Status.queued,
+            created_at=now,
+            updated_at=now,
+        )
+        job = first_job(task.id)
+        try:
+            task_id, created = store.create_task(
+                task,
+                scene,
+                job,
+                idempotency_key=idempotency_key,
+                request_hash=body_hash(body.model_dump(mode="json")),
+            )
+        except IdempotencyConflictError as exc:
+            raise ServiceError(409, ErrorCode.invalid_request, str(exc)) from exc
+        response.headers["Location"] = f"/v1/tasks/{task_id}"
+        if not created:
+            response.headers["Idempotent-Replayed"] = "true"
+            return TaskAccepted(task_id=task_id)
+        try:
+            q.enqueue(job.id)
+        except Exception as exc:
+            log.exception("could not enqueue job %s", job.id)
+            error = ErrorInfo(
+                code=ErrorCode.service_unavailable,
+                message=f"the job queue did not accept the task's first job ({type(exc).__name__}: {exc}); "
+                "check the Redis broker and retry with a new request",
+            )
+            store.fail_task(task_id, error)
+            raise ServiceError(503, ErrorCode.service_unavailable, error.message) from exc
+        return TaskAccepted(task_id=task_id)
+
+    @app.get("/v1/tasks/{task_id}", response_model=Task, summary="Read a task")
+    def get_task(task_id: TaskId) -> Task:
+        """The task record: status, current attempt, result once finished."""
+        try:
+            return store.require_task(task_id)
+        except TaskNotFoundError as exc:
+            raise ServiceError(404, ErrorCode.invalid_request, str(exc)) from exc
+
+    @app.get("/v1/tasks/{task_id}/jobs", response_model=JobList, summary="List a task's jobs")
+    def list_jobs(task_id: TaskId) -> JobList:
+        """The task's jobs (plan, sample, select, execute, reflect) in creation order."""
+        if store.get_task(task_id) is None:
+            raise ServiceError(404, ErrorCode.invalid_request, str(TaskNotFoundError(task_id)))
+        return JobList(jobs=store.list_jobs(task_id))
+
+    @app.post(
+        "/v1/tasks/{task_id}/cancel",
+        response_model=Task,
+        responses={409: _problem_response("The task already succeeded or failed.")},
+        summary="Cancel a task",
+    )
+    def cancel_task(task_id: TaskId) -> Task:
+        """Cancel a queued or running task: its pending jobs are skipped. Cancelling twice is harmless."""
+        try:
+            return store.cancel_task(task_id)
+        except TaskNotFoundError as exc:
+            raise ServiceError(404, ErrorCode.invalid_request, str(exc)) from exc
+        except TaskFinishedError as exc:
+            raise ServiceError(409, ErrorCode.invalid_request, str(exc)) from exc
+
+    @app.get(
+        "/v1/tasks/{task_id}/events",
+        response_class=StreamingResponse,
+        responses={
+            200: {
+                "description": "Server-sent events: `id:` (a stream id), `event:` (the type) and `data:` (an Event "
+                "as JSON) per event, and a `: heartbeat` comment when idle. The stream ends after the task's "
+                "terminal event (task.succeeded, task.failed, task.cancelled).",
+                "content": {"text/event-stream": {"schema": {"type": "string"}}},
+            },
+            400: _problem_response("The Last-Event-ID header is not an event id."),
+        },
+        summary="Follow a task's events",
+    )
+    async def task_events(
+        task_id: TaskId,
+        request: Request,
+        last_event_id: Annotated[
+            str | None,
+            Header(
+                alias="Last-Event-ID",
+                description="Resume after this event id; without it the stream replays from the first event.",
+            ),
+        ] = None,
+    ) -> StreamingResponse:
+        """Replay the task's events (all, or after `Last-Event-ID`), then follow live until it ends."""
+        if last_event_id is not None and not EVENT_ID_RE.match(last_event_id.strip()):
+            raise ServiceError(
+                400,
+                ErrorCode.invalid_request,
+                f"Last-Event-ID {last_event_id!r} is not an event id (like 1700000000000-0); omit it to replay all",
+            )
+        if await run_in_threadpool(store.get_task, task_id) is None:
+            raise ServiceError(404, ErrorCode.invalid_request, str(TaskNotFoundError(task_id)))
+        start = last_event_id.strip() if last_event_id else "0-0"
+        heartbeat_s = s.sse_heartbeat_s
+        block_ms = max(50, int(min(1.0, heartbeat_s) * 1000))
+
+        async def stream() -> AsyncIterator[str]:
+            last = start
+            last_sent = time.monotonic()
+            while True:
+                if await request.is_disconnected():
+                    return
+                events = await run_in_threadpool(store.read_events, task_id, last, block_ms=block_ms)
+                for event in events:
+                    yield _sse(event)
+                    last = event.id
+                    last_sent = time.monotonic()
+                    if event.type in TERMINAL_TASK_EVENTS:
+                        return
+                if events:
+                    continue
+                task = await run_in_threadpool(store.get_task, task_id)
+                if task is None or task.status.terminal:
+                    # It ended between our reads (or its terminal event is before Last-Event-ID): flush and stop.
+                    for event in await run_in_threadpool(store.read_events, task_id, last):
+                        yield _sse(event)
+                    return
+                if time.monotonic() - last_sent >= heartbeat_s:
+                    yield ": heartbeat\n\n"
+                    last_sent = time.monotonic()
+
+        return StreamingResponse(
+            stream(),
+            media_type="text/event-stream",
+            headers={"Cache-Control": "no-cache", "X-Accel-Buffering": "no"},
+        )
+
+    @app.get("/v1/benchmarks", response_model=BenchmarkList, summary="List benchmark tasks")
+    def list_benchmarks() -> BenchmarkList:
+        """The benchmark tasks a scene can name, with a default instruction for each."""
+        from adaptpnp.benchmarks import REGISTRY
+
+        return BenchmarkList(
+            benchmarks=[
+                BenchmarkInfo(name=b.name, kind=b.kind, description=b.description, instruction=b.instruction)
+                for b in REGISTRY.values()
+            ]
+        )
+
+    @app.get("/healthz", response_model=Health, summary="Liveness")
+    def healthz() -> Health:
+        """The process is alive (checks nothing else)."""
+        return Health(status="ok")
+
+    @app.get(
+        "/readyz",
+        response_model=Health,
+        responses={503: {"model": Health, "description": "Redis or a downstream service is down."}},
+        summary="Readiness",
+    )
+    async def readyz() -> JSONResponse:
+        """Pings Redis and the planner, twin and executor `/healthz`; 503 when any of them is down."""
+        started = time.monotonic()
+
+        def ping_redis() -> str:
+            try:
+                r.ping()
+                return "ok"
+            except redis_lib.RedisError as exc:
+                return f"unavailable: {type(exc).__name__}: {exc}"
+
+        def ping(client: Any) -> str:
+            try:
+                health = client.healthz()
+            except ServiceCallError as exc:
+                return f"unavailable: {exc.error.message}"
+            return "ok" if health.status == "ok" else f"unavailable: {health.checks}"
+
+        names = ["redis", "planner", "twin", "executor"]
+        results = await asyncio.gather(
+            run_in_threadpool(ping_redis),
+            run_in_threadpool(ping, cl.planner),
+            run_in_threadpool(ping, cl.twin),
+            run_in_threadpool(ping, cl.executor),
+        )
+        checks = dict(zip(names, results, strict=True))
+        ok = all(v == "ok" for v in checks.values())
+        health = Health(status="ok" if ok else "unavailable", checks=checks, elapsed_s=time.monotonic() - started)
+        return JSONResponse(status_code=200 if ok else 503, content=health.model_dump(mode="json"))
+
+    return app

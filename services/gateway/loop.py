@@ -1,0 +1,671 @@
+"""The episode loop as a chain of queued jobs (domain code: no FastAPI, no Celery).
+
+One attempt ``a`` of a task runs these jobs, each created and enqueued by the one before::
+
+    plan(a) -> [sample(a, i) -> select(a, i)] -> execute(a, i) -> ... -> (task succeeded)
+                                  any failure -> reflect(a) -> plan(a + 1)  (while replans are left)
+
+* ``plan``: on attempt 0 first creates the executor episode (id = task id); observes; asks the
+  planner for a plan skeleton with the earlier attempts as history; checks the plan names only
+  objects of the scene (an invalid plan is a reflectable failure).
+* ``sample`` (push, rotate, moveto): observes the current poses and asks the twin for sub-goal
+  candidates around the anchor: the target pose when ``params["place"] == "target"`` (its
+  position and yaw), else the object's current position. The seed derives from the task seed,
+  attempt and step, so a rerun samples the same candidates.
+* ``select``: shows the rendered candidates to the planner's selector; the choice is the sub-goal.
+* ``execute``: the executor runs the step with ``step_id`` = the job id (the executor dedupes by
+  it). Grasp and release skip sampling: grasp's sub-goal is the object's current pose, release
+  has none. After the last step the task is evaluated against the scene target (symmetry-aware
+  for poses, containment for regions); a miss is a failure of the last step (``target_not_met``).
+* ``reflect``: asks the reflector why the attempt failed; then replans or ends the task failed.
+
+Successor ids are deterministic (uuid5 of parent id, kind, attempt and step) and the store
+creates them at most once, so a redelivered job never duplicates a job or a replan. A job whose
+record is terminal is never run again (an executed step is never re-sent); a job found
+``running`` is a redelivery after a lost worker and runs again (its downstream calls are
+idempotent: same seed, same ``step_id``).
+
+Errors from downstream services fail the job with their ``ErrorInfo``. Failures the reflector
+can reason about (execution errors, no feasible sub-goal, an invalid plan, a missed target) lead
+to a ``reflect`` job; infrastructure and planner errors end the task ``failed`` with that error.
+"""
+
+from __future__ import annotations
+
+import base64
+import logging
+import math
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from adaptpnp.clients import Clients, ServiceCallError
+from adaptpnp.contracts import (
+    AttemptRecord,
+    Candidate,
+    CandidateView,
+    EncodedImage,
+    EpisodeCreate,
+    ErrorCode,
+    ErrorInfo,
+    ExecutionFeedback,
+    InvalidPlanError,
+    Job,
+    JobKind,
+    Observation,
+    PlanRequest,
+    PlanSkeleton,
+    PlanStep,
+    Pose,
+    Primitive,
+    ReflectRequest,
+    SampleRequest,
+    SceneDescription,
+    SceneSpec,
+    SelectRequest,
+    Status,
+    StepRequest,
+    Task,
+    TaskResult,
+    check_plan,
+)
+from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
+from adaptpnp.geometry import yaw_of
+from services.gateway.queue import JobQueue
+from services.gateway.store import Store, TaskUpdate, utcnow
+
+log = logging.getLogger("adaptpnp.gateway.loop")
+
+#: Namespace of the deterministic job ids.
+JOB_NAMESPACE = uuid.UUID("5d6b1d2e-7f0a-4c1e-9a51-3b1f0c2d9e47")
+
+#: Primitives whose sub-goal is sampled in the twin and selected by the planner.
+SAMPLED_PRIMITIVES = frozenset({Primitive.push, Primitive.rotate, Primitive.moveto})
+
+#: Failures the reflector can reason about; anything else ends the task.
+REFLECTABLE = frozenset(
+    {
+        ErrorCode.ik_failure,
+        ErrorCode.collision,
+        ErrorCode.out_of_reach,
+        ErrorCode.no_grasp_found,
+        ErrorCode.slipped,
+        ErrorCode.push_stalled,
+        ErrorCode.object_fell,
+        ErrorCode.not_grasped,
+        ErrorCode.timeout,
+        ErrorCode.no_feasible_subgoal,
+        ErrorCode.target_not_met,
+        ErrorCode.invalid_plan,
+    }
+)
+
+#: Longest free text (reasoning) copied into a job summary.
+SUMMARY_TEXT_CHARS = 600
+
+
+def job_id_for(parent: str, kind: JobKind, attempt: int, step_index: int | None = None) -> str:
+    """Deterministic job id: uuid5 of the parent (job or, for the first plan, task) id, kind, attempt, step."""
+    return str(uuid.uuid5(JOB_NAMESPACE, f"{parent}/{kind.value}/{attempt}/{step_index}"))
+
+
+def new_job(
+    task_id: str, kind: JobKind, attempt: int, *, step_index: int | None = None, parent_id: str | None = None
+) -> Job:
+    """A queued job record with its deterministic id (the first plan job keys on the task id)."""
+    return Job(
+        id=job_id_for(parent_id or task_id, kind, attempt, step_index),
+        task_id=task_id,
+        kind=kind,
+        attempt=attempt,
+        step_index=step_index,
+        parent_id=parent_id,
+        status=Status.queued,
+        created_at=utcnow(),
+    )
+
+
+def first_job(task_id: str) -> Job:
+    """The plan job of attempt 0 that starts a task."""
+    return new_job(task_id, JobKind.plan, 0)
+
+
+def derive_seed(task_seed: int, attempt: int, step_index: int) -> int:
+    """Seed of one step's sampling: a fixed function of the task seed, attempt and step."""
+    return (task_seed * 1_000_003 + attempt * 10_007 + (step_index + 1) * 101) % (2**31 - 1)
+
+
+@dataclass
+class Evaluation:
+    """The final object pose against the scene target."""
+
+    success: bool
+    position_error_m: float | None = None
+    orientation_error_deg: float | None = None
+    in_region: bool | None = None
+    message: str = ""
+
+
+def evaluate_target(scene: SceneSpec, poses: dict[str, Pose]) -> Evaluation:
+    """Whether the target object meets the scene target (pose within tolerances, or inside the region)."""
+    target = scene.target
+    pose = poses.get(target.object)
+    if pose is None:
+        return Evaluation(False, message=f"no pose of target object {target.object!r} was observed")
+    if target.region is not None:
+        inside = target.region.contains(pose.position)
+        where = "inside" if inside else "outside"
+        return Evaluation(inside, in_region=inside, message=f"{target.object} is {where} the target region")
+    assert target.pose is not None
+    spec = scene.object(target.object)
+    pe = position_error_m(pose.position, target.pose.position)
+    oe = orientation_error_deg(spec, pose.orientation, target.pose.orientation)
+    tol = target.tolerances
+    ok = pe <= tol.position_m and oe <= tol.orientation_deg
+    message = (
+        f"{target.object} is {100 * pe:.1f} cm and {oe:.1f} deg from the target "
+        f"(tolerance {100 * tol.position_m:.1f} cm, {tol.orientation_deg:.1f} deg)"
+    )
+    return Evaluation(ok, pe, oe, message=message)
+
+
+@dataclass
+class Outcome:
+    """What a job handler decided; the runner commits it in one store transaction."""
+
+    status: Status
+    summary: dict[str, Any] = field(default_factory=dict)
+    error: ErrorInfo | None = None
+    output: dict[str, Any] | None = None
+    successors: list[Job] = field(default_factory=list)
+    task_update: TaskUpdate | None = None
+    progress: list[str] = field(default_factory=list)
+
+
+def _short(text: str, limit: int = SUMMARY_TEXT_CHARS) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _pose_brief(pose: Pose) -> dict[str, Any]:
+    return {
+        "position": [round(v, 4) for v in pose.position],
+        "yaw_deg": round(math.degrees(yaw_of(pose.orientation)), 2),
+    }
+
+
+class JobRunner:
+    """Runs one episode job by id: loads its records, calls the services, commits the outcome.
+
+    ``store`` holds the records, ``queue`` receives the successors, ``clients`` are the planner,
+    twin and executor clients (``adaptpnp.clients.Clients`` or objects with the same methods),
+    ``artifact_dir`` is where images are written (``<artifact_dir>/<task_id>/<name>.png``).
+    """
+
+    def __init__(
+        self,
+        store: Store,
+        queue: JobQueue,
+        clients: Clients,
+        artifact_dir: str | Path,
+        *,
+        cleanup_episodes: bool = True,
+    ) -> None:
+        self.store = store
+        self.queue = queue
+        self.clients = clients
+        self.artifact_dir = Path(artifact_dir)
+        self.cleanup_episodes = cleanup_episodes
+
+    # -- entry point ----------------------------------------------------------------------------
+    def run(self, job_id: str) -> Job | None:
+        """Run the job ``job_id`` (at-least-once safe); returns its record afterwards, None if unknown."""
+        job = self.store.get_job(job_id)
+        if job is None:
+            log.warning("job %s is unknown; dropping it", job_id)
+            return None
+        if job.status.terminal:
+            # Already done: a redelivery. Make sure its successors were enqueued (a crash may have
+            # happened between the commit and the enqueue), run nothing.
+            for succ in self.store.successors(job_id):
+                if succ.status is Status.queued:
+                    self.queue.enqueue(succ.id)
+            return job
+        started = self.store.start_job(job_id)
+        if started is None:
+            return self.store.get_job(job_id)
+        task = self.store.require_task(started.task_id)
+        scene = self.store.get_scene(started.task_id)
+        try:
+            if scene is None:
+                raise RuntimeError(f"task {task.id} has no scene record")
+            outcome = self._dispatch(started, task, scene)
+        except ServiceCallError as exc:
+            log.info("job %s (%s) failed: %s", job_id, started.kind.value, exc)
+            outcome = self._failure(started, task, exc.error, summary={"service": exc.service, "status": exc.status})
+        except Exception as exc:
+            log.exception("job %s (%s) crashed", job_id, started.kind.value)
+            error = ErrorInfo(
+                code=ErrorCode.internal_error,
+                message=f"the gateway's {started.kind.value} job crashed: {type(exc).__name__}: {exc}",
+            )
+            outcome = self._end_task(started, task, error, Outcome(Status.failed, error=error))
+        result = self.store.finish_job(
+            job_id,
+            status=outcome.status,
+            summary=outcome.summary,
+            error=outcome.error,
+            output=outcome.output,
+            successors=outcome.successors,
+            task_update=outcome.task_update,
+            progress=outcome.progress,
+        )
+        for succ_id in result.enqueue:
+            self.queue.enqueue(succ_id)
+        if result.applied and result.task is not None and result.task.status.terminal:
+            self._cleanup(result.task)
+        return result.job
+
+    def _dispatch(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        handlers = {
+            JobKind.plan: self._plan,
+            JobKind.sample: self._sample,
+            JobKind.select: self._select,
+            JobKind.execute: self._execute,
+            JobKind.reflect: self._reflect,
+        }
+        return handlers[job.kind](job, task, scene)
+
+    def _cleanup(self, task: Task) -> None:
+        if not self.cleanup_episodes:
+            return
+        try:
+            self.clients.executor.delete_episode(task.id)
+        except ServiceCallError as exc:
+            log.info("could not delete executor episode %s: %s", task.id, exc)
+
+    # -- shared helpers -------------------------------------------------------------------------
+    def _save_png(self, task_id: str, name: str, image: EncodedImage | None) -> str | None:
+        """Write an image under ``artifact_dir/<task_id>/``; returns its file name (None if no image)."""
+        if image is None:
+            return None
+        try:
+            folder = self.artifact_dir / task_id
+            folder.mkdir(parents=True, exist_ok=True)
+            (folder / name).write_bytes(base64.b64decode(image.data))
+        except (OSError, ValueError) as exc:
+            log.warning("could not write artifact %s/%s: %s", task_id, name, exc)
+            return None
+        return name
+
+    def _jobs(self, task_id: str, kind: JobKind, attempt: int | None = None) -> list[Job]:
+        return [
+            j for j in self.store.list_jobs(task_id) if j.kind is kind and (attempt is None or j.attempt == attempt)
+        ]
+
+    def _plan_of(self, task_id: str, attempt: int) -> PlanSkeleton | None:
+        """The plan of an attempt (also an invalid one, which the reflector may still read)."""
+        for j in self._jobs(task_id, JobKind.plan, attempt):
+            output = self.store.get_output(j.id)
+            if output and output.get("plan"):
+                return PlanSkeleton.model_validate(output["plan"])
+        return None
+
+    def _require_plan(self, job: Job) -> PlanSkeleton:
+        plan = self._plan_of(job.task_id, job.attempt)
+        if plan is None:
+            raise RuntimeError(f"attempt {job.attempt} of task {job.task_id} has no stored plan")
+        return plan
+
+    def _history(self, task_id: str, before_attempt: int) -> list[AttemptRecord]:
+        """Reflected earlier attempts, oldest first."""
+        records = []
+        for j in self._jobs(task_id, JobKind.reflect):
+            if j.attempt < before_attempt and j.status is Status.succeeded:
+                output = self.store.get_output(j.id)
+                if output and output.get("record"):
+                    records.append(AttemptRecord.model_validate(output["record"]))
+        return sorted(records, key=lambda r: r.attempt)[-16:]
+
+    def _step_job(self, parent: Job, plan: PlanSkeleton, index: int) -> Job:
+        kind = JobKind.sample if plan.steps[index].primitive in SAMPLED_PRIMITIVES else JobKind.execute
+        return new_job(parent.task_id, kind, parent.attempt, step_index=index, parent_id=parent.id)
+
+    def _observe(self, task_id: str) -> Observation:
+        return self.clients.executor.observation(task_id, depth=False)
+
+    def _failure(
+        self,
+        job: Job,
+        task: Task,
+        error: ErrorInfo,
+        *,
+        summary: dict[str, Any] | None = None,
+        output: dict[str, Any] | None = None,
+        progress: list[str] | None = None,
+    ) -> Outcome:
+        """Fail ``job``: reflect on it when the reflector can help and a plan exists, else end the task."""
+        outcome = Outcome(
+            Status.failed, summary=summary or {}, error=error, output=output, progress=list(progress or [])
+        )
+        reflectable = (
+            job.kind is not JobKind.reflect
+            and error.code in REFLECTABLE
+            and (self._plan_of(job.task_id, job.attempt) is not None or (output or {}).get("plan"))
+        )
+        if reflectable:
+            where = f"step {job.step_index}" if job.step_index is not None else "planning"
+            outcome.progress.append(f"attempt {job.attempt}: {where} failed ({error.code.value}): {error.message}")
+            outcome.successors.append(new_job(task.id, JobKind.reflect, job.attempt, parent_id=job.id))
+            return outcome
+        return self._end_task(job, task, error, outcome)
+
+    def _end_task(self, job: Job, task: Task, error: ErrorInfo, outcome: Outcome) -> Outcome:
+        message = f"task failed in attempt {job.attempt} ({job.kind.value} job): {error.code.value}: {error.message}"
+        outcome.task_update = TaskUpdate(
+            status=Status.failed,
+            error=error,
+            result=TaskResult(success=False, replans=job.attempt, message=message),
+            message=message,
+        )
+        return outcome
+
+    # -- job kinds --------------------------------------------------------------------------------
+    def _plan(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        executor = self.clients.executor
+        if job.attempt == 0:
+            executor.create_episode(EpisodeCreate(episode_id=task.id, scene=scene, seed=task.seed))
+        obs = self._observe(task.id)
+        image = self._save_png(task.id, f"attempt{job.attempt}-plan-observation.png", obs.rgb)
+        history = self._history(task.id, job.attempt)
+        response = self.clients.planner.plan(
+            PlanRequest(
+                instruction=task.instruction,
+                observation=obs,
+                history=history,
+                seed=derive_seed(task.seed, job.attempt, -1),
+            )
+        )
+        plan = response.plan
+        labels = [s.label() for s in plan.steps]
+        summary: dict[str, Any] = {
+            "plan": labels,
+            "backend": response.backend,
+            "model": response.model,
+            "reasoning": _short(plan.reasoning),
+            "observation": image,
+            "history": len(history),
+        }
+        output = {"plan": plan.model_dump(mode="json"), "backend": response.backend, "model": response.model}
+        try:
+            check_plan(plan, [o.name for o in scene.objects])
+        except InvalidPlanError as exc:
+            error = ErrorInfo(code=ErrorCode.invalid_plan, message=f"the planner's plan is invalid: {exc}")
+            return self._failure(job, task, error, summary=summary, output=output)
+        return Outcome(
+            Status.succeeded,
+            summary=summary,
+            output=output,
+            successors=[self._step_job(job, plan, 0)],
+            progress=[f"attempt {job.attempt}: plan {' -> '.join(labels)} ({response.backend})"],
+        )
+
+    def _anchor(
+        self, scene: SceneSpec, step: PlanStep, poses: dict[str, Pose]
+    ) -> tuple[tuple[float, float, float], float | None]:
+        target = scene.target
+        if step.params.get("place") == "target":
+            if target.pose is not None:
+                return tuple(target.pose.position), yaw_of(target.pose.orientation)  # type: ignore[return-value]
+            assert target.region is not None
+            return tuple(target.region.center), None  # type: ignore[return-value]
+        name = step.object or target.object
+        pose = poses.get(name)
+        if pose is None:
+            raise RuntimeError(f"the observation has no pose of {name!r}; observed: {sorted(poses)}")
+        return tuple(pose.position), None  # type: ignore[return-value]
+
+    def _sample(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        plan = self._require_plan(job)
+        index = job.step_index or 0
+        step = plan.steps[index]
+        obs = self._observe(task.id)
+        anchor, anchor_yaw = self._anchor(scene, step, obs.object_poses)
+        seed = derive_seed(task.seed, job.attempt, index)
+        result = self.clients.twin.sample(
+            SampleRequest(
+                scene=scene,
+                object_poses=obs.object_poses,
+                step=step,
+                anchor=anchor,
+                anchor_yaw=anchor_yaw,
+                n_candidates=task.options.n_candidates,
+                seed=seed,
+            )
+        )
+        prefix = f"attempt{job.attempt}-step{index}"
+        views = []
+        for c in result.candidates:
+            views.append(
+                {
+                    "index": c.index,
+                    "score": round(c.score, 4),
+                    "pose": _pose_brief(c.pose),
+                    "image": self._save_png(task.id, f"{prefix}-candidate{c.index}.png", c.image),
+                }
+            )
+        summary: dict[str, Any] = {
+            "step": step.label(),
+            "seed": seed,
+            "anchor": [round(v, 4) for v in anchor],
+            "anchor_yaw_deg": None if anchor_yaw is None else round(math.degrees(anchor_yaw), 2),
+            "n_sampled": result.n_sampled,
+            "n_feasible": result.n_feasible,
+            "rejected": result.rejected,
+            "candidates": views,
+        }
+        if not result.candidates:
+            rejected = ", ".join(f"{k}: {v}" for k, v in sorted(result.rejected.items())) or "none recorded"
+            error = ErrorInfo(
+                code=ErrorCode.no_feasible_subgoal,
+                message=f"no feasible sub-goal for step {index} ({step.label()}): {result.n_sampled} candidates "
+                f"sampled around {summary['anchor']}, all rejected ({rejected})",
+            )
+            return self._failure(job, task, error, summary=summary)
+        output = {
+            "candidates": [c.model_dump(mode="json") for c in result.candidates],
+            "description": obs.description.model_dump(mode="json"),
+        }
+        return Outcome(
+            Status.succeeded,
+            summary=summary,
+            output=output,
+            successors=[new_job(task.id, JobKind.select, job.attempt, step_index=index, parent_id=job.id)],
+            progress=[
+                f"attempt {job.attempt} step {index}: {result.n_feasible} of {result.n_sampled} sampled sub-goals "
+                f"feasible, {len(result.candidates)} rendered"
+            ],
+        )
+
+    def _select(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        plan = self._require_plan(job)
+        index = job.step_index or 0
+        step = plan.steps[index]
+        sampled = self.store.get_output(job.parent_id or "")
+        if not sampled:
+            raise RuntimeError(f"select job {job.id} finds no candidates from its sample job {job.parent_id}")
+        candidates = [Candidate.model_validate(c) for c in sampled["candidates"]]
+        description = SceneDescription.model_validate(sampled["description"])
+        response = self.clients.planner.select(
+            SelectRequest(
+                instruction=task.instruction,
+                step=step,
+                next_step=plan.steps[index + 1] if index + 1 < len(plan.steps) else None,
+                candidates=[CandidateView(index=c.index, pose=c.pose, image=c.image) for c in candidates][:16],
+                description=description,
+            )
+        )
+        chosen = next((c for c in candidates if c.index == response.index), None)
+        if chosen is None:
+            error = ErrorInfo(
+                code=ErrorCode.planner_error,
+                message=f"the selector chose candidate {response.index}, but only "
+                f"{[c.index for c in candidates]} were offered",
+            )
+            return self._failure(job, task, error, summary={"index": response.index, "backend": response.backend})
+        summary = {
+            "step": step.label(),
+            "index": chosen.index,
+            "pose": _pose_brief(chosen.pose),
+            "score": round(chosen.score, 4),
+            "reasoning": _short(response.reasoning),
+            "backend": response.backend,
+        }
+        return Outcome(
+            Status.succeeded,
+            summary=summary,
+            output={"index": chosen.index, "pose": chosen.pose.model_dump(mode="json")},
+            successors=[new_job(task.id, JobKind.execute, job.attempt, step_index=index, parent_id=job.id)],
+            progress=[f"attempt {job.attempt} step {index}: chose sub-goal {chosen.index}"],
+        )
+
+    def _subgoal(self, job: Job, task: Task, step: PlanStep) -> Pose | None:
+        if step.primitive in SAMPLED_PRIMITIVES:
+            chosen = self.store.get_output(job.parent_id or "")
+            if not chosen or "pose" not in chosen:
+                raise RuntimeError(f"execute job {job.id} finds no chosen sub-goal from its select job {job.parent_id}")
+            return Pose.model_validate(chosen["pose"])
+        if step.primitive is Primitive.release or step.object is None:
+            return None
+        return self._observe(task.id).object_poses.get(step.object)
+
+    def _execute(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        plan = self._require_plan(job)
+        index = job.step_index or 0
+        step = plan.steps[index]
+        subgoal = self._subgoal(job, task, step)
+        feedback: ExecutionFeedback = self.clients.executor.step(
+            task.id, StepRequest(step_id=job.id, step=step, subgoal=subgoal)
+        )
+        summary: dict[str, Any] = {
+            "step": step.label(),
+            "subgoal": None if subgoal is None else _pose_brief(subgoal),
+            "success": feedback.success,
+            "position_error_m": feedback.position_error_m,
+            "orientation_error_deg": feedback.orientation_error_deg,
+            "actions": feedback.actions,
+            "sim_time_s": round(feedback.sim_time_s, 3),
+        }
+        output = {"feedback": feedback.model_dump(mode="json")}
+        if not feedback.success:
+            error = feedback.error or ErrorInfo(
+                code=ErrorCode.internal_error, message=f"the executor reported step {index} failed without a reason"
+            )
+            return self._failure(job, task, error, summary=summary, output=output)
+        if index + 1 < len(plan.steps):
+            return Outcome(
+                Status.succeeded,
+                summary=summary,
+                output=output,
+                successors=[self._step_job(job, plan, index + 1)],
+                progress=[f"attempt {job.attempt} step {index}: {step.label()} done"],
+            )
+        verdict = evaluate_target(scene, feedback.object_poses)
+        summary["target"] = verdict.message
+        if not verdict.success:
+            error = ErrorInfo(
+                code=ErrorCode.target_not_met,
+                message=f"every step of attempt {job.attempt} ran, but the target is not met: {verdict.message}",
+            )
+            return self._failure(job, task, error, summary=summary, output=output)
+        message = f"target reached in attempt {job.attempt}: {verdict.message}"
+        return Outcome(
+            Status.succeeded,
+            summary=summary,
+            output=output,
+            task_update=TaskUpdate(
+                status=Status.succeeded,
+                result=TaskResult(
+                    success=True,
+                    position_error_m=verdict.position_error_m,
+                    orientation_error_deg=verdict.orientation_error_deg,
+                    in_region=verdict.in_region,
+                    replans=job.attempt,
+                    message=message,
+                ),
+                message=message,
+            ),
+            progress=[message],
+        )
+
+    def _reflect(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        failed = self.store.get_job(job.parent_id or "")
+        if failed is None or failed.error is None:
+            raise RuntimeError(f"reflect job {job.id} finds no failed job {job.parent_id} with an error")
+        plan = self._require_plan(job)
+        failed_step = failed.step_index if failed.step_index is not None else 0
+        obs = self._observe(task.id)
+        image = self._save_png(task.id, f"attempt{job.attempt}-reflect-observation.png", obs.rgb)
+        history = self._history(task.id, job.attempt)
+        response = self.clients.planner.reflect(
+            ReflectRequest(
+                instruction=task.instruction,
+                plan=plan,
+                failed_step=failed_step,
+                error=failed.error,
+                observation=obs,
+                history=history,
+            )
+        )
+        record = AttemptRecord(
+            attempt=job.attempt,
+            plan=plan,
+            failed_step=failed_step,
+            error=failed.error,
+            reflection=response.reflection,
+        )
+        summary: dict[str, Any] = {
+            "failed_step": failed_step,
+            "error": failed.error.model_dump(mode="json"),
+            "cause": _short(response.reflection.cause),
+            "advice": _short(response.reflection.advice),
+            "backend": response.backend,
+            "observation": image,
+        }
+        output = {"record": record.model_dump(mode="json")}
+        max_replans = task.options.max_replans
+        if job.attempt < max_replans:
+            return Outcome(
+                Status.succeeded,
+                summary=summary,
+                output=output,
+                successors=[new_job(task.id, JobKind.plan, job.attempt + 1, parent_id=job.id)],
+                progress=[
+                    f"attempt {job.attempt} failed: {response.reflection.cause}; "
+                    f"replanning ({job.attempt + 1} of {max_replans})"
+                ],
+            )
+        verdict = evaluate_target(scene, obs.object_poses)
+        errors = [
+            f"attempt {r.attempt}: {r.error.code.value}: {r.error.message}" for r in [*history, record] if r.error
+        ]
+        message = f"failed after {job.attempt} replans (max {max_replans}); " + "; ".join(errors)
+        return Outcome(
+            Status.succeeded,
+            summary=summary,
+            output=output,
+            task_update=TaskUpdate(
+                status=Status.failed,
+                error=failed.error,
+                result=TaskResult(
+                    success=False,
+                    position_error_m=verdict.position_error_m,
+                    orientation_error_deg=verdict.orientation_error_deg,
+                    in_region=verdict.in_region,
+                    replans=job.attempt,
+                    message=message,
+                ),
+                message=message,
+            ),
+            progress=[f"no replans left: {message}"],
+        )

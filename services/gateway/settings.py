@@ -1,0 +1,58 @@
+"""Settings of the gateway service (environment variables ``GATEWAY_*``)."""
+
+from __future__ import annotations
+
+from pydantic import AliasChoices, Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from adaptpnp.service import DEFAULT_MAX_BODY_BYTES
+
+
+class GatewaySettings(BaseSettings):
+    """Gateway configuration. Every field can be set as ``GATEWAY_<NAME>`` (the Redis URL also as ``REDIS_URL``)."""
+
+    model_config = SettingsConfigDict(env_prefix="GATEWAY_", extra="ignore", populate_by_name=True)
+
+    host: str = Field(default="127.0.0.1", description="Interface the HTTP server binds to.")
+    port: int = Field(default=8000, ge=1, le=65535, description="Port of the HTTP server.")
+    planner_url: str = Field(default="http://127.0.0.1:8001", description="Base URL of the planner service.")
+    twin_url: str = Field(default="http://127.0.0.1:8002", description="Base URL of the twin service.")
+    executor_url: str = Field(default="http://127.0.0.1:8003", description="Base URL of the executor service.")
+    redis_url: str = Field(
+        default="redis://127.0.0.1:6379/0",
+        validation_alias=AliasChoices("GATEWAY_REDIS_URL", "REDIS_URL", "redis_url"),
+        description="Redis holding task, job and event records; also the Celery broker and result backend.",
+    )
+    key_prefix: str = Field(
+        default="adaptpnp",
+        pattern=r"^[A-Za-z0-9_.-]{1,64}$",
+        description="Prefix of every Redis key the gateway writes, so several stacks can share one Redis.",
+    )
+    max_body_bytes: int = Field(
+        default=DEFAULT_MAX_BODY_BYTES, ge=1024, description="Largest request body accepted; bigger ones get 413."
+    )
+    artifact_dir: str = Field(
+        default="var/artifacts",
+        description="Directory where observation and candidate images are written, one sub-directory per task.",
+    )
+    event_ttl_s: int = Field(
+        default=7 * 24 * 3600,
+        ge=60,
+        description="Seconds a task's event stream and job outputs are kept after they are written or it finishes.",
+    )
+    idempotency_ttl_s: int = Field(default=24 * 3600, ge=60, description="Seconds an Idempotency-Key is remembered.")
+    job_time_limit_s: int = Field(
+        default=1800,
+        ge=30,
+        description="Hard time limit of one episode job in a Celery worker, seconds; the soft limit is 30 s less and "
+        "the Redis visibility timeout is set above it so a running job is never redelivered while alive.",
+    )
+    worker_max_tasks_per_child: int = Field(
+        default=50, ge=1, description="Jobs a Celery worker process runs before it is replaced (bounds leaks)."
+    )
+    sse_heartbeat_s: float = Field(
+        default=15.0, gt=0, le=300, description="Seconds between heartbeat comments on an idle event stream."
+    )
+    cleanup_episodes: bool = Field(
+        default=True, description="Delete the executor episode when a task finishes (frees its simulation)."
+    )
