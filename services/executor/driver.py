@@ -1,0 +1,102 @@
+"""The execution backend seam: what an episode needs from an arm and its world.
+
+An episode talks to a :class:`Driver`, never to pybullet directly. This release has one driver,
+:class:`SimDriver` (pybullet Franka Panda plus the scene built from the spec). A real cell (an
+xArm with a camera and a pose estimator) plugs in by implementing the same five members and
+registering a factory in :data:`DRIVERS` under a new ``EXECUTOR_BACKEND`` name; nothing else in
+the service changes. There is deliberately no stand-in real driver.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from typing import Protocol
+
+from adaptpnp.contracts.common import Pose
+from adaptpnp.contracts.execution import StepRequest
+from adaptpnp.contracts.observation import Observation
+from adaptpnp.contracts.scene import SceneSpec
+from adaptpnp.sim.render import observe
+from adaptpnp.sim.world import World
+from services.executor.arm import Arm, MotionError
+from services.executor.skills import SkillResult, run_step, validate_step
+
+log = logging.getLogger("adaptpnp.executor")
+
+
+class Driver(Protocol):
+    """An execution environment for one episode (simulated or real). Not thread safe: callers serialise."""
+
+    @property
+    def time_s(self) -> float:
+        """Time since the episode started (simulated seconds for the simulator), seconds."""
+        ...
+
+    def object_poses(self) -> dict[str, Pose]:
+        """Current pose of every movable object."""
+        ...
+
+    def observation(self, *, depth: bool) -> Observation:
+        """An observation: image, optional depth, object poses, camera matrices, scene description."""
+        ...
+
+    def validate(self, request: StepRequest) -> None:
+        """Raise ``StepRequestError`` when a step cannot be executed as written (nothing moves)."""
+        ...
+
+    def execute(self, request: StepRequest, *, seed: int) -> SkillResult:
+        """Run one step to completion; the world is never rolled back afterwards."""
+        ...
+
+    def close(self) -> None:
+        """Release the backend's resources."""
+        ...
+
+
+class SimDriver:
+    """The pybullet simulation: the scene from the spec, a Franka Panda, and the skill library."""
+
+    def __init__(self, spec: SceneSpec, *, seed: int = 0) -> None:
+        self.spec = spec
+        self.world = World(spec)
+        try:
+            self.arm = Arm(self.world, seed=seed)
+            self.world.settle(max_steps=240)
+        except Exception:
+            self.world.close()
+            raise
+
+    @property
+    def time_s(self) -> float:
+        return self.world.sim_time
+
+    def object_poses(self) -> dict[str, Pose]:
+        return self.world.object_poses()
+
+    def observation(self, *, depth: bool) -> Observation:
+        return observe(self.world, with_depth=depth)
+
+    def validate(self, request: StepRequest) -> None:
+        validate_step(self.world, request)
+
+    def execute(self, request: StepRequest, *, seed: int) -> SkillResult:
+        result = run_step(self.world, self.arm, request, seed=seed)
+        if self.arm.holding is None:
+            # leave the camera's view clear for the next observation
+            try:
+                self.arm.move_to_home()
+            except MotionError as exc:
+                log.warning("could not fold the arm home after %s: %s", request.step.label(), exc.message)
+                result.log.append(f"arm could not return home: {exc.message}")
+        return result
+
+    def close(self) -> None:
+        self.arm.close()
+        self.world.close()
+
+
+#: Backends by ``EXECUTOR_BACKEND`` name: a factory of a driver for a scene and a seed.
+DRIVERS: dict[str, Callable[[SceneSpec, int], Driver]] = {
+    "sim": lambda spec, seed: SimDriver(spec, seed=seed),
+}

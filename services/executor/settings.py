@@ -1,0 +1,26 @@
+"""Settings of the executor service (environment variables prefixed ``EXECUTOR_``)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class ExecutorSettings(BaseSettings):
+    """Everything the executor service reads from its environment."""
+
+    model_config = SettingsConfigDict(env_prefix="EXECUTOR_", extra="ignore")
+
+    host: str = Field(default="127.0.0.1", description="Interface the HTTP server binds to.")
+    port: Annotated[int, Field(ge=1, le=65535)] = Field(default=8003, description="TCP port of the HTTP server.")
+    max_episodes: Annotated[int, Field(ge=1, le=256)] = Field(
+        default=8,
+        description="Live episodes kept at once; creating one more evicts the least recently used idle episode.",
+    )
+    backend: Literal["sim"] = Field(
+        default="sim",
+        description="Execution backend: 'sim' (pybullet Franka Panda). A real arm driver plugs in through "
+        "services.executor.driver.Driver and registers its own name.",
+    )

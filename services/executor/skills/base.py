@@ -1,0 +1,96 @@
+"""What every skill shares: its result, the pose errors it is judged by, and checks of the object's state."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from adaptpnp.contracts.common import ErrorCode, Pose
+from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.geometry import box_corners, quat_angle, quat_multiply, quat_to_matrix, wrap_angle, yaw_of
+from adaptpnp.sim.world import World
+
+
+@dataclass
+class SkillResult:
+    """How a skill ended: success, or a closed-set error code with a message that says what went wrong."""
+
+    success: bool
+    code: ErrorCode | None = None
+    message: str = ""
+    actions: int = 0
+    log: list[str] = field(default_factory=list)
+
+    @classmethod
+    def ok(cls, message: str, *, actions: int = 0, log: list[str] | None = None) -> SkillResult:
+        """A success."""
+        return cls(True, None, message, actions, log or [])
+
+    @classmethod
+    def fail(cls, code: ErrorCode, message: str, *, actions: int = 0, log: list[str] | None = None) -> SkillResult:
+        """A failure with its code."""
+        return cls(False, code, message, actions, log or [])
+
+
+def position_error(pose: Pose, target: Pose, *, planar: bool = False) -> float:
+    """Distance between centres, metres (in the xy plane when ``planar``)."""
+    d = np.asarray(pose.position, dtype=float) - np.asarray(target.position, dtype=float)
+    return float(np.linalg.norm(d[:2] if planar else d))
+
+
+def orientation_error(spec: ObjectSpec, pose: Pose, target: Pose) -> float:
+    """Symmetry-aware geodesic orientation error, radians."""
+    return min(quat_angle(quat_multiply(pose.orientation, g), target.orientation) for g in spec.symmetries())
+
+
+def signed_yaw_error(spec: ObjectSpec, pose: Pose, target: Pose) -> float:
+    """Rotation about world z (radians, positive counter-clockwise) that best aligns the object with the target.
+
+    Among the object's symmetric equivalents, the one nearest the target (geodesically) decides the sign,
+    so a box 170 degrees off is turned 10 degrees, not 170.
+    """
+    best, best_angle = math.inf, 0.0
+    target_yaw = yaw_of(target.orientation)
+    for g in spec.symmetries():
+        q = quat_multiply(pose.orientation, g)
+        a = quat_angle(q, target.orientation)
+        if a < best - 1e-9:
+            best, best_angle = a, wrap_angle(target_yaw - yaw_of(q))
+    return best_angle
+
+
+def tilt(pose: Pose) -> float:
+    """Angle between the body z axis and world z, radians."""
+    return math.acos(float(np.clip(quat_to_matrix(pose.orientation)[2, 2], -1.0, 1.0)))
+
+
+def lowest_point_z(spec: ObjectSpec, pose: Pose) -> float:
+    """World z of the object's lowest corner."""
+    return float(box_corners(pose.position, pose.orientation, spec.size)[:, 2].min())
+
+
+def fell_message(world: World, name: str, start: Pose) -> str | None:
+    """Why the object counts as fallen (off the table, or tipped over from its start), or None when it has not."""
+    pose = world.get_pose(name)
+    spec = world.object_spec(name)
+    top = world.spec.table.height
+    low = lowest_point_z(spec, pose)
+    if low < top - 0.02:
+        x, y, z = pose.position
+        return f"{name!r} fell off the table: it is at ({x:.3f}, {y:.3f}, {z:.3f}), {top - low:.2f} m below the top"
+    tipped = up_axis_change(pose, start)
+    if tipped > math.radians(25.0):
+        return (
+            f"{name!r} tipped over while being manipulated (the side facing up turned "
+            f"{math.degrees(tipped):.0f} degrees); "
+            "push lower or more slowly, or grasp it instead"
+        )
+    return None
+
+
+def up_axis_change(a: Pose, b: Pose) -> float:
+    """Angle (radians) between the body-frame directions that point up in two poses: 0 when resting on the same face."""
+    ua, ub = quat_to_matrix(a.orientation)[2], quat_to_matrix(b.orientation)[2]
+    return math.acos(float(np.clip(ua @ ub, -1.0, 1.0)))

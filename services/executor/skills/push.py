@@ -1,0 +1,379 @@
+"""Push: drive an object on the table to a planar sub-goal (x, y, yaw) with short, re-planned pushes.
+
+Following the paper's Low-Level Execution section:
+
+1. **Translate.** With ``v = target - current`` (object centre, xy), push along ``v`` on the face
+   opposite the motion, through the centre. The push length comes from a PID law on the distance.
+2. **Align yaw.** Sample contact points along the faces, keep a spread-out subset by farthest
+   point sampling, and push at the one whose inward normal turns the object the right way with the
+   longest lever (preferring pushes that also reduce the position error). The push length comes
+   from a PI law on the symmetry-aware yaw error, scaled by the lever.
+
+Every push is short and planned from the object's pose as observed after the previous one, so the
+loop corrects whatever the last push did. The pusher is the closed fingertips, hand pointing down,
+moving across its closing axis (a flat face 4-5 cm wide); each push approaches from above at a
+pre-contact point about 4 cm outside the face, descends to about half the object's height, pushes
+at no more than 0.15 m/s, and retracts upward. Translation resumes whenever turning pushed the
+object too far off (hysteresis), so the two phases interleave until both errors are under the
+request's thresholds.
+
+Failures: ``push_stalled`` (several pushes without progress, or the push budget spent),
+``object_fell`` (off the table or tipped over), ``out_of_reach`` / ``ik_failure`` (no arm motion
+for the push), ``timeout`` (the simulated-time budget ran out). What a failed push did to the
+object stays done.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from adaptpnp.contracts.common import ErrorCode, Pose
+from adaptpnp.geometry import farthest_point_sampling
+from adaptpnp.sim.world import World
+from services.executor.arm import (
+    FINGERTIP_BELOW_TCP_M,
+    FINGERTIP_HALF_EXTENTS_M,
+    HAND_ABOVE_FINGERTIP_M,
+    TABLE_CLEARANCE_M,
+    VERTICAL_SPEED,
+    Arm,
+    MotionError,
+    top_down_orientation,
+)
+from services.executor.skills.base import (
+    SkillResult,
+    fell_message,
+    orientation_error,
+    position_error,
+    signed_yaw_error,
+)
+from services.executor.skills.planar import contact_samples, footprint, polygon_distance, ray_exit, rectangle
+
+#: The push speed limit the feasibility study found safe, m/s.
+MAX_PUSH_SPEED = 0.15
+
+
+@dataclass(frozen=True)
+class PushConfig:
+    """Tuning of the push skill (defaults tuned on the Box task)."""
+
+    speed: float = 0.12  # m/s while in contact, at most MAX_PUSH_SPEED
+    approach_m: float = 0.04  # pre-contact gap between pusher and face
+    min_push_m: float = 0.004  # shortest push beyond contact
+    max_push_m: float = 0.06  # longest push beyond contact
+    # translation: PID on the centre distance (m -> m of push)
+    trans_kp: float = 0.85
+    trans_ki: float = 0.1
+    trans_kd: float = 0.1
+    # yaw: PI on the yaw error (rad -> m of push per m of effective lever)
+    yaw_kp: float = 0.75
+    yaw_ki: float = 0.15
+    yaw_lever_offset_m: float = 0.03  # added to the lever: the object turns about a point beyond its centre
+    fps_points: int = 12  # contact candidates kept by farthest point sampling
+    sample_spacing_m: float = 0.008
+    corner_margin_m: float = 0.016  # pusher centre at least this far from a face's ends
+    retranslate_factor: float = 2.0  # while turning, translate again once the distance exceeds this x tolerance
+    stall_pushes: int = 8  # pushes without a new best error before giving up
+    stall_progress: float = 0.03  # relative improvement that counts as progress
+    max_pushes: int = 80
+    settle_s: float = 0.12  # wait after each push for the object to stop sliding
+
+    def __post_init__(self) -> None:
+        if not 0 < self.speed <= MAX_PUSH_SPEED:
+            raise ValueError(f"push speed {self.speed} m/s must be in (0, {MAX_PUSH_SPEED}]")
+
+
+@dataclass(frozen=True)
+class PushPlan:
+    """One planned push: where the pusher starts and ends (tool centre point, xy), and why."""
+
+    kind: str  # "translate" or "rotate"
+    start: np.ndarray  # pre-contact tool centre point (xy)
+    end: np.ndarray  # where the push stops (xy)
+    direction: np.ndarray  # unit push direction (xy)
+    contact: np.ndarray  # the face point the pusher aims at (xy)
+    length: float  # push distance beyond contact, metres
+    lever: float = 0.0  # moment arm about the centre, metres (rotate only)
+    edge_on: bool = False  # push with one finger's narrow outer side (along the closing axis): a near point contact
+
+
+class _PID:
+    """A discrete PID law with output limits and conditional integration (no wind-up while saturated)."""
+
+    def __init__(self, kp: float, ki: float, kd: float = 0.0) -> None:
+        self.kp, self.ki, self.kd = kp, ki, kd
+        self.reset()
+
+    def reset(self) -> None:
+        self.integral = 0.0
+        self.previous: float | None = None
+
+    def __call__(self, error: float, low: float, high: float) -> float:
+        deriv = 0.0 if self.previous is None else error - self.previous
+        self.previous = error
+        out = self.kp * error + self.ki * (self.integral + error) + self.kd * deriv
+        if low <= out <= high:
+            self.integral += error
+        return float(np.clip(out, low, high))
+
+
+def _pusher_depth(edge_on: bool) -> tuple[float, float]:
+    """Half extents of the fingertips along and across the push direction."""
+    along_closing, across_closing = FINGERTIP_HALF_EXTENTS_M
+    return (along_closing, across_closing) if edge_on else (across_closing, along_closing)
+
+
+def _clearance_start(
+    hull: np.ndarray, contact: np.ndarray, u: np.ndarray, approach: float, edge_on: bool = False
+) -> np.ndarray:
+    """Pre-contact tool centre point behind ``contact`` along ``-u`` whose fingertips stay clear of the outline."""
+    half_depth, half_width = _pusher_depth(edge_on)
+    back = half_depth + approach
+    for _ in range(8):
+        start = contact - u * back
+        if polygon_distance(rectangle(start, u, half_depth, half_width), hull) >= 0.75 * approach:
+            return start
+        back += 0.01
+    return contact - u * back
+
+
+def plan_translation(
+    hull: np.ndarray, center: np.ndarray, target: np.ndarray, length: float, cfg: PushConfig
+) -> PushPlan:
+    """Push along ``target - center`` through the centre, on the face opposite the motion."""
+    v = target - center
+    u = v / np.linalg.norm(v)
+    contact, _ = ray_exit(hull, center, -u)
+    touch = contact - u * FINGERTIP_HALF_EXTENTS_M[1]
+    start = _clearance_start(hull, contact, u, cfg.approach_m)
+    return PushPlan("translate", start, touch + u * length, u, contact, length)
+
+
+def rotation_candidates(
+    hull: np.ndarray, center: np.ndarray, yaw_error: float, target: np.ndarray, cfg: PushConfig, seed: int
+) -> list[tuple[float, np.ndarray, np.ndarray, float]]:
+    """Contact points (by farthest point sampling) that turn the object the right way, best first.
+
+    Returns ``(score, point, inward_normal, lever)`` tuples. The score is the lever arm, plus a bonus
+    when pushing along the normal also moves the centre towards the target.
+    """
+    pts, normals = contact_samples(hull, spacing=cfg.sample_spacing_m, margin=cfg.corner_margin_m)
+    if len(pts) == 0:
+        return []
+    idx = farthest_point_sampling(pts, cfg.fps_points, seed=seed)
+    to_target = target - center
+    dist = float(np.linalg.norm(to_target))
+    out = []
+    max_lever = 1e-9
+    rows = []
+    for i in idx:
+        r = pts[i] - center
+        n = normals[i]
+        torque = float(r[0] * n[1] - r[1] * n[0])
+        if torque * yaw_error <= 0:
+            continue
+        rows.append((pts[i], n, abs(torque)))
+        max_lever = max(max_lever, abs(torque))
+    for pt, n, lever in rows:
+        along = float(n @ to_target) / dist if dist > 1e-6 else 0.0
+        weight = min(1.0, dist / 0.02)
+        out.append((lever / max_lever + 0.5 * weight * along, pt, n, lever))
+    out.sort(key=lambda row: -row[0])
+    return out
+
+
+def plan_rotation(
+    point: np.ndarray, normal: np.ndarray, lever: float, length: float, hull: np.ndarray, cfg: PushConfig
+) -> PushPlan:
+    """Push along a face's inward normal at ``point``."""
+    touch = point - normal * _pusher_depth(True)[0]
+    start = _clearance_start(hull, point, normal, cfg.approach_m, edge_on=True)
+    return PushPlan("rotate", start, touch + normal * length, normal, point, length, lever, edge_on=True)
+
+
+def push_heights(world: World, name: str) -> tuple[float, float]:
+    """Tool-centre-point heights for pushing (fingertips about half the object's height) and for transit."""
+    spec = world.object_spec(name)
+    top = world.spec.table.height
+    pose = world.get_pose(name)
+    from services.executor.skills.base import lowest_point_z
+
+    low = lowest_point_z(spec, pose)
+    high = 2 * float(pose.position[2]) - low  # the object's top
+    h = max(high - top, 0.005)
+    # fingertips near mid-height, but the hand's lower face must clear the object's top by 8 mm
+    tip = max(TABLE_CLEARANCE_M + 0.005, min(h / 2, h + 0.008 - HAND_ABOVE_FINGERTIP_M))
+    tallest = max(2 * float(world.get_pose(o).position[2]) - top for o in world.object_names)
+    safe_tip = max(tallest, h) + 0.05
+    return top + tip + FINGERTIP_BELOW_TCP_M, top + safe_tip + FINGERTIP_BELOW_TCP_M
+
+
+def execute_push(arm: Arm, plan: PushPlan, name: str, z_push: float, z_safe: float, cfg: PushConfig) -> bool:
+    """Carry out one push: lift, transit above the pre-contact point, descend, push, retract up.
+
+    Returns False (having touched nothing more) when the descent met the object, i.e. the pre-contact
+    point was not clear; raises :class:`MotionError` when the arm cannot make the motion.
+    """
+    heading = math.atan2(plan.direction[1], plan.direction[0]) + (math.pi / 2 if plan.edge_on else 0.0)
+    yaw = arm.hand_yaw_for(heading, (*plan.start, z_push))
+    orn = top_down_orientation(yaw)
+    pos, _ = arm.fk(arm._q_cmd)
+    if pos[2] < z_safe - 0.005:
+        arm.move_linear((pos[0], pos[1], z_safe), speed=VERTICAL_SPEED)
+    arm.transit((plan.start[0], plan.start[1], z_safe), orn, min_fingertip_z=z_safe - FINGERTIP_BELOW_TCP_M - 0.01)
+    arm.move_linear((plan.start[0], plan.start[1], z_push), orn, speed=VERTICAL_SPEED, stop_on_contact=name)
+    if arm.contacts(name):
+        arm.move_linear((plan.start[0], plan.start[1], z_safe), orn, speed=VERTICAL_SPEED)
+        return False
+    arm.move_linear((plan.end[0], plan.end[1], z_push), orn, speed=cfg.speed)
+    back = plan.end - plan.direction * 0.005
+    arm.move_linear((back[0], back[1], z_push), orn, speed=cfg.speed)
+    arm.wait(cfg.settle_s)
+    arm.move_linear((back[0], back[1], z_safe), orn, speed=VERTICAL_SPEED)
+    return True
+
+
+def push(
+    world: World,
+    arm: Arm,
+    name: str,
+    subgoal: Pose,
+    *,
+    position_tolerance_m: float = 0.015,
+    orientation_tolerance_deg: float = 5.0,
+    time_budget_s: float = 120.0,
+    seed: int = 0,
+    config: PushConfig | None = None,
+) -> SkillResult:
+    """Push object ``name`` until its planar pose matches ``subgoal`` within the tolerances, or say why not."""
+    cfg = config or PushConfig()
+    spec = world.object_spec(name)
+    tol_yaw = math.radians(orientation_tolerance_deg)
+    start_time = world.sim_time
+    start_pose = world.get_pose(name)
+    target_xy = np.asarray(subgoal.position[:2], dtype=float)
+    log: list[str] = []
+    trans_pid = _PID(cfg.trans_kp, cfg.trans_ki, cfg.trans_kd)
+    yaw_pid = _PID(cfg.yaw_kp, cfg.yaw_ki)
+    best = math.inf
+    since_best = 0
+    pushes = 0
+    skip: set[tuple[int, int]] = set()
+
+    reach = float(np.linalg.norm(np.asarray(subgoal.position) - (arm.base_position + np.array([0, 0, 0.333]))))
+    if reach > 0.88:
+        return SkillResult.fail(
+            ErrorCode.out_of_reach,
+            f"the sub-goal ({subgoal.position[0]:.3f}, {subgoal.position[1]:.3f}) is {reach:.2f} m from the arm's "
+            "shoulder; the arm cannot push an object there (reach about 0.85 m)",
+        )
+    if arm.holding is not None:
+        return SkillResult.fail(
+            ErrorCode.invalid_request,
+            f"the gripper holds {arm.holding!r}; release it before pushing (the pusher is the closed fingertips)",
+        )
+    try:
+        arm.ensure_ready()
+        if arm.aperture() > 0.002:
+            arm.close_gripper(seconds=0.5)
+    except MotionError as exc:
+        return SkillResult.fail(exc.code, exc.message)
+
+    while True:
+        pose = world.get_pose(name)
+        d = position_error(pose, subgoal, planar=True)
+        dyaw = signed_yaw_error(spec, pose, subgoal)
+        err_yaw = orientation_error(spec, pose, subgoal)
+        status = f"push {pushes}: position error {d * 100:.1f} cm, orientation error {math.degrees(err_yaw):.1f} deg"
+        if d <= position_tolerance_m and err_yaw <= tol_yaw:
+            log.append(status + " -> aligned")
+            return SkillResult.ok(
+                f"{name!r} pushed to the sub-goal in {pushes} pushes "
+                f"({d * 100:.1f} cm, {math.degrees(err_yaw):.1f} deg)",
+                actions=pushes,
+                log=log,
+            )
+        fell = fell_message(world, name, start_pose)
+        if fell:
+            return SkillResult.fail(ErrorCode.object_fell, fell, actions=pushes, log=log)
+        if world.sim_time - start_time > time_budget_s:
+            return SkillResult.fail(
+                ErrorCode.timeout,
+                f"the {time_budget_s:.0f} s time budget ran out after {pushes} pushes with {name!r} still "
+                f"{d * 100:.1f} cm and {math.degrees(err_yaw):.1f} deg from the sub-goal",
+                actions=pushes,
+                log=log,
+            )
+        metric = d / position_tolerance_m + err_yaw / tol_yaw
+        if metric < best * (1 - cfg.stall_progress):
+            best, since_best = metric, 0
+        else:
+            since_best += 1
+        if since_best >= cfg.stall_pushes or pushes >= cfg.max_pushes:
+            return SkillResult.fail(
+                ErrorCode.push_stalled,
+                f"{pushes} pushes left {name!r} {d * 100:.1f} cm and {math.degrees(err_yaw):.1f} deg from the sub-goal "
+                f"and the last {since_best} made no progress; the object may be blocked or the sub-goal "
+                "unreachable by pushing",
+                actions=pushes,
+                log=log,
+            )
+
+        # phase choice: translate first; align yaw once close; translate the last centimetres
+        if d > cfg.retranslate_factor * position_tolerance_m:
+            mode = "translate"
+        elif err_yaw > tol_yaw:
+            mode = "rotate"
+        else:
+            mode = "translate"
+
+        hull = footprint(spec, pose)
+        center = np.asarray(pose.position[:2], dtype=float)
+        z_push, z_safe = push_heights(world, name)
+        plans: list[PushPlan] = []
+        if mode == "translate":
+            yaw_pid.reset()
+            length = trans_pid(d, cfg.min_push_m, max(cfg.min_push_m, min(cfg.max_push_m, d)))
+            plans.append(plan_translation(hull, center, target_xy, length, cfg))
+        else:
+            trans_pid.reset()
+            candidates = rotation_candidates(hull, center, dyaw, target_xy, cfg, seed + pushes)
+            lever_max = max((row[3] for row in candidates), default=0.0) + cfg.yaw_lever_offset_m
+            drive = yaw_pid(abs(dyaw), cfg.min_push_m / lever_max, cfg.max_push_m / lever_max)
+            for _score, pt, n, lever in candidates:
+                key = (round(pt[0] * 200), round(pt[1] * 200))
+                if key in skip:
+                    continue
+                length = float(np.clip((lever + cfg.yaw_lever_offset_m) * drive, cfg.min_push_m, cfg.max_push_m))
+                plans.append(plan_rotation(pt, n, lever, length, hull, cfg))
+            if not plans:
+                return SkillResult.fail(
+                    ErrorCode.push_stalled,
+                    f"no face point of {name!r} can be pushed to turn it; {math.degrees(err_yaw):.1f} deg remain",
+                    actions=pushes,
+                    log=log,
+                )
+        error: MotionError | None = None
+        done = False
+        for plan in plans[:4]:
+            try:
+                done = execute_push(arm, plan, name, z_push, z_safe, cfg)
+            except MotionError as exc:
+                error = exc
+                continue
+            if done:
+                log.append(
+                    status + f" -> {plan.kind} push of {plan.length * 100:.1f} cm along "
+                    f"{math.degrees(math.atan2(plan.direction[1], plan.direction[0])):.0f} deg"
+                    + (f" (lever {plan.lever * 100:.1f} cm)" if plan.kind == "rotate" else "")
+                )
+                break
+            skip.add((round(plan.contact[0] * 200), round(plan.contact[1] * 200)))
+        pushes += 1
+        if not done and error is not None:
+            return SkillResult.fail(
+                error.code, f"cannot make the next {mode} push of {name!r}: {error.message}", actions=pushes, log=log
+            )

@@ -1,0 +1,123 @@
+"""EpisodeManager: idempotent creation and steps, per-episode locking, eviction, errors to the sub-goal."""
+
+from __future__ import annotations
+
+import threading
+
+import pytest
+from executor_scenes import box_scene
+
+from adaptpnp.contracts.common import ErrorCode, Pose
+from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
+from adaptpnp.contracts.plan import PlanStep, Primitive
+from adaptpnp.geometry import yaw_of
+from services.executor.episodes import EpisodeManager, EpisodeNotFoundError
+from services.executor.skills import StepRequestError
+
+
+def short_push(spec, step_id: str = "push-1") -> StepRequest:
+    """A push of the box 4 cm along x (a quick step)."""
+    pose = spec.objects[0].pose
+    goal = Pose(position=(pose.position[0] + 0.04, pose.position[1], pose.position[2]), orientation=pose.orientation)
+    return StepRequest(step_id=step_id, step=PlanStep(primitive=Primitive.push, object="box"), subgoal=goal)
+
+
+@pytest.fixture
+def manager():
+    m = EpisodeManager(max_episodes=2)
+    yield m
+    m.close()
+
+
+def test_create_is_idempotent_by_id(manager: EpisodeManager) -> None:
+    info, created = manager.create(EpisodeCreate(episode_id="ep", scene=box_scene(0)))
+    assert created and info.steps_executed == 0
+    driver = manager._episodes["ep"].driver
+    again, created_again = manager.create(EpisodeCreate(episode_id="ep", scene=box_scene(1)))
+    assert not created_again and again.episode_id == "ep"
+    assert manager._episodes["ep"].driver is driver, "an existing episode is not rebuilt"
+
+
+def test_repeated_step_id_returns_the_stored_feedback_and_moves_nothing(manager: EpisodeManager) -> None:
+    spec = box_scene(2)
+    manager.create(EpisodeCreate(episode_id="ep", scene=spec))
+    request = short_push(spec)
+    first = manager.execute("ep", request)
+    assert first.success, first.error
+    assert first.position_error_m is not None and first.position_error_m <= 0.015
+    assert first.orientation_error_deg is not None and first.orientation_error_deg <= 5.0
+    assert first.actions >= 1 and first.sim_time_s > 0
+    pose_after = manager._episodes["ep"].driver.object_poses()["box"]
+    time_after = manager.info("ep").sim_time_s
+    second = manager.execute("ep", request)
+    assert second == first
+    assert manager._episodes["ep"].driver.object_poses()["box"] == pose_after
+    assert manager.info("ep").sim_time_s == time_after
+    assert manager.info("ep").steps_executed == 1
+
+
+def test_concurrent_duplicates_run_the_step_once(manager: EpisodeManager) -> None:
+    spec = box_scene(3)
+    manager.create(EpisodeCreate(episode_id="ep", scene=spec))
+    request = short_push(spec, "dup")
+    results = []
+    threads = [threading.Thread(target=lambda: results.append(manager.execute("ep", request))) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(results) == 2 and results[0] == results[1]
+    assert manager.info("ep").steps_executed == 1
+
+
+def test_failed_steps_are_recorded_with_their_code(manager: EpisodeManager) -> None:
+    spec = box_scene(0)
+    manager.create(EpisodeCreate(episode_id="ep", scene=spec))
+    fb = manager.execute("ep", StepRequest(step_id="g", step=PlanStep(primitive=Primitive.grasp, object="box")))
+    assert not fb.success and fb.error is not None and fb.error.code is ErrorCode.no_grasp_found
+    assert "box" in fb.object_poses
+    assert fb.position_error_m is None, "a grasp has no sub-goal to measure against"
+
+
+def test_bad_steps_are_rejected_before_anything_moves(manager: EpisodeManager) -> None:
+    spec = box_scene(0)
+    manager.create(EpisodeCreate(episode_id="ep", scene=spec))
+    with pytest.raises(StepRequestError, match="unknown object 'ghost'"):
+        manager.execute(
+            "ep",
+            StepRequest(step_id="a", step=PlanStep(primitive=Primitive.push, object="ghost"), subgoal=spec.target.pose),
+        )
+    with pytest.raises(StepRequestError, match="sub-goal"):
+        manager.execute("ep", StepRequest(step_id="b", step=PlanStep(primitive=Primitive.push, object="box")))
+    assert manager.info("ep").steps_executed == 0
+
+
+def test_the_least_recently_used_episode_is_evicted(manager: EpisodeManager) -> None:
+    manager.create(EpisodeCreate(episode_id="a", scene=box_scene(0)))
+    manager.create(EpisodeCreate(episode_id="b", scene=box_scene(1)))
+    manager.info("a")  # touch a: b is now the least recently used
+    manager.create(EpisodeCreate(episode_id="c", scene=box_scene(2)))
+    assert sorted(manager.ids()) == ["a", "c"]
+    with pytest.raises(EpisodeNotFoundError):
+        manager.info("b")
+
+
+def test_delete_frees_the_episode(manager: EpisodeManager) -> None:
+    manager.create(EpisodeCreate(episode_id="a", scene=box_scene(0)))
+    manager.delete("a")
+    with pytest.raises(EpisodeNotFoundError):
+        manager.observation("a")
+    with pytest.raises(EpisodeNotFoundError):
+        manager.delete("a")
+
+
+def test_observation_after_a_step_shows_the_new_pose(manager: EpisodeManager) -> None:
+    spec = box_scene(4)
+    manager.create(EpisodeCreate(episode_id="ep", scene=spec))
+    fb = manager.execute("ep", short_push(spec))
+    obs = manager.observation("ep", depth=False)
+    assert obs.depth is None
+    assert obs.object_poses["box"] == fb.object_poses["box"]
+    moved = obs.object_poses["box"].position[0] - spec.objects[0].pose.position[0]
+    assert moved == pytest.approx(0.04, abs=0.015)
+    assert abs(yaw_of(obs.object_poses["box"].orientation) - yaw_of(spec.objects[0].pose.orientation)) < 0.1

@@ -1,0 +1,100 @@
+"""The push skill: geometry of contacts and the walking skeleton's acceptance on the Box task."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from executor_scenes import box_scene, world_and_arm
+
+from adaptpnp.contracts.common import ErrorCode, Pose
+from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.geometry import quat_from_yaw
+from services.executor.skills import push
+from services.executor.skills.base import orientation_error, position_error, signed_yaw_error
+from services.executor.skills.planar import contact_samples, footprint, ray_exit
+from services.executor.skills.push import PushConfig, plan_translation, rotation_candidates
+
+BOX = ObjectSpec(name="box", size=(0.16, 0.12, 0.06), mass=0.5, pose=Pose(position=(0.5, 0.0, 0.03)))
+
+
+def test_signed_yaw_error_uses_the_boxs_half_turn_symmetry() -> None:
+    target = Pose(position=(0.5, 0.0, 0.03), orientation=quat_from_yaw(0.0))
+    turned = Pose(position=(0.5, 0.0, 0.03), orientation=quat_from_yaw(math.radians(170)))
+    assert math.degrees(signed_yaw_error(BOX, turned, target)) == pytest.approx(10.0, abs=1e-6)
+    assert math.degrees(orientation_error(BOX, turned, target)) == pytest.approx(10.0, abs=1e-6)
+    other = Pose(position=(0.5, 0.0, 0.03), orientation=quat_from_yaw(math.radians(-20)))
+    assert math.degrees(signed_yaw_error(BOX, other, target)) == pytest.approx(20.0, abs=1e-6)
+
+
+def test_translation_pushes_on_the_face_opposite_the_motion_through_the_centre() -> None:
+    pose = Pose(position=(0.5, 0.0, 0.03), orientation=quat_from_yaw(0.3))
+    hull = footprint(BOX, pose)
+    center = np.array([0.5, 0.0])
+    target = np.array([0.6, 0.1])
+    plan = plan_translation(hull, center, target, 0.03, PushConfig())
+    u = (target - center) / np.linalg.norm(target - center)
+    assert np.allclose(plan.direction, u)
+    # contact on the outline, behind the centre, and the start point further behind on the same line
+    exit_point, _ = ray_exit(hull, center, -u)
+    assert np.allclose(plan.contact, exit_point)
+    assert float((plan.contact - center) @ u) < 0
+    back = plan.contact - plan.start
+    assert abs(float(back @ np.array([-u[1], u[0]]))) < 1e-9
+    assert float(back @ u) >= 0.04
+
+
+def test_rotation_candidates_turn_the_right_way() -> None:
+    pose = Pose(position=(0.5, 0.0, 0.03), orientation=quat_from_yaw(0.0))
+    hull = footprint(BOX, pose)
+    center = np.array([0.5, 0.0])
+    pts, _ = contact_samples(hull, spacing=0.008, margin=0.016)
+    assert len(pts) > 20
+    for sign in (1.0, -1.0):
+        cands = rotation_candidates(hull, center, sign * 0.3, center, PushConfig(), seed=0)
+        assert cands, "some face point must turn the box"
+        for _, pt, n, lever in cands:
+            r = pt - center
+            assert sign * (r[0] * n[1] - r[1] * n[0]) > 0
+            assert lever > 0
+        # the best candidate pushes near the end of a long face (the longest lever)
+        assert cands[0][3] == pytest.approx(0.08 - 0.016, abs=0.002)
+
+
+def test_push_refuses_a_subgoal_beyond_reach() -> None:
+    world, arm = world_and_arm(box_scene(0))
+    try:
+        far = Pose(position=(1.4, 0.0, 0.03))
+        result = push(world, arm, "box", far)
+        assert not result.success and result.code is ErrorCode.out_of_reach
+        assert "1.4" in result.message
+    finally:
+        arm.close()
+        world.close()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_push_aligns_the_box_with_its_target(seed: int) -> None:
+    """Walking-skeleton acceptance: within the task's 3 cm / 10 degrees on seeds 0-4."""
+    spec = box_scene(seed)
+    world, arm = world_and_arm(spec, seed)
+    try:
+        t0 = time.perf_counter()
+        result = push(world, arm, "box", spec.target.pose, seed=seed)
+        wall = time.perf_counter() - t0
+        pose = world.get_pose("box")
+        d = position_error(pose, spec.target.pose)
+        e = math.degrees(orientation_error(spec.objects[0], pose, spec.target.pose))
+        print(
+            f"box seed {seed}: success={result.success} pushes={result.actions} position error {d * 100:.2f} cm, "
+            f"orientation error {e:.2f} deg, sim {world.sim_time:.1f} s, wall {wall:.1f} s"
+        )
+        assert result.success, result.message
+        assert d < 0.03 and e < 10.0
+        assert d <= 0.015 + 1e-9 and e <= 5.0 + 1e-9, "the skill stops only under the request's tighter thresholds"
+        assert wall < 60.0
+    finally:
+        arm.close()
+        world.close()
