@@ -24,6 +24,7 @@ from typing import Annotated, Any
 import redis as redis_lib
 from fastapi import FastAPI, Header, Path, Request, Response
 from fastapi.concurrency import run_in_threadpool
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, StreamingResponse
 
 from adaptpnp.clients import Clients, ServiceCallError
@@ -43,7 +44,7 @@ from adaptpnp.contracts import (
     TaskAccepted,
     TaskCreate,
 )
-from adaptpnp.service import ServiceError, create_service_app
+from adaptpnp.service import ServiceError, _json_safe_errors, _problem, create_service_app
 from services.gateway.loop import JobRunner, first_job
 from services.gateway.queue import CeleryQueue, JobQueue
 from services.gateway.settings import GatewaySettings
@@ -81,13 +82,30 @@ def _resolve_benchmark(name: str, seed: int) -> SceneSpec:
         bench = benchmarks.get(name)
     except KeyError as exc:
         message = exc.args[0] if exc.args else f"unknown benchmark {name!r}"
-        raise ServiceError(
-            422, ErrorCode.invalid_request, f"{message}; see GET /v1/benchmarks for the known benchmarks"
-        ) from exc
+        raise ServiceError(422, ErrorCode.invalid_request, f"{message} (GET /v1/benchmarks lists them)") from exc
     try:
         return bench.make_scene(seed)
     except ValueError as exc:
         raise ServiceError(422, ErrorCode.invalid_request, f"benchmark {name!r} seed {seed}: {exc}") from exc
+
+
+def _intended_scene_errors(body: Any, errors: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Keep the validation errors of the scene form the client meant (``spec`` or ``benchmark``).
+
+    ``scene`` is a union, so pydantic reports why the body is neither form; a client who sent a
+    ``spec`` wants to hear what is wrong with it, not that ``benchmark`` is missing.
+    """
+    scene = body.get("scene") if isinstance(body, dict) else None
+    if not isinstance(scene, dict):
+        return errors
+    drop = "BenchmarkScene" if "spec" in scene else "CustomScene" if "benchmark" in scene else None
+    kept = []
+    for err in errors:
+        loc = err.get("loc", [])
+        if drop is not None and drop in loc:
+            continue
+        kept.append(err | {"loc": [p for p in loc if p not in ("BenchmarkScene", "CustomScene")]})
+    return kept or errors
 
 
 def _sse(event: Event) -> str:
@@ -130,6 +148,14 @@ def create_app(
     app = create_service_app(
         title="AdaptPNP gateway", description=DESCRIPTION, max_body_bytes=s.max_body_bytes, lifespan=lifespan
     )
+
+    @app.exception_handler(RequestValidationError)
+    async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
+        errors = _intended_scene_errors(exc.body, _json_safe_errors(exc.errors()))
+        first = errors[0] if errors else {"loc": [], "msg": "invalid request"}
+        where = ".".join(p for p in first["loc"] if p != "body") or "body"
+        return _problem(422, f"invalid request at {where}: {first['msg']}", ErrorCode.invalid_request, errors)
+
     app.state.settings = s
     app.state.store = store
     app.state.queue = q
