@@ -4,9 +4,9 @@ Routes are thin: they parse the contracts, call the :class:`~services.gateway.st
 queue, and map domain errors to ``Problem`` answers. The episode loop itself runs in jobs
 (:mod:`services.gateway.loop`), inline (embedded mode) or in Celery workers (distributed mode).
 
-An unknown benchmark name in ``POST /v1/tasks`` is answered ``422`` (the body is well-formed but
-names nothing we know; ``404`` is kept for URLs naming a missing task), with the known names
-in the message.
+An unknown benchmark name in ``POST /v1/tasks`` is answered ``404`` (the named benchmark is a
+resource that does not exist; the body itself is schema-valid, so a 422 would claim it is
+malformed), with the known names in the message.
 """
 
 from __future__ import annotations
@@ -14,7 +14,6 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-import re
 import time
 import uuid
 from collections.abc import AsyncIterator
@@ -61,7 +60,7 @@ from services.gateway.store import (
 log = logging.getLogger("adaptpnp.gateway.app")
 
 TASK_ID_PATTERN = r"^[A-Za-z0-9_.:-]{1,128}$"
-EVENT_ID_RE = re.compile(r"^\d{1,20}-\d{1,20}$")
+EVENT_ID_PATTERN = r"^[0-9]{1,20}(-[0-9]{1,20})?$"
 IDEMPOTENCY_KEY_PATTERN = r"^[\x21-\x7e]{1,255}$"
 
 DESCRIPTION = """Public REST API of AdaptPNP: submit a manipulation task (an instruction plus a benchmark
@@ -82,7 +81,7 @@ def _resolve_benchmark(name: str, seed: int) -> SceneSpec:
         bench = benchmarks.get(name)
     except KeyError as exc:
         message = exc.args[0] if exc.args else f"unknown benchmark {name!r}"
-        raise ServiceError(422, ErrorCode.invalid_request, f"{message} (GET /v1/benchmarks lists them)") from exc
+        raise ServiceError(404, ErrorCode.invalid_request, f"{message} (GET /v1/benchmarks lists them)") from exc
     try:
         return bench.make_scene(seed)
     except ValueError as exc:
@@ -173,7 +172,7 @@ def create_app(
         body: TaskCreate,
         response: Response,
         idempotency_key: Annotated[
-            str | None,
+            str,  # noqa: RUF013  # optional header typed str so its schema is a plain string, not string|null
             Header(
                 alias="Idempotency-Key",
                 pattern=IDEMPOTENCY_KEY_PATTERN,
@@ -181,11 +180,11 @@ def create_app(
                 "the same body answers the same task id (header Idempotent-Replayed: true) and creates nothing; "
                 "the same key with a different body is answered 409.",
             ),
-        ] = None,
+        ] = None,  # type: ignore[assignment]
     ) -> TaskAccepted:
         """Accept a task: resolve its scene, record it with its first plan job, and enqueue that job.
 
-        The scene is `{"benchmark": name, "seed": n}` (an unknown name is answered 422 listing the known
+        The scene is `{"benchmark": name, "seed": n}` (an unknown name is answered 404 listing the known
         ones) or `{"spec": SceneSpec}`. Nothing is written when the request is rejected.
         """
         if isinstance(body.scene, BenchmarkScene):
@@ -273,7 +272,6 @@ def create_app(
                 "terminal event (task.succeeded, task.failed, task.cancelled).",
                 "content": {"text/event-stream": {"schema": {"type": "string"}}},
             },
-            400: _problem_response("The Last-Event-ID header is not an event id."),
         },
         summary="Follow a task's events",
     )
@@ -281,23 +279,19 @@ def create_app(
         task_id: TaskId,
         request: Request,
         last_event_id: Annotated[
-            str | None,
+            str,  # noqa: RUF013  # optional header typed str so its schema is a plain string, not string|null
             Header(
                 alias="Last-Event-ID",
-                description="Resume after this event id; without it the stream replays from the first event.",
+                pattern=EVENT_ID_PATTERN,
+                description="Resume after this event id (like 1700000000000-0); without it the stream replays "
+                "from the first event.",
             ),
-        ] = None,
+        ] = None,  # type: ignore[assignment]
     ) -> StreamingResponse:
         """Replay the task's events (all, or after `Last-Event-ID`), then follow live until it ends."""
-        if last_event_id is not None and not EVENT_ID_RE.match(last_event_id.strip()):
-            raise ServiceError(
-                400,
-                ErrorCode.invalid_request,
-                f"Last-Event-ID {last_event_id!r} is not an event id (like 1700000000000-0); omit it to replay all",
-            )
         if await run_in_threadpool(store.get_task, task_id) is None:
             raise ServiceError(404, ErrorCode.invalid_request, str(TaskNotFoundError(task_id)))
-        start = last_event_id.strip() if last_event_id else "0-0"
+        start = last_event_id or "0-0"
         heartbeat_s = s.sse_heartbeat_s
         block_ms = max(50, int(min(1.0, heartbeat_s) * 1000))
 

@@ -95,7 +95,7 @@ def _nan_body() -> str:
 BAD_BODIES = {
     "unknown benchmark": (
         {"instruction": "x", "scene": {"benchmark": "no_such_task", "seed": 0}},
-        422,
+        404,
         ["no_such_task", "box"],
     ),
     "zero quaternion": (
@@ -206,7 +206,7 @@ def test_sse_resumes_after_last_event_id(harness_factory) -> None:
     answer = h.http.get(f"/v1/tasks/{task_id}/events", headers={"Last-Event-ID": stored[-1].id})
     assert answer.status_code == 200 and parse_sse(answer.text) == []
     bad = h.http.get(f"/v1/tasks/{task_id}/events", headers={"Last-Event-ID": "yesterday"})
-    assert bad.status_code == 400 and "Last-Event-ID" in bad.json()["detail"]
+    assert bad.status_code == 422 and "Last-Event-ID" in bad.json()["detail"]
 
 
 def test_sse_follows_a_running_task_live_until_it_ends(harness_factory) -> None:
