@@ -627,11 +627,26 @@ def sample(request: SampleRequest, runner: Runner | None = None, *, cache: World
     every candidate was rejected (the message carries the counts), ``timeout`` /
     ``service_unavailable`` / ``internal_error`` from the runner.
     """
+    t0 = time.perf_counter()
+    evaluation = evaluate_all(request, runner)
+    return finish(request, evaluation, cache=cache, started=t0)
+
+
+def finish(
+    request: SampleRequest,
+    evaluation: Evaluation,
+    *,
+    cache: WorldCache | None = None,
+    started: float | None = None,
+) -> SampleResult:
+    """Rank the merged outcomes of a request, render the top ``k`` and build the result.
+
+    ``started`` is the ``time.perf_counter()`` at which the job began (for ``elapsed_s``).
+    """
     from services.twin.prompts import render_prompts
     from services.twin.ranking import rank, select_top
 
-    t0 = time.perf_counter()
-    evaluation = evaluate_all(request, runner)
+    t0 = started if started is not None else time.perf_counter()
     feasible = evaluation.feasible
     if not feasible:
         raise TwinError(ErrorCode.no_feasible_subgoal, no_feasible_message(request, evaluation))

@@ -34,7 +34,7 @@ from kombu.exceptions import OperationalError
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.twin import SampleRequest
-from services.twin.sampler import ChunkResult, TwinError, evaluate_chunk
+from services.twin.sampler import ChunkResult, TwinError, WorldCache, evaluate_chunk
 from services.twin.settings import TwinSettings
 
 log = logging.getLogger("adaptpnp.twin.worker")
@@ -94,6 +94,7 @@ def create_celery_app(settings: TwinSettings | None = None) -> Celery:
     )
     app.twin_settings = settings  # type: ignore[attr-defined]
     clients: dict[int, redis.Redis] = {}
+    worlds = WorldCache(settings.world_cache_size)  # per process: a forked child starts it afresh
 
     def _redis() -> redis.Redis:
         pid = os.getpid()  # one client per process: connections must not cross a fork
@@ -123,7 +124,7 @@ def create_celery_app(settings: TwinSettings | None = None) -> Celery:
         except redis.RedisError as exc:  # visibility only: never fail the chunk over it
             log.warning("could not write running record %s: %s", key, exc)
         try:
-            result = evaluate_chunk(request, sample_ids)
+            result = evaluate_chunk(request, sample_ids, cache=worlds)
         finally:
             try:
                 _redis().delete(key)
@@ -210,10 +211,16 @@ class CeleryRunner:
         return [ChunkResult.model_validate(r) for r in raw]
 
 
-def ping_workers(app: Celery, timeout_s: float) -> list[str]:
-    """Names of the workers that answered a control ping within ``timeout_s``."""
-    replies = app.control.ping(timeout=timeout_s) or []
-    return sorted(name for reply in replies for name in reply)
+def ping_workers(app: Celery, timeout_s: float, queue: str | None = None) -> list[str]:
+    """Names of the workers that answered within ``timeout_s`` and consume ``queue`` (default: the twin queue).
+
+    Asks each worker for its active queues (a control broadcast, like ``ping``), so workers of other
+    queues sharing the broker (the gateway's episode workers) do not count.
+    """
+    settings: TwinSettings = getattr(app, "twin_settings", None) or TwinSettings()
+    wanted = queue or settings.queue
+    replies = app.control.inspect(timeout=timeout_s).active_queues() or {}
+    return sorted(name for name, queues in replies.items() if any(q.get("name") == wanted for q in queues or []))
 
 
 #: The app ``celery -A services.twin.worker`` runs (settings from the environment).
