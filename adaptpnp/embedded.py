@@ -138,7 +138,7 @@ def build_report(stack: EmbeddedStack, task: Task, benchmark: str, seed: int, wa
         "wall_s": round(wall_s, 2),
         "infrastructure_error": bool(task.error and task.error.code in INFRASTRUCTURE_ERRORS),
         "attempts": [attempts[k] for k in sorted(attempts)],
-        "images": sorted(set(images)),
+        "images": sorted({f"artifacts/{task.id}/{name}" for name in images}),
     }
 
 
