@@ -12,7 +12,8 @@ and a score that is their weighted sum (:data:`WEIGHTS`):
 ``anchor``
     Closeness to the anchor point and heading: ``exp(-((d / r)^2 + (e / y)^2) / 2)`` with ``d`` the
     horizontal distance, ``e`` the symmetry-aware orientation error (a box turned 180 degrees
-    matches), ``r`` the sampling radius (at least 1 cm) and ``y`` the yaw range (at least 5 degrees).
+    matches; 0 for ``rotate``, whose face changes by design), ``r`` the sampling radius (at least
+    1 cm) and ``y`` the yaw range (at least 5 degrees).
 ``current``
     Closeness to the object's current pose (less motion for the skill):
     ``exp(-(d / 0.3 m + e / pi))``.
@@ -81,9 +82,12 @@ def anchor_score(
     request: SampleRequest, obj: ObjectSpec, current: Pose, pose: Pose, symmetries: Sequence[Quat] | None = None
 ) -> float:
     """Closeness to the anchor and the anchor heading, symmetry-aware."""
-    anchor_q = with_heading(current.orientation, anchor_heading(request, current))
     d = math.hypot(pose.position[0] - request.anchor[0], pose.position[1] - request.anchor[1])
-    e = symmetric_orientation_error(pose.orientation, anchor_q, symmetries or obj.symmetries())
+    if request.step.primitive is Primitive.rotate:
+        e = 0.0  # the face changes by design; the anchor constrains where it lands
+    else:
+        anchor_q = with_heading(current.orientation, anchor_heading(request, current))
+        e = symmetric_orientation_error(pose.orientation, anchor_q, symmetries or obj.symmetries())
     r = max(request.position_radius_m, 0.01)
     y = max(request.yaw_range_rad, math.radians(5.0))
     return math.exp(-0.5 * ((d / r) ** 2 + (e / y) ** 2))

@@ -14,8 +14,9 @@ Pipeline of one :class:`~adaptpnp.contracts.twin.SampleRequest`:
    anchor and ``anchor_yaw +- yaw_range_rad``, keeping the object's current resting face
    (roll/pitch) and its height above the support; candidate 0 is the anchor itself. For ``moveto``
    this is the subset of stable placements on the current face; the full 6D set (other faces,
-   held-object placements) comes with issue 4. ``rotate`` (rotations about a support edge),
-   ``grasp`` and ``release`` have no sampler yet and fail with ``invalid_request``.
+   held-object placements) comes with issue 4. ``rotate``: tipped 90 degrees about a support edge
+   onto each neighbouring face in turn, then the same (x, y, yaw) sampling on that face.
+   ``grasp`` and ``release`` need no sub-goal pose and fail with ``invalid_request``.
 3. **Evaluate** chunks of sample ids (:func:`evaluate_chunk`): each candidate is placed in a
    per-process cached world and simulated until every movable object's linear and angular speeds
    stay under thresholds for a window, with a step cap. Infeasible candidates are rejected with
@@ -29,7 +30,9 @@ Pipeline of one :class:`~adaptpnp.contracts.twin.SampleRequest`:
    (:func:`services.twin.prompts.render_prompts`).
 
 Between candidates the world is reset by teleporting: every movable body is parked far apart,
-one collision pass drops their contact manifolds, then all are placed again. That erases the
+one collision pass drops their contact manifolds, then all are placed again. (``restoreState``
+alone keeps the manifolds: a candidate's settled pose then depended on the candidate before it by
+about 6e-7 m, measured.) That erases the
 solver's warm-start history, so a candidate's outcome is bit-for-bit the same in a fresh world,
 after any other candidates, in any process running the same pybullet build. The stated
 tolerance of determinism across chunkings (and machines) is 1e-6 m and 1e-6 rad.
@@ -55,7 +58,14 @@ from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec
 from adaptpnp.contracts.twin import SampleRequest, SampleResult
-from adaptpnp.geometry import box_corners, quat_from_yaw, quat_multiply, quat_to_matrix, wrap_angle
+from adaptpnp.geometry import (
+    box_corners,
+    quat_from_axis_angle,
+    quat_from_yaw,
+    quat_multiply,
+    quat_to_matrix,
+    wrap_angle,
+)
 from adaptpnp.sim.world import World
 
 # -- errors ---------------------------------------------------------------------------------------
@@ -173,8 +183,8 @@ def validate_request(request: SampleRequest) -> ObjectSpec:
         supported = ", ".join(sorted(p.value for p in GENERATORS))
         raise TwinError(
             ErrorCode.invalid_request,
-            f"the twin cannot sample sub-goals for primitive {step.primitive.value!r} yet (it samples: {supported}); "
-            "rotate sampling about support edges arrives with issue 4, and grasp/release need no sub-goal pose",
+            f"the twin samples no sub-goals for primitive {step.primitive.value!r} (it samples: {supported}); "
+            "grasp and release act where the object is and need no sub-goal pose",
         )
     names = [o.name for o in spec.objects]
     if step.object is None:
@@ -296,9 +306,61 @@ def generate_se2(request: SampleRequest, sample_ids: Sequence[int]) -> list[Plac
     return out
 
 
-#: Candidate generators by primitive. Issue 4 adds ``rotate`` (about support edges) and a full 6D ``moveto``.
+def edge_rotations(q: Sequence[float]) -> list[tuple[float, float, float, float]]:
+    """Orientations after tipping 90 degrees about a support edge: onto each face adjacent to the one down now.
+
+    The edges are those parallel to the body axes that lie (nearly) horizontal: turning +-90 degrees
+    about each such axis's world direction puts a neighbouring face down (four for a box lying on a face).
+    """
+    m = quat_to_matrix(q)
+    out = []
+    for axis in range(3):
+        if abs(m[2, axis]) < 0.5:
+            direction = m[:, axis]
+            for angle in (math.pi / 2, -math.pi / 2):
+                turned = quat_multiply(quat_from_axis_angle(direction, angle), q)
+                out.append((float(turned[0]), float(turned[1]), float(turned[2]), float(turned[3])))
+    return out
+
+
+def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[Placement]:
+    """Tipped onto a neighbouring face about a support edge, then (x, y, yaw) around the anchor on that face.
+
+    Candidate ``k`` uses face ``k mod F`` of the ``F`` neighbouring faces (:func:`edge_rotations`);
+    candidates ``0..F-1`` stand exactly at the anchor, the heading kept (or ``anchor_yaw``); later ones
+    are drawn like push candidates. Issue 4 refines this with contact-aware rotations.
+    """
+    assert request.step.object is not None
+    obj = request.scene.object(request.step.object)
+    current = current_poses(request)[obj.name]
+    faces = edge_rotations(current.orientation)
+    if not faces:
+        raise TwinError(
+            ErrorCode.invalid_request, f"{obj.name!r} rests on no face with a horizontal edge; it cannot be rotated"
+        )
+    ax, ay, _ = request.anchor
+    radius, yaw_range = request.position_radius_m, request.yaw_range_rad
+    out = []
+    for k in sample_ids:
+        face = faces[k % len(faces)]
+        yaw0 = float(request.anchor_yaw) if request.anchor_yaw is not None else heading_of(face)
+        if k < len(faces):
+            x, y, yaw = ax, ay, yaw0
+        else:
+            u = candidate_rng(request.seed, k).random(3)
+            r, theta = radius * math.sqrt(u[0]), 2.0 * math.pi * u[1]
+            x, y = ax + r * math.cos(theta), ay + r * math.sin(theta)
+            yaw = yaw0 + yaw_range * (2.0 * u[2] - 1.0)
+        q = with_heading(face, yaw)
+        z = request.scene.table.height + resting_offset(obj, q)
+        out.append(Placement(int(k), (float(x), float(y), float(z)), q))
+    return out
+
+
+#: Candidate generators by primitive. Issue 4 adds a full 6D ``moveto`` (other faces, held-object placements).
 GENERATORS: dict[Primitive, Callable[[SampleRequest, Sequence[int]], list[Placement]]] = {
     Primitive.push: generate_se2,
+    Primitive.rotate: generate_rotate,
     Primitive.moveto: generate_se2,
 }
 

@@ -72,7 +72,7 @@ def test_injected_runner_is_used() -> None:
     [
         ({"step": PlanStep(primitive="push", object="ghost")}, "invalid_request", "unknown object 'ghost'"),
         ({"anchor": (3.0, 0.0, 0.0)}, "invalid_request", "not above the support surface"),
-        ({"step": PlanStep(primitive="rotate", object="box")}, "invalid_request", "'rotate'"),
+        ({"step": PlanStep(primitive="grasp", object="box")}, "invalid_request", "'grasp'"),
     ],
 )
 def test_bad_requests_get_a_problem(client: TestClient, overrides: dict, code: str, needle: str) -> None:

@@ -68,12 +68,34 @@ def test_generation_keeps_the_resting_face_and_the_height_above_the_support() ->
         assert abs(math.remainder(heading_of(c.orientation) + 0.5, 2 * math.pi)) <= req.yaw_range_rad + 1e-9
 
 
-def test_rotate_is_not_supported_yet_and_says_so() -> None:
-    req = push_request(step=PlanStep(primitive="rotate", object="box"))
-    with pytest.raises(TwinError) as err:
-        sample(req)
-    assert err.value.code is ErrorCode.invalid_request
-    assert "rotate" in err.value.message and "push" in err.value.message
+def test_rotate_tips_the_object_onto_a_neighbouring_face() -> None:
+    spec = box_scene()
+    current = spec.object("box").pose
+    req = push_request(
+        spec, step=PlanStep(primitive="rotate", object="box"), anchor=current.position, n_candidates=32, seed=3
+    )
+    placements = generate(req, range(32))
+    up_now = quat_to_matrix(current.orientation)[2, :]
+    downs = set()
+    for c in placements:
+        up = quat_to_matrix(c.orientation)[2, :]
+        assert abs(float(np.dot(up, up_now))) < 1e-9  # a face at 90 degrees to the one down now
+        downs.add(tuple(np.round(up, 6)))
+        half = 0.5 * abs(spec.object("box").size[int(np.argmax(np.abs(up)))])
+        assert c.position[2] == pytest.approx(half, abs=1e-9)
+    assert len(downs) == 4  # tipped about each of the four support edges
+    for c in placements[:4]:
+        assert c.position[:2] == pytest.approx(req.anchor[:2], abs=1e-12)
+    evaluation = evaluate_all(req)
+    assert len(evaluation.feasible) >= 24  # standing on a long side is stable
+    with World(spec) as world:
+        for o in evaluation.feasible[:8]:
+            assert o.pose is not None
+            world.set_object_poses({"box": o.pose})
+            world.step(240)
+            assert math.dist(world.get_pose("box").position, o.pose.position) < 0.002
+    result = sample(req)
+    assert result.candidates and all(c.scores["anchor"] > 0 for c in result.candidates)
 
 
 def test_moveto_samples_stable_placements_on_the_current_face() -> None:
@@ -250,7 +272,8 @@ def test_next_skill_hook_favours_an_overhang_before_a_grasp() -> None:
         ({"anchor": (0.5, 0.0, -0.3)}, "below the table top"),
         ({"anchor": (0.5, 0.0, 1.5)}, "no support surface near the point"),
         ({"object_poses": {"wall": Pose(position=(0.5, 0.0, 0.03))}}, "not movable objects"),
-        ({"step": PlanStep(primitive="release")}, "cannot sample sub-goals for primitive 'release'"),
+        ({"step": PlanStep(primitive="release")}, "samples no sub-goals for primitive 'release'"),
+        ({"step": PlanStep(primitive="grasp", object="box")}, "samples no sub-goals for primitive 'grasp'"),
     ],
 )
 def test_bad_requests_fail_clearly(overrides: dict, needle: str) -> None:

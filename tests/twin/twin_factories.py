@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts import FixtureSpec, ObjectSpec, PlanStep, Pose, SampleRequest, SceneSpec
-from adaptpnp.geometry import quat_from_yaw
+from services.twin import bench
 
 
 def box_scene(seed: int = 0) -> SceneSpec:
@@ -33,29 +32,8 @@ def push_request(spec: SceneSpec | None = None, **overrides: Any) -> SampleReque
 
 
 def clutter_scene(seed: int = 0, extra: int = 5) -> SceneSpec:
-    """The Box scene with ``extra`` small movable blocks and a wall fixture around the target (six objects)."""
-    spec = box_scene(seed)
-    blocks = []
-    for i in range(extra):
-        angle = 2 * math.pi * i / max(extra, 1)
-        x, y = 0.30 + 0.09 * math.cos(angle), -0.30 + 0.09 * math.sin(angle)
-        blocks.append(
-            ObjectSpec(
-                name=f"block{i}",
-                size=(0.04, 0.04, 0.04),
-                mass=0.1,
-                color=(0.2, 0.3 + 0.1 * i, 0.8, 1.0),
-                pose=Pose(position=(x, y, 0.02), orientation=quat_from_yaw(0.3 * i)),
-            )
-        )
-    wall = FixtureSpec(
-        name="wall", size=(0.30, 0.03, 0.10), pose=Pose(position=(0.75, 0.30, 0.05)), color=(0.5, 0.5, 0.55, 1.0)
-    )
-    data = spec.model_dump(mode="json")
-    data["objects"] += [b.model_dump(mode="json") for b in blocks]
-    data["fixtures"] = [wall.model_dump(mode="json")]
-    data["name"] = f"box-clutter-{seed}"
-    return SceneSpec.model_validate(data)
+    """The Box scene with ``extra`` small movable blocks and a wall fixture (six objects by default)."""
+    return bench.clutter_scene(seed, extra)
 
 
 def edge_scene() -> SceneSpec:
