@@ -21,7 +21,7 @@ The world is never rolled back: what a motion did to the objects stays done.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,7 +29,7 @@ import pybullet as p
 import pybullet_data
 
 from adaptpnp.contracts.common import ErrorCode
-from adaptpnp.geometry import quat_angle, quat_from_euler, quat_to_matrix
+from adaptpnp.geometry import quat_angle, quat_conjugate, quat_from_euler, quat_multiply, quat_to_matrix, rotate
 from adaptpnp.sim.world import World
 
 PANDA_URDF = "franka_panda/panda.urdf"
@@ -80,6 +80,7 @@ class MoveResult:
     position: tuple[float, float, float]
     tracking_error_m: float
     steps: int
+    aborted: bool = False
 
 
 def top_down_orientation(yaw: float) -> tuple[float, float, float, float]:
@@ -129,6 +130,7 @@ class Arm:
         self.grip_force_n = grip_force_n
         base = world.spec.robot.base_pose
         self.base_position = np.asarray(base.position, dtype=float)
+        self.base_orientation = tuple(base.orientation)
         self.robot_id = _load_panda(self.client, base.position, base.orientation)
         self._kin_client = p.connect(p.DIRECT)
         self._kin_id = _load_panda(self._kin_client, base.position, base.orientation)
@@ -224,6 +226,10 @@ class Arm:
             p.getContactPoints(bodyA=self.robot_id, bodyB=self.world.body_id(name), physicsClientId=self.client)
         )
 
+    def contact_force(self, name: str) -> float:
+        """Total normal force between the arm and a named body, newtons (after the last step)."""
+        return float(sum(c[9] for c in self.contacts(name)))
+
     def finger_contacts(self, name: str) -> tuple[bool, bool]:
         """Whether the left and the right finger touch a named body."""
         links = {c[3] for c in self.contacts(name)}
@@ -279,6 +285,18 @@ class Arm:
         within = bool(np.all(q >= self.lower - 1e-4) and np.all(q <= self.upper + 1e-4))
         return float(np.linalg.norm(fpos - np.asarray(pos))), quat_angle(forn, orn), within
 
+    def canonical_joints(self, pos: Sequence[float], orn: Sequence[float]) -> np.ndarray:
+        """The ready pose turned towards ``pos``, with the wrist angle matching the hand's heading in ``orn``."""
+        inv_base = quat_conjugate(self.base_orientation)
+        rel = rotate(inv_base, np.asarray(pos, dtype=float) - self.base_position)
+        q = np.asarray(READY_JOINTS, dtype=float).copy()
+        q[0] = float(np.clip(math.atan2(rel[1], rel[0]), self.lower[0], self.upper[0]))
+        hand = rotate(quat_multiply(inv_base, orn), (1.0, 0.0, 0.0))
+        yaw = math.atan2(hand[1], hand[0])
+        q7 = (READY_JOINTS[6] + q[0] - yaw + math.pi) % (2 * math.pi) - math.pi
+        q[6] = float(np.clip(q7, self.lower[6], self.upper[6]))
+        return q
+
     def refine_ik(
         self,
         pos: Sequence[float],
@@ -288,8 +306,14 @@ class Arm:
         tol_m: float = 0.002,
         tol_rad: float = math.radians(2.0),
     ) -> np.ndarray | None:
-        """A nearby solution by plain IK from ``q_seed`` (for consecutive waypoints); None if not within tolerance."""
+        """A nearby solution from ``q_seed`` (for consecutive waypoints); None if not within tolerance.
+
+        One null-space step towards :meth:`canonical_joints` keeps long paths from drifting onto odd
+        branches of the redundant arm; plain steps then make it exact.
+        """
         self._kin_set(q_seed)
+        q = self._ik_once(pos, orn, null_space=True, rest=self.canonical_joints(pos, orn))
+        self._kin_set(q)
         for _ in range(2):
             q = self._ik_once(pos, orn, null_space=False, rest=q_seed)
             self._kin_set(q)
@@ -310,9 +334,11 @@ class Arm:
     ) -> np.ndarray:
         """Joint angles within limits putting the tool centre point at a pose, checked by FK.
 
-        Tries the seed (default: the current joints), the ready pose, then ``restarts`` seeded random
-        configurations. Raises :class:`MotionError` ``out_of_reach`` for a point beyond the arm's reach
-        and ``ik_failure`` when no attempt is within ``tol_m`` / ``tol_rad``.
+        The null space pulls towards :meth:`canonical_joints` (elbow up, shoulder turned to the point,
+        wrist mid-range), so solutions stay on one branch and consecutive targets do not flip the arm.
+        Tries from that configuration, then from the seed (default: the current joints), then from
+        ``restarts`` seeded random configurations. Raises :class:`MotionError` ``out_of_reach`` for a
+        point beyond the arm's reach and ``ik_failure`` when no attempt is within ``tol_m`` / ``tol_rad``.
         """
         reach = float(np.linalg.norm(np.asarray(pos, dtype=float) - (self.base_position + np.array([0, 0, 0.333]))))
         if reach > 0.94:
@@ -321,18 +347,19 @@ class Arm:
                 f"point ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) is {reach:.2f} m from the arm's shoulder, "
                 "beyond its ~0.9 m reach; choose a sub-goal closer to the robot base",
             )
-        seeds: list[np.ndarray] = [np.asarray(q_seed if q_seed is not None else self.joint_positions(), dtype=float)]
-        seeds.append(np.asarray(READY_JOINTS, dtype=float))
+        rest = self.canonical_joints(pos, orn)
+        seeds: list[np.ndarray] = [rest]
+        seeds.append(np.asarray(q_seed if q_seed is not None else self.joint_positions(), dtype=float))
         seeds += [self.rng.uniform(self.lower, self.upper) for _ in range(restarts)]
         best = (math.inf, math.inf)
         for seed in seeds:
             self._kin_set(seed)
             q = seed
             for _ in range(2):
-                q = self._ik_once(pos, orn, null_space=True, rest=seed)
+                q = self._ik_once(pos, orn, null_space=True, rest=rest)
                 self._kin_set(q)
             for _ in range(3):
-                q = self._ik_once(pos, orn, null_space=False, rest=seed)
+                q = self._ik_once(pos, orn, null_space=False, rest=rest)
                 self._kin_set(q)
             err, aerr, within = self._check(q, pos, orn)
             if within and err < tol_m and aerr < tol_rad:
@@ -418,11 +445,13 @@ class Arm:
         *,
         speed: float = TRANSIT_SPEED,
         stop_on_contact: str | None = None,
+        abort_if: Callable[[], bool] | None = None,
     ) -> MoveResult:
         """Straight-line move of the tool centre point to ``pos`` (and ``orn``), tracked waypoint by waypoint.
 
         The path starts at the last commanded pose. ``stop_on_contact`` names a body: the move ends early
-        once the arm touches it. Raises :class:`MotionError` when a waypoint has no IK solution or would
+        once the arm touches it; ``abort_if`` is polled after every waypoint and ends the move when true
+        (the result's ``aborted`` is then set). Raises :class:`MotionError` when a waypoint has no IK solution or would
         take the fingertips below the table top.
         """
         if speed <= 0 or speed > 1.0:
@@ -461,6 +490,13 @@ class Arm:
             steps += STEPS_PER_WAYPOINT
             if stop_on_contact is not None and self.contacts(stop_on_contact):
                 break
+            if abort_if is not None and abort_if():
+                # hold where the arm is now rather than where the path was going
+                self._q_cmd = self.joint_positions()
+                self._command(self._q_cmd)
+                self._step(STEPS_PER_WAYPOINT)
+                now, _ = self.tcp_pose()
+                return MoveResult(tuple(now), float(np.linalg.norm(now - end_pos)), steps, aborted=True)  # type: ignore[arg-type]
         steps += self._converge(max_steps=120)
         now, _ = self.tcp_pose()
         return MoveResult(tuple(now), float(np.linalg.norm(now - end_pos)), steps)  # type: ignore[arg-type]

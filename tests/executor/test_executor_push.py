@@ -10,7 +10,7 @@ import pytest
 from executor_scenes import box_scene, world_and_arm
 
 from adaptpnp.contracts.common import ErrorCode, Pose
-from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.contracts.scene import FixtureSpec, ObjectSpec
 from adaptpnp.geometry import quat_from_yaw
 from services.executor.skills import push
 from services.executor.skills.base import orientation_error, position_error, signed_yaw_error
@@ -70,6 +70,44 @@ def test_push_refuses_a_subgoal_beyond_reach() -> None:
         result = push(world, arm, "box", far)
         assert not result.success and result.code is ErrorCode.out_of_reach
         assert "1.4" in result.message
+    finally:
+        arm.close()
+        world.close()
+
+
+def test_a_box_pushed_over_the_table_edge_is_reported_fallen() -> None:
+    world, arm = world_and_arm(box_scene(0))
+    try:
+        result = push(world, arm, "box", Pose(position=(0.45, 0.66, 0.03)))
+        assert not result.success and result.code is ErrorCode.object_fell, result.message
+        assert "fell off the table" in result.message
+        assert world.get_pose("box").position[2] < -0.1, "what happened, happened: nothing is rolled back"
+    finally:
+        arm.close()
+        world.close()
+
+
+def test_a_box_blocked_by_a_wall_is_reported_stalled() -> None:
+    spec = box_scene(0)
+    wall = FixtureSpec(name="wall", size=(0.04, 0.5, 0.1), pose=Pose(position=(0.6, 0.0, 0.05)))
+    spec = spec.model_copy(update={"fixtures": [wall]})
+    world, arm = world_and_arm(spec)
+    try:
+        result = push(world, arm, "box", Pose(position=(0.72, -0.1, 0.03)))
+        assert not result.success and result.code is ErrorCode.push_stalled, result.message
+        assert world.get_pose("box").position[0] < 0.6
+    finally:
+        arm.close()
+        world.close()
+
+
+def test_the_time_budget_is_enforced() -> None:
+    spec = box_scene(1)
+    world, arm = world_and_arm(spec)
+    try:
+        result = push(world, arm, "box", spec.target.pose, time_budget_s=4.0)
+        assert not result.success and result.code is ErrorCode.timeout
+        assert "4 s" in result.message
     finally:
         arm.close()
         world.close()

@@ -80,6 +80,9 @@ class PushConfig:
     stall_progress: float = 0.03  # relative improvement that counts as progress
     max_pushes: int = 80
     settle_s: float = 0.12  # wait after each push for the object to stop sliding
+    blocking_force_factor: float = 8.0  # x the sliding friction force: the object is jammed
+    min_blocking_force_n: float = 20.0
+    blocked_pushes: int = 2  # consecutive jammed strokes before reporting push_stalled
 
     def __post_init__(self) -> None:
         if not 0 < self.speed <= MAX_PUSH_SPEED:
@@ -211,12 +214,29 @@ def push_heights(world: World, name: str) -> tuple[float, float]:
     return top + tip + FINGERTIP_BELOW_TCP_M, top + safe_tip + FINGERTIP_BELOW_TCP_M
 
 
-def execute_push(arm: Arm, plan: PushPlan, name: str, z_push: float, z_safe: float, cfg: PushConfig) -> bool:
+def blocking_force(world: World, name: str, cfg: PushConfig) -> float:
+    """Pusher force (N) above which the object counts as blocked: a multiple of what sliding it takes."""
+    spec = world.object_spec(name)
+    mu = spec.friction * world.spec.table.friction  # pybullet multiplies the two lateral frictions
+    return max(cfg.min_blocking_force_n, cfg.blocking_force_factor * mu * spec.mass * 9.81)
+
+
+def execute_push(arm: Arm, plan: PushPlan, name: str, z_push: float, z_safe: float, cfg: PushConfig) -> str:
     """Carry out one push: lift, transit above the pre-contact point, descend, push, retract up.
 
-    Returns False (having touched nothing more) when the descent met the object, i.e. the pre-contact
-    point was not clear; raises :class:`MotionError` when the arm cannot make the motion.
+    Returns ``"pushed"``; ``"landed"`` (having touched nothing more) when the descent met the object,
+    i.e. the pre-contact point was not clear; ``"blocked"`` when the pusher met a sustained force
+    far above what sliding the object takes (it is jammed against something), which ends the stroke
+    early. Raises :class:`MotionError` when the arm cannot make the motion.
     """
+    limit = blocking_force(arm.world, name, cfg)
+    over = 0
+
+    def jammed() -> bool:
+        nonlocal over
+        over = over + 1 if arm.contact_force(name) > limit else 0
+        return over >= 3
+
     heading = math.atan2(plan.direction[1], plan.direction[0]) + (math.pi / 2 if plan.edge_on else 0.0)
     yaw = arm.hand_yaw_for(heading, (*plan.start, z_push))
     orn = top_down_orientation(yaw)
@@ -227,13 +247,14 @@ def execute_push(arm: Arm, plan: PushPlan, name: str, z_push: float, z_safe: flo
     arm.move_linear((plan.start[0], plan.start[1], z_push), orn, speed=VERTICAL_SPEED, stop_on_contact=name)
     if arm.contacts(name):
         arm.move_linear((plan.start[0], plan.start[1], z_safe), orn, speed=VERTICAL_SPEED)
-        return False
-    arm.move_linear((plan.end[0], plan.end[1], z_push), orn, speed=cfg.speed)
-    back = plan.end - plan.direction * 0.005
+        return "landed"
+    stroke = arm.move_linear((plan.end[0], plan.end[1], z_push), orn, speed=cfg.speed, abort_if=jammed)
+    here = np.asarray(stroke.position[:2], dtype=float)
+    back = here - plan.direction * 0.005
     arm.move_linear((back[0], back[1], z_push), orn, speed=cfg.speed)
     arm.wait(cfg.settle_s)
     arm.move_linear((back[0], back[1], z_safe), orn, speed=VERTICAL_SPEED)
-    return True
+    return "blocked" if stroke.aborted else "pushed"
 
 
 def push(
@@ -261,6 +282,7 @@ def push(
     best = math.inf
     since_best = 0
     pushes = 0
+    blocked = 0
     skip: set[tuple[int, int]] = set()
 
     reach = float(np.linalg.norm(np.asarray(subgoal.position) - (arm.base_position + np.array([0, 0, 0.333]))))
@@ -360,10 +382,22 @@ def push(
         done = False
         for plan in plans[:4]:
             try:
-                done = execute_push(arm, plan, name, z_push, z_safe, cfg)
+                outcome = execute_push(arm, plan, name, z_push, z_safe, cfg)
             except MotionError as exc:
                 error = exc
                 continue
+            done = outcome != "landed"
+            blocked = blocked + 1 if outcome == "blocked" else 0
+            if blocked >= cfg.blocked_pushes:
+                limit = blocking_force(world, name, cfg)
+                return SkillResult.fail(
+                    ErrorCode.push_stalled,
+                    f"{name!r} is blocked: {blocked} pushes in a row met more than {limit:.0f} N "
+                    f"({cfg.blocking_force_factor:.0f} times what sliding it takes) and it is still "
+                    f"{d * 100:.1f} cm from the sub-goal; something stands in its way",
+                    actions=pushes + 1,
+                    log=log,
+                )
             if done:
                 log.append(
                     status + f" -> {plan.kind} push of {plan.length * 100:.1f} cm along "
