@@ -43,12 +43,19 @@ def _planner_app():
 
 def _gateway_app():
     from adaptpnp.clients import Clients
+    from adaptpnp.transport import InProcessTransport
     from services.gateway.app import create_app
     from services.gateway.queue import InlineQueue
     from services.gateway.settings import GatewaySettings
 
-    # downstream services are absent (port 9 refuses): readiness must say 503, nothing may 500
-    clients = Clients.from_urls("http://127.0.0.1:9", "http://127.0.0.1:9", "http://127.0.0.1:9")
+    # the real planner, twin and executor apps behind in-process transports, so /readyz is green;
+    # queued jobs are never drained here: the contract, not the episode, is under test
+    transports = {
+        "planner": InProcessTransport(_planner_app()).start(),
+        "twin": InProcessTransport(_twin_app()).start(),
+        "executor": InProcessTransport(_executor_app()).start(),
+    }
+    clients = Clients.from_urls("http://planner", "http://twin", "http://executor", transports=transports)
     return create_app(
         GatewaySettings(key_prefix="schemathesis"), redis=fakeredis.FakeRedis(), queue=InlineQueue(), clients=clients
     )
@@ -73,4 +80,27 @@ planner_schema = schemathesis.openapi.from_asgi("/openapi.json", _planner_app())
 @planner_schema.parametrize()
 @SETTINGS
 def test_planner_conforms(case: schemathesis.Case) -> None:
+    case.call_and_validate(checks=CHECKS)
+
+
+gateway_schema = schemathesis.openapi.from_asgi("/openapi.json", _gateway_app())
+twin_schema = schemathesis.openapi.from_asgi("/openapi.json", _twin_app())
+executor_schema = schemathesis.openapi.from_asgi("/openapi.json", _executor_app())
+
+
+@gateway_schema.parametrize()
+@SETTINGS
+def test_gateway_conforms(case: schemathesis.Case) -> None:
+    case.call_and_validate(checks=CHECKS)
+
+
+@twin_schema.parametrize()
+@settings(SETTINGS, max_examples=12)
+def test_twin_conforms(case: schemathesis.Case) -> None:
+    case.call_and_validate(checks=CHECKS)
+
+
+@executor_schema.parametrize()
+@settings(SETTINGS, max_examples=15)
+def test_executor_conforms(case: schemathesis.Case) -> None:
     case.call_and_validate(checks=CHECKS)

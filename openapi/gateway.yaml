@@ -1,0 +1,1355 @@
+components:
+  schemas:
+    BenchmarkInfo:
+      additionalProperties: false
+      description: A benchmark task the gateway can reset.
+      properties:
+        description:
+          description: What the task is.
+          title: Description
+          type: string
+        instruction:
+          description: A default instruction for it.
+          title: Instruction
+          type: string
+        kind:
+          description: Task family.
+          title: Kind
+          type: string
+        name:
+          description: Task name, as given in scene.benchmark.
+          title: Name
+          type: string
+      required:
+      - name
+      - kind
+      - description
+      - instruction
+      title: BenchmarkInfo
+      type: object
+    BenchmarkList:
+      additionalProperties: false
+      description: All benchmark tasks.
+      properties:
+        benchmarks:
+          description: Registered tasks.
+          items:
+            $ref: '#/components/schemas/BenchmarkInfo'
+          title: Benchmarks
+          type: array
+      required:
+      - benchmarks
+      title: BenchmarkList
+      type: object
+    BenchmarkScene:
+      additionalProperties: false
+      description: A benchmark task's scene, reset with a seed.
+      properties:
+        benchmark:
+          description: Benchmark task name, see GET /v1/benchmarks.
+          title: Benchmark
+          type: string
+        seed:
+          default: 0
+          description: Seed of the task's reset.
+          maximum: 2147483647.0
+          minimum: 0.0
+          title: Seed
+          type: integer
+      required:
+      - benchmark
+      title: BenchmarkScene
+      type: object
+    CameraIntrinsics:
+      additionalProperties: false
+      description: Pinhole intrinsics in pixels.
+      properties:
+        cx:
+          default: 160.0
+          description: Principal point x, px.
+          title: Cx
+          type: number
+        cy:
+          default: 120.0
+          description: Principal point y, px.
+          title: Cy
+          type: number
+        far:
+          default: 5.0
+          description: Far clip, metres.
+          exclusiveMinimum: 0.0
+          title: Far
+          type: number
+        fx:
+          default: 277.0
+          description: Focal length x, px.
+          exclusiveMinimum: 0.0
+          title: Fx
+          type: number
+        fy:
+          default: 277.0
+          description: Focal length y, px.
+          exclusiveMinimum: 0.0
+          title: Fy
+          type: number
+        height:
+          default: 240
+          description: Image height in pixels.
+          exclusiveMinimum: 0.0
+          maximum: 4096.0
+          title: Height
+          type: integer
+        near:
+          default: 0.05
+          description: Near clip, metres.
+          exclusiveMinimum: 0.0
+          title: Near
+          type: number
+        width:
+          default: 320
+          description: Image width in pixels.
+          exclusiveMinimum: 0.0
+          maximum: 4096.0
+          title: Width
+          type: integer
+      title: CameraIntrinsics
+      type: object
+    CameraSpec:
+      additionalProperties: false
+      description: 'The observation camera: intrinsics and extrinsics.
+
+
+        The extrinsics are the camera-to-world pose in the OpenCV convention: camera x right,
+
+        y down, z along the optical axis.'
+      properties:
+        extrinsics:
+          $ref: '#/components/schemas/Pose'
+          description: 'Camera-to-world pose (OpenCV camera frame: x right, y down, z forward).'
+        intrinsics:
+          $ref: '#/components/schemas/CameraIntrinsics'
+          description: Pinhole intrinsics.
+      required:
+      - extrinsics
+      title: CameraSpec
+      type: object
+    CustomScene:
+      additionalProperties: false
+      description: A user's own scene.
+      properties:
+        spec:
+          $ref: '#/components/schemas/SceneSpec'
+          description: The full scene specification.
+      required:
+      - spec
+      title: CustomScene
+      type: object
+    ErrorCode:
+      description: The closed set of failure codes any service reports. Each comes with a human message.
+      enum:
+      - ik_failure
+      - collision
+      - out_of_reach
+      - no_grasp_found
+      - slipped
+      - push_stalled
+      - object_fell
+      - not_grasped
+      - timeout
+      - no_feasible_subgoal
+      - target_not_met
+      - invalid_plan
+      - planner_error
+      - invalid_request
+      - service_unavailable
+      - internal_error
+      title: ErrorCode
+      type: string
+    ErrorInfo:
+      additionalProperties: false
+      description: 'A failure as reported across a boundary: a code from the closed set and a message for people.'
+      properties:
+        code:
+          $ref: '#/components/schemas/ErrorCode'
+          description: Machine-readable failure code from the closed set.
+        message:
+          description: What went wrong and, where possible, what to do about it.
+          title: Message
+          type: string
+      required:
+      - code
+      - message
+      title: ErrorInfo
+      type: object
+    FixtureSpec:
+      additionalProperties: false
+      description: 'A static body (wall, shelf, ramp, ...): never moves, infinite mass.'
+      properties:
+        color:
+          default:
+          - 0.6
+          - 0.6
+          - 0.6
+          - 1.0
+          description: RGBA colour in [0, 1].
+          maxItems: 4
+          minItems: 4
+          prefixItems:
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          title: Color
+          type: array
+        friction:
+          default: 0.5
+          description: Lateral friction coefficient.
+          maximum: 5.0
+          minimum: 0.0
+          title: Friction
+          type: number
+        name:
+          description: Unique name, lower-case snake_case.
+          pattern: ^[a-z][a-z0-9_]{0,31}$
+          title: Name
+          type: string
+        pose:
+          $ref: '#/components/schemas/Pose'
+          description: Pose of the body's centre in the world frame.
+        shape:
+          $ref: '#/components/schemas/Shape'
+          default: box
+          description: Collision shape.
+        size:
+          description: 'Full extents along the body''s x, y, z axes, metres (a cylinder: diameter, diameter, height).'
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Size
+          type: array
+      required:
+      - name
+      - size
+      - pose
+      title: FixtureSpec
+      type: object
+    Health:
+      additionalProperties: false
+      description: Liveness or readiness answer.
+      properties:
+        checks:
+          additionalProperties:
+            type: string
+          description: Per-dependency result.
+          title: Checks
+          type: object
+        elapsed_s:
+          anyOf:
+          - type: number
+          - type: 'null'
+          description: Time the checks took.
+          title: Elapsed S
+        status:
+          description: '''ok'' when healthy or ready.'
+          enum:
+          - ok
+          - unavailable
+          title: Status
+          type: string
+      required:
+      - status
+      title: Health
+      type: object
+    Job:
+      additionalProperties: false
+      description: One unit of queued work of a task's episode loop.
+      properties:
+        attempt:
+          description: 'Attempt number: 0 for the first plan, n for the n-th replan.'
+          title: Attempt
+          type: integer
+        created_at:
+          description: When it was enqueued (UTC).
+          format: date-time
+          title: Created At
+          type: string
+        error:
+          anyOf:
+          - $ref: '#/components/schemas/ErrorInfo'
+          - type: 'null'
+          description: Why it failed.
+        finished_at:
+          anyOf:
+          - format: date-time
+            type: string
+          - type: 'null'
+          description: When it finished (UTC).
+          title: Finished At
+        id:
+          description: Job id (also the queue message id).
+          title: Id
+          type: string
+        kind:
+          $ref: '#/components/schemas/JobKind'
+          description: What the job does.
+        parent_id:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: The job that enqueued this one.
+          title: Parent Id
+        runs:
+          default: 0
+          description: How many times a worker started it (more than 1 after a redelivery).
+          title: Runs
+          type: integer
+        started_at:
+          anyOf:
+          - format: date-time
+            type: string
+          - type: 'null'
+          description: When a worker started it (UTC).
+          title: Started At
+        status:
+          $ref: '#/components/schemas/Status'
+          description: Lifecycle state.
+        step_index:
+          anyOf:
+          - type: integer
+          - type: 'null'
+          description: Plan step the job works on (sample, select, execute).
+          title: Step Index
+        summary:
+          additionalProperties: true
+          description: Short result, e.g. the plan or the chosen pose.
+          title: Summary
+          type: object
+        task_id:
+          description: The task it belongs to.
+          title: Task Id
+          type: string
+      required:
+      - id
+      - task_id
+      - kind
+      - attempt
+      - status
+      - created_at
+      title: Job
+      type: object
+    JobKind:
+      description: What a job does in the episode loop.
+      enum:
+      - plan
+      - sample
+      - select
+      - execute
+      - reflect
+      title: JobKind
+      type: string
+    JobList:
+      additionalProperties: false
+      description: Jobs of a task, in creation order.
+      properties:
+        jobs:
+          description: Jobs, oldest first.
+          items:
+            $ref: '#/components/schemas/Job'
+          title: Jobs
+          type: array
+      required:
+      - jobs
+      title: JobList
+      type: object
+    ObjectSpec:
+      additionalProperties: false
+      description: A movable object.
+      properties:
+        color:
+          default:
+          - 0.6
+          - 0.6
+          - 0.6
+          - 1.0
+          description: RGBA colour in [0, 1].
+          maxItems: 4
+          minItems: 4
+          prefixItems:
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          title: Color
+          type: array
+        friction:
+          default: 0.5
+          description: Lateral friction coefficient.
+          maximum: 5.0
+          minimum: 0.0
+          title: Friction
+          type: number
+        mass:
+          description: Mass in kilograms.
+          exclusiveMinimum: 0.0
+          maximum: 50.0
+          title: Mass
+          type: number
+        name:
+          description: Unique name, lower-case snake_case.
+          pattern: ^[a-z][a-z0-9_]{0,31}$
+          title: Name
+          type: string
+        pose:
+          $ref: '#/components/schemas/Pose'
+          description: Pose of the body's centre in the world frame.
+        shape:
+          $ref: '#/components/schemas/Shape'
+          default: box
+          description: Collision shape.
+        size:
+          description: 'Full extents along the body''s x, y, z axes, metres (a cylinder: diameter, diameter, height).'
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Size
+          type: array
+      required:
+      - name
+      - size
+      - pose
+      - mass
+      title: ObjectSpec
+      type: object
+    Pose:
+      additionalProperties: false
+      description: 'A rigid pose in the world frame: position in metres, orientation as a unit quaternion (x, y, z, w).
+
+
+        A non-unit quaternion is normalised on input; a zero or non-finite one is rejected.'
+      properties:
+        orientation:
+          default:
+          - 0.0
+          - 0.0
+          - 0.0
+          - 1.0
+          description: Orientation as a unit quaternion (x, y, z, w); normalised on input, zero rejected.
+          maxItems: 4
+          minItems: 4
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          - type: number
+          title: Orientation
+          type: array
+        position:
+          description: Position (x, y, z) in metres in the world frame.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          title: Position
+          type: array
+      required:
+      - position
+      title: Pose
+      type: object
+    Problem:
+      additionalProperties: false
+      description: Body of every 4xx/5xx answer of every service.
+      properties:
+        code:
+          $ref: '#/components/schemas/ErrorCode'
+          default: invalid_request
+          description: Failure code from the closed set.
+        detail:
+          description: What was wrong with the request and what to do about it.
+          title: Detail
+          type: string
+        errors:
+          description: Field-level validation errors, when the body failed validation.
+          items:
+            additionalProperties: true
+            type: object
+          title: Errors
+          type: array
+      required:
+      - detail
+      title: Problem
+      type: object
+    Region:
+      additionalProperties: false
+      description: An axis-aligned box region in the world frame.
+      properties:
+        center:
+          description: Centre (x, y, z), metres.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          title: Center
+          type: array
+        half_extents:
+          description: Half extents along world x, y, z, metres.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Half Extents
+          type: array
+      required:
+      - center
+      - half_extents
+      title: Region
+      type: object
+    RobotModel:
+      description: Arms the executor knows (URDFs from ``pybullet_data``).
+      enum:
+      - panda
+      title: RobotModel
+      type: string
+    RobotSpec:
+      additionalProperties: false
+      description: The arm and where its base stands.
+      properties:
+        base_pose:
+          $ref: '#/components/schemas/Pose'
+          description: Pose of the arm's base link in the world frame.
+        model:
+          $ref: '#/components/schemas/RobotModel'
+          default: panda
+          description: Arm model.
+      title: RobotSpec
+      type: object
+    SceneSpec:
+      additionalProperties: false
+      description: 'A complete scene: arm, table, static fixtures, movable objects, camera and target.'
+      properties:
+        camera:
+          $ref: '#/components/schemas/CameraSpec'
+          description: Observation camera.
+        fixtures:
+          description: Static bodies.
+          items:
+            $ref: '#/components/schemas/FixtureSpec'
+          maxItems: 32
+          title: Fixtures
+          type: array
+        kind:
+          default: custom
+          description: Task family, as in the paper's Table I.
+          enum:
+          - alignment
+          - extrinsic_dexterity
+          - tool_use
+          - custom
+          title: Kind
+          type: string
+        name:
+          default: custom
+          description: Human name of the scene.
+          maxLength: 64
+          title: Name
+          type: string
+        objects:
+          description: Movable objects.
+          items:
+            $ref: '#/components/schemas/ObjectSpec'
+          maxItems: 16
+          minItems: 1
+          title: Objects
+          type: array
+        robot:
+          $ref: '#/components/schemas/RobotSpec'
+          description: The arm.
+        table:
+          $ref: '#/components/schemas/TableSpec'
+          description: The support table.
+        target:
+          $ref: '#/components/schemas/TargetSpec'
+          description: The goal.
+      required:
+      - objects
+      - camera
+      - target
+      title: SceneSpec
+      type: object
+    Shape:
+      description: Primitive collision shapes the simulator can build without mesh files.
+      enum:
+      - box
+      - cylinder
+      title: Shape
+      type: string
+    Status:
+      description: Our own lifecycle states, for tasks and jobs alike (never Celery's).
+      enum:
+      - queued
+      - running
+      - succeeded
+      - failed
+      - cancelled
+      title: Status
+      type: string
+    TableSpec:
+      additionalProperties: false
+      description: A rectangular table whose top surface is the support plane of the scene.
+      properties:
+        center:
+          default:
+          - 0.5
+          - 0.0
+          description: World (x, y) of the table top's centre, metres.
+          maxItems: 2
+          minItems: 2
+          prefixItems:
+          - type: number
+          - type: number
+          title: Center
+          type: array
+        friction:
+          default: 0.5
+          description: Lateral friction coefficient (pybullet multiplies the two bodies' values).
+          maximum: 5.0
+          minimum: 0.0
+          title: Friction
+          type: number
+        height:
+          default: 0.0
+          description: World z of the table top, metres.
+          maximum: 2.0
+          minimum: 0.0
+          title: Height
+          type: number
+        size:
+          default:
+          - 1.0
+          - 1.2
+          description: Extent of the table top along world x and y, metres.
+          maxItems: 2
+          minItems: 2
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Size
+          type: array
+        thickness:
+          default: 0.05
+          description: Thickness of the table slab, metres.
+          exclusiveMinimum: 0.0
+          maximum: 5.0
+          title: Thickness
+          type: number
+      title: TableSpec
+      type: object
+    TargetSpec:
+      additionalProperties: false
+      description: 'Where an object must end up: a 6D pose (alignment) or a region (tool tasks).'
+      properties:
+        object:
+          description: Name of the movable object the target is for.
+          title: Object
+          type: string
+        pose:
+          anyOf:
+          - $ref: '#/components/schemas/Pose'
+          - type: 'null'
+          description: Target 6D pose; give exactly one of pose and region.
+        region:
+          anyOf:
+          - $ref: '#/components/schemas/Region'
+          - type: 'null'
+          description: Target region the object's centre must lie in.
+        tolerances:
+          $ref: '#/components/schemas/Tolerances'
+          description: Success thresholds for a pose target.
+      required:
+      - object
+      title: TargetSpec
+      type: object
+    Task:
+      additionalProperties: false
+      description: A task record.
+      properties:
+        attempt:
+          default: 0
+          description: Current attempt (0 is the first plan, n the n-th replan).
+          title: Attempt
+          type: integer
+        benchmark:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: Benchmark name, for benchmark scenes.
+          title: Benchmark
+        created_at:
+          description: When the task was accepted (UTC).
+          format: date-time
+          title: Created At
+          type: string
+        error:
+          anyOf:
+          - $ref: '#/components/schemas/ErrorInfo'
+          - type: 'null'
+          description: Why the task could not run, if it errored.
+        id:
+          description: Task id.
+          title: Id
+          type: string
+        instruction:
+          description: The instruction.
+          title: Instruction
+          type: string
+        options:
+          $ref: '#/components/schemas/TaskOptions'
+          description: Episode options.
+        result:
+          anyOf:
+          - $ref: '#/components/schemas/TaskResult'
+          - type: 'null'
+          description: Outcome, once finished.
+        scene_source:
+          description: Where the scene came from.
+          enum:
+          - benchmark
+          - custom
+          title: Scene Source
+          type: string
+        seed:
+          description: Seed of the episode.
+          title: Seed
+          type: integer
+        status:
+          $ref: '#/components/schemas/Status'
+          description: Lifecycle state.
+        updated_at:
+          description: Last change (UTC).
+          format: date-time
+          title: Updated At
+          type: string
+      required:
+      - id
+      - instruction
+      - scene_source
+      - seed
+      - options
+      - status
+      - created_at
+      - updated_at
+      title: Task
+      type: object
+    TaskAccepted:
+      additionalProperties: false
+      description: Answer to POST /v1/tasks.
+      properties:
+        task_id:
+          description: Id of the new (or, with a repeated Idempotency-Key, existing) task.
+          title: Task Id
+          type: string
+      required:
+      - task_id
+      title: TaskAccepted
+      type: object
+    TaskCreate:
+      additionalProperties: false
+      description: Body of POST /v1/tasks.
+      properties:
+        instruction:
+          description: Natural-language instruction.
+          maxLength: 2000
+          minLength: 1
+          title: Instruction
+          type: string
+        options:
+          $ref: '#/components/schemas/TaskOptions'
+          description: Episode options.
+        scene:
+          anyOf:
+          - $ref: '#/components/schemas/BenchmarkScene'
+          - $ref: '#/components/schemas/CustomScene'
+          description: A benchmark name and seed, or a full scene spec.
+          title: Scene
+      required:
+      - instruction
+      - scene
+      title: TaskCreate
+      type: object
+    TaskOptions:
+      additionalProperties: false
+      description: Knobs of one episode.
+      properties:
+        max_replans:
+          default: 3
+          description: Replans allowed after the first plan.
+          maximum: 10.0
+          minimum: 0.0
+          title: Max Replans
+          type: integer
+        n_candidates:
+          default: 64
+          description: Sub-goal candidates per step.
+          maximum: 4096.0
+          minimum: 1.0
+          title: N Candidates
+          type: integer
+        seed:
+          anyOf:
+          - maximum: 2147483647.0
+            minimum: 0.0
+            type: integer
+          - type: 'null'
+          description: 'Seed of sampling and skills; default: the scene seed.'
+          title: Seed
+      title: TaskOptions
+      type: object
+    TaskResult:
+      additionalProperties: false
+      description: How the episode ended against the target.
+      properties:
+        in_region:
+          anyOf:
+          - type: boolean
+          - type: 'null'
+          description: 'For region targets: whether the object is inside.'
+          title: In Region
+        message:
+          default: ''
+          description: Summary for people.
+          title: Message
+          type: string
+        orientation_error_deg:
+          anyOf:
+          - type: number
+          - type: 'null'
+          description: Final orientation error, degrees.
+          title: Orientation Error Deg
+        position_error_m:
+          anyOf:
+          - type: number
+          - type: 'null'
+          description: Final distance to the target pose, metres.
+          title: Position Error M
+        replans:
+          default: 0
+          description: Replans used.
+          title: Replans
+          type: integer
+        success:
+          description: Whether the target condition was met.
+          title: Success
+          type: boolean
+      required:
+      - success
+      title: TaskResult
+      type: object
+    Tolerances:
+      additionalProperties: false
+      description: Success thresholds for alignment tasks.
+      properties:
+        orientation_deg:
+          default: 10.0
+          description: Maximum geodesic orientation error, degrees, minimised over the object's symmetries.
+          exclusiveMinimum: 0.0
+          maximum: 180.0
+          title: Orientation Deg
+          type: number
+        position_m:
+          default: 0.03
+          description: Maximum distance between object centre and target centre, metres.
+          exclusiveMinimum: 0.0
+          maximum: 1.0
+          title: Position M
+          type: number
+      title: Tolerances
+      type: object
+info:
+  description: 'Public REST API of AdaptPNP: submit a manipulation task (an instruction plus a benchmark
+
+    name and seed, or a full scene spec), follow its episode loop as jobs and server-sent events, read the
+
+    outcome. Errors are `Problem` bodies with a closed-set `code`.'
+  title: AdaptPNP gateway
+  version: 0.1.0
+openapi: 3.1.0
+paths:
+  /healthz:
+    get:
+      description: The process is alive (checks nothing else).
+      operationId: healthz
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      summary: Liveness
+  /readyz:
+    get:
+      description: Pings Redis and the planner, twin and executor `/healthz`; 503 when any of them is down.
+      operationId: readyz
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+        '503':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+          description: Redis or a downstream service is down.
+      summary: Readiness
+  /v1/benchmarks:
+    get:
+      description: The benchmark tasks a scene can name, with a default instruction for each.
+      operationId: list_benchmarks
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/BenchmarkList'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      summary: List benchmark tasks
+  /v1/tasks:
+    post:
+      description: 'Accept a task: resolve its scene, record it with its first plan job, and enqueue that job.
+
+
+        The scene is `{"benchmark": name, "seed": n}` (an unknown name is answered 404 listing the known
+
+        ones) or `{"spec": SceneSpec}`. Nothing is written when the request is rejected.'
+      operationId: create_task
+      parameters:
+      - description: 'Optional client key (1-255 printable ASCII characters): resending the same key with the same body answers
+          the same task id (header Idempotent-Replayed: true) and creates nothing; the same key with a different body is answered
+          409.'
+        in: header
+        name: Idempotency-Key
+        required: false
+        schema:
+          description: 'Optional client key (1-255 printable ASCII characters): resending the same key with the same body
+            answers the same task id (header Idempotent-Replayed: true) and creates nothing; the same key with a different
+            body is answered 409.'
+          pattern: ^[\x21-\x7e]{1,255}$
+          title: Idempotency-Key
+          type: string
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/TaskCreate'
+        required: true
+      responses:
+        '202':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/TaskAccepted'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '409':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The Idempotency-Key was used before with a different body.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      summary: Submit a task
+  /v1/tasks/{task_id}:
+    get:
+      description: 'The task record: status, current attempt, result once finished.'
+      operationId: get_task
+      parameters:
+      - description: Task id, as answered by POST /v1/tasks.
+        in: path
+        name: task_id
+        required: true
+        schema:
+          description: Task id, as answered by POST /v1/tasks.
+          pattern: ^[A-Za-z0-9_.:-]{1,128}$
+          title: Task Id
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Task'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      summary: Read a task
+  /v1/tasks/{task_id}/cancel:
+    post:
+      description: 'Cancel a queued or running task: its pending jobs are skipped. Cancelling twice is harmless.'
+      operationId: cancel_task
+      parameters:
+      - description: Task id, as answered by POST /v1/tasks.
+        in: path
+        name: task_id
+        required: true
+        schema:
+          description: Task id, as answered by POST /v1/tasks.
+          pattern: ^[A-Za-z0-9_.:-]{1,128}$
+          title: Task Id
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Task'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '409':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The task already succeeded or failed.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      summary: Cancel a task
+  /v1/tasks/{task_id}/events:
+    get:
+      description: Replay the task's events (all, or after `Last-Event-ID`), then follow live until it ends.
+      operationId: task_events
+      parameters:
+      - description: Task id, as answered by POST /v1/tasks.
+        in: path
+        name: task_id
+        required: true
+        schema:
+          description: Task id, as answered by POST /v1/tasks.
+          pattern: ^[A-Za-z0-9_.:-]{1,128}$
+          title: Task Id
+          type: string
+      - description: Resume after this event id (like 1700000000000-0); without it the stream replays from the first event.
+        in: header
+        name: Last-Event-ID
+        required: false
+        schema:
+          description: Resume after this event id (like 1700000000000-0); without it the stream replays from the first event.
+          pattern: ^[0-9]{1,20}(-[0-9]{1,20})?$
+          title: Last-Event-Id
+          type: string
+      responses:
+        '200':
+          content:
+            text/event-stream:
+              schema:
+                type: string
+          description: 'Server-sent events: `id:` (a stream id), `event:` (the type) and `data:` (an Event as JSON) per event,
+            and a `: heartbeat` comment when idle. The stream ends after the task''s terminal event (task.succeeded, task.failed,
+            task.cancelled).'
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      summary: Follow a task's events
+  /v1/tasks/{task_id}/jobs:
+    get:
+      description: The task's jobs (plan, sample, select, execute, reflect) in creation order.
+      operationId: list_jobs
+      parameters:
+      - description: Task id, as answered by POST /v1/tasks.
+        in: path
+        name: task_id
+        required: true
+        schema:
+          description: Task id, as answered by POST /v1/tasks.
+          pattern: ^[A-Za-z0-9_.:-]{1,128}$
+          title: Task Id
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/JobList'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      summary: List a task's jobs

@@ -1,0 +1,948 @@
+components:
+  schemas:
+    CameraIntrinsics:
+      additionalProperties: false
+      description: Pinhole intrinsics in pixels.
+      properties:
+        cx:
+          default: 160.0
+          description: Principal point x, px.
+          title: Cx
+          type: number
+        cy:
+          default: 120.0
+          description: Principal point y, px.
+          title: Cy
+          type: number
+        far:
+          default: 5.0
+          description: Far clip, metres.
+          exclusiveMinimum: 0.0
+          title: Far
+          type: number
+        fx:
+          default: 277.0
+          description: Focal length x, px.
+          exclusiveMinimum: 0.0
+          title: Fx
+          type: number
+        fy:
+          default: 277.0
+          description: Focal length y, px.
+          exclusiveMinimum: 0.0
+          title: Fy
+          type: number
+        height:
+          default: 240
+          description: Image height in pixels.
+          exclusiveMinimum: 0.0
+          maximum: 4096.0
+          title: Height
+          type: integer
+        near:
+          default: 0.05
+          description: Near clip, metres.
+          exclusiveMinimum: 0.0
+          title: Near
+          type: number
+        width:
+          default: 320
+          description: Image width in pixels.
+          exclusiveMinimum: 0.0
+          maximum: 4096.0
+          title: Width
+          type: integer
+      title: CameraIntrinsics
+      type: object
+    CameraSpec:
+      additionalProperties: false
+      description: 'The observation camera: intrinsics and extrinsics.
+
+
+        The extrinsics are the camera-to-world pose in the OpenCV convention: camera x right,
+
+        y down, z along the optical axis.'
+      properties:
+        extrinsics:
+          $ref: '#/components/schemas/Pose'
+          description: 'Camera-to-world pose (OpenCV camera frame: x right, y down, z forward).'
+        intrinsics:
+          $ref: '#/components/schemas/CameraIntrinsics'
+          description: Pinhole intrinsics.
+      required:
+      - extrinsics
+      title: CameraSpec
+      type: object
+    Candidate:
+      additionalProperties: false
+      description: One settled, feasible sub-goal candidate.
+      properties:
+        image:
+          anyOf:
+          - $ref: '#/components/schemas/EncodedImage'
+          - type: 'null'
+          description: 'Visual prompt: the candidate drawn translucent, numbered.'
+        index:
+          description: Rank (0 is best); the number on its visual prompt.
+          minimum: 0.0
+          title: Index
+          type: integer
+        pose:
+          $ref: '#/components/schemas/Pose'
+          description: Settled object pose.
+        sample_id:
+          description: Index of the sample in the seeded stream.
+          minimum: 0.0
+          title: Sample Id
+          type: integer
+        score:
+          description: Ranking score, higher is better.
+          title: Score
+          type: number
+        scores:
+          additionalProperties:
+            type: number
+          description: Score terms the ranking combined.
+          title: Scores
+          type: object
+      required:
+      - index
+      - sample_id
+      - pose
+      - score
+      title: Candidate
+      type: object
+    EncodedImage:
+      additionalProperties: false
+      description: An RGB image carried inline as base64-encoded PNG.
+      properties:
+        data:
+          description: Base64-encoded PNG bytes.
+          title: Data
+          type: string
+        height:
+          description: Height in pixels.
+          exclusiveMinimum: 0.0
+          maximum: 4096.0
+          title: Height
+          type: integer
+        media_type:
+          const: image/png
+          default: image/png
+          description: MIME type of the encoded data.
+          title: Media Type
+          type: string
+        width:
+          description: Width in pixels.
+          exclusiveMinimum: 0.0
+          maximum: 4096.0
+          title: Width
+          type: integer
+      required:
+      - width
+      - height
+      - data
+      title: EncodedImage
+      type: object
+    ErrorCode:
+      description: The closed set of failure codes any service reports. Each comes with a human message.
+      enum:
+      - ik_failure
+      - collision
+      - out_of_reach
+      - no_grasp_found
+      - slipped
+      - push_stalled
+      - object_fell
+      - not_grasped
+      - timeout
+      - no_feasible_subgoal
+      - target_not_met
+      - invalid_plan
+      - planner_error
+      - invalid_request
+      - service_unavailable
+      - internal_error
+      title: ErrorCode
+      type: string
+    FixtureSpec:
+      additionalProperties: false
+      description: 'A static body (wall, shelf, ramp, ...): never moves, infinite mass.'
+      properties:
+        color:
+          default:
+          - 0.6
+          - 0.6
+          - 0.6
+          - 1.0
+          description: RGBA colour in [0, 1].
+          maxItems: 4
+          minItems: 4
+          prefixItems:
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          title: Color
+          type: array
+        friction:
+          default: 0.5
+          description: Lateral friction coefficient.
+          maximum: 5.0
+          minimum: 0.0
+          title: Friction
+          type: number
+        name:
+          description: Unique name, lower-case snake_case.
+          pattern: ^[a-z][a-z0-9_]{0,31}$
+          title: Name
+          type: string
+        pose:
+          $ref: '#/components/schemas/Pose'
+          description: Pose of the body's centre in the world frame.
+        shape:
+          $ref: '#/components/schemas/Shape'
+          default: box
+          description: Collision shape.
+        size:
+          description: 'Full extents along the body''s x, y, z axes, metres (a cylinder: diameter, diameter, height).'
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Size
+          type: array
+      required:
+      - name
+      - size
+      - pose
+      title: FixtureSpec
+      type: object
+    Health:
+      additionalProperties: false
+      description: Liveness or readiness answer.
+      properties:
+        checks:
+          additionalProperties:
+            type: string
+          description: Per-dependency result.
+          title: Checks
+          type: object
+        elapsed_s:
+          anyOf:
+          - type: number
+          - type: 'null'
+          description: Time the checks took.
+          title: Elapsed S
+        status:
+          description: '''ok'' when healthy or ready.'
+          enum:
+          - ok
+          - unavailable
+          title: Status
+          type: string
+      required:
+      - status
+      title: Health
+      type: object
+    ObjectSpec:
+      additionalProperties: false
+      description: A movable object.
+      properties:
+        color:
+          default:
+          - 0.6
+          - 0.6
+          - 0.6
+          - 1.0
+          description: RGBA colour in [0, 1].
+          maxItems: 4
+          minItems: 4
+          prefixItems:
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          - maximum: 1.0
+            minimum: 0.0
+            type: number
+          title: Color
+          type: array
+        friction:
+          default: 0.5
+          description: Lateral friction coefficient.
+          maximum: 5.0
+          minimum: 0.0
+          title: Friction
+          type: number
+        mass:
+          description: Mass in kilograms.
+          exclusiveMinimum: 0.0
+          maximum: 50.0
+          title: Mass
+          type: number
+        name:
+          description: Unique name, lower-case snake_case.
+          pattern: ^[a-z][a-z0-9_]{0,31}$
+          title: Name
+          type: string
+        pose:
+          $ref: '#/components/schemas/Pose'
+          description: Pose of the body's centre in the world frame.
+        shape:
+          $ref: '#/components/schemas/Shape'
+          default: box
+          description: Collision shape.
+        size:
+          description: 'Full extents along the body''s x, y, z axes, metres (a cylinder: diameter, diameter, height).'
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Size
+          type: array
+      required:
+      - name
+      - size
+      - pose
+      - mass
+      title: ObjectSpec
+      type: object
+    PlanStep:
+      additionalProperties: false
+      description: One primitive with its discrete parameters, e.g. ``push(box, place="target")``.
+      properties:
+        object:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: Name of the object acted on (none for release).
+          title: Object
+        params:
+          additionalProperties:
+            anyOf:
+            - type: string
+            - type: number
+            - type: integer
+            - type: boolean
+          description: 'Discrete parameters, e.g. {''place'': ''target''} or {''place'': ''nearest table edge''}.'
+          title: Params
+          type: object
+        primitive:
+          $ref: '#/components/schemas/Primitive'
+          description: The action primitive.
+      required:
+      - primitive
+      title: PlanStep
+      type: object
+    Pose:
+      additionalProperties: false
+      description: 'A rigid pose in the world frame: position in metres, orientation as a unit quaternion (x, y, z, w).
+
+
+        A non-unit quaternion is normalised on input; a zero or non-finite one is rejected.'
+      properties:
+        orientation:
+          default:
+          - 0.0
+          - 0.0
+          - 0.0
+          - 1.0
+          description: Orientation as a unit quaternion (x, y, z, w); normalised on input, zero rejected.
+          maxItems: 4
+          minItems: 4
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          - type: number
+          title: Orientation
+          type: array
+        position:
+          description: Position (x, y, z) in metres in the world frame.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          title: Position
+          type: array
+      required:
+      - position
+      title: Pose
+      type: object
+    Primitive:
+      description: 'Action primitives: non-prehensile (push, rotate) and prehensile (grasp, moveto, release).'
+      enum:
+      - push
+      - rotate
+      - grasp
+      - moveto
+      - release
+      title: Primitive
+      type: string
+    Problem:
+      additionalProperties: false
+      description: Body of every 4xx/5xx answer of every service.
+      properties:
+        code:
+          $ref: '#/components/schemas/ErrorCode'
+          default: invalid_request
+          description: Failure code from the closed set.
+        detail:
+          description: What was wrong with the request and what to do about it.
+          title: Detail
+          type: string
+        errors:
+          description: Field-level validation errors, when the body failed validation.
+          items:
+            additionalProperties: true
+            type: object
+          title: Errors
+          type: array
+      required:
+      - detail
+      title: Problem
+      type: object
+    Region:
+      additionalProperties: false
+      description: An axis-aligned box region in the world frame.
+      properties:
+        center:
+          description: Centre (x, y, z), metres.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          title: Center
+          type: array
+        half_extents:
+          description: Half extents along world x, y, z, metres.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Half Extents
+          type: array
+      required:
+      - center
+      - half_extents
+      title: Region
+      type: object
+    RobotModel:
+      description: Arms the executor knows (URDFs from ``pybullet_data``).
+      enum:
+      - panda
+      title: RobotModel
+      type: string
+    RobotSpec:
+      additionalProperties: false
+      description: The arm and where its base stands.
+      properties:
+        base_pose:
+          $ref: '#/components/schemas/Pose'
+          description: Pose of the arm's base link in the world frame.
+        model:
+          $ref: '#/components/schemas/RobotModel'
+          default: panda
+          description: Arm model.
+      title: RobotSpec
+      type: object
+    SampleRequest:
+      additionalProperties: false
+      description: Sample sub-goal poses for one plan step around an anchor point.
+      properties:
+        anchor:
+          description: World point to sample around, metres.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          title: Anchor
+          type: array
+        anchor_yaw:
+          anyOf:
+          - type: number
+          - type: 'null'
+          description: 'Heading to sample around, radians; default: the object''s current heading.'
+          title: Anchor Yaw
+        chunk_size:
+          default: 32
+          description: Candidates per worker task when fanned out over Celery.
+          maximum: 4096.0
+          minimum: 1.0
+          title: Chunk Size
+          type: integer
+        n_candidates:
+          default: 64
+          description: Candidates to simulate.
+          maximum: 4096.0
+          minimum: 1.0
+          title: N Candidates
+          type: integer
+        next_step:
+          anyOf:
+          - $ref: '#/components/schemas/PlanStep'
+          - type: 'null'
+          description: The step after this one, if any; ranking favours candidates that suit it (e.g. an overhang before a
+            grasp).
+        object_poses:
+          additionalProperties:
+            $ref: '#/components/schemas/Pose'
+          description: Current poses of movable objects; objects not listed stay at the spec's pose.
+          title: Object Poses
+          type: object
+        position_radius_m:
+          default: 0.02
+          description: Radius of the disc sampled around the anchor, metres.
+          maximum: 0.5
+          minimum: 0.0
+          title: Position Radius M
+          type: number
+        render:
+          default: true
+          description: Render visual prompts for the returned candidates.
+          title: Render
+          type: boolean
+        scene:
+          $ref: '#/components/schemas/SceneSpec'
+          description: The scene to rehearse in (the twin builds it without the arm).
+        seed:
+          default: 0
+          description: Seed of the candidate sampler; same seed, same candidates.
+          title: Seed
+          type: integer
+        step:
+          $ref: '#/components/schemas/PlanStep'
+          description: The step to sample a sub-goal for.
+        top_k:
+          default: 4
+          description: Candidates to rank, render and return.
+          maximum: 8.0
+          minimum: 1.0
+          title: Top K
+          type: integer
+        yaw_range_rad:
+          default: 0.35
+          description: Half-width of the heading interval sampled, radians.
+          maximum: 3.1416
+          minimum: 0.0
+          title: Yaw Range Rad
+          type: number
+      required:
+      - scene
+      - step
+      - anchor
+      title: SampleRequest
+      type: object
+    SampleResult:
+      additionalProperties: false
+      description: Ranked feasible candidates and what was rejected.
+      properties:
+        candidates:
+          description: Top candidates, best first.
+          items:
+            $ref: '#/components/schemas/Candidate'
+          title: Candidates
+          type: array
+        chunks:
+          default: 1
+          description: Worker tasks the job was split into.
+          title: Chunks
+          type: integer
+        elapsed_s:
+          description: Wall time of the sampling job, seconds.
+          title: Elapsed S
+          type: number
+        n_feasible:
+          description: Candidates that passed the feasibility filter.
+          title: N Feasible
+          type: integer
+        n_sampled:
+          description: Candidates simulated.
+          title: N Sampled
+          type: integer
+        rejected:
+          additionalProperties:
+            type: integer
+          description: Rejected candidates by reason.
+          title: Rejected
+          type: object
+      required:
+      - candidates
+      - n_sampled
+      - n_feasible
+      - elapsed_s
+      title: SampleResult
+      type: object
+    SceneSpec:
+      additionalProperties: false
+      description: 'A complete scene: arm, table, static fixtures, movable objects, camera and target.'
+      properties:
+        camera:
+          $ref: '#/components/schemas/CameraSpec'
+          description: Observation camera.
+        fixtures:
+          description: Static bodies.
+          items:
+            $ref: '#/components/schemas/FixtureSpec'
+          maxItems: 32
+          title: Fixtures
+          type: array
+        kind:
+          default: custom
+          description: Task family, as in the paper's Table I.
+          enum:
+          - alignment
+          - extrinsic_dexterity
+          - tool_use
+          - custom
+          title: Kind
+          type: string
+        name:
+          default: custom
+          description: Human name of the scene.
+          maxLength: 64
+          title: Name
+          type: string
+        objects:
+          description: Movable objects.
+          items:
+            $ref: '#/components/schemas/ObjectSpec'
+          maxItems: 16
+          minItems: 1
+          title: Objects
+          type: array
+        robot:
+          $ref: '#/components/schemas/RobotSpec'
+          description: The arm.
+        table:
+          $ref: '#/components/schemas/TableSpec'
+          description: The support table.
+        target:
+          $ref: '#/components/schemas/TargetSpec'
+          description: The goal.
+      required:
+      - objects
+      - camera
+      - target
+      title: SceneSpec
+      type: object
+    Shape:
+      description: Primitive collision shapes the simulator can build without mesh files.
+      enum:
+      - box
+      - cylinder
+      title: Shape
+      type: string
+    TableSpec:
+      additionalProperties: false
+      description: A rectangular table whose top surface is the support plane of the scene.
+      properties:
+        center:
+          default:
+          - 0.5
+          - 0.0
+          description: World (x, y) of the table top's centre, metres.
+          maxItems: 2
+          minItems: 2
+          prefixItems:
+          - type: number
+          - type: number
+          title: Center
+          type: array
+        friction:
+          default: 0.5
+          description: Lateral friction coefficient (pybullet multiplies the two bodies' values).
+          maximum: 5.0
+          minimum: 0.0
+          title: Friction
+          type: number
+        height:
+          default: 0.0
+          description: World z of the table top, metres.
+          maximum: 2.0
+          minimum: 0.0
+          title: Height
+          type: number
+        size:
+          default:
+          - 1.0
+          - 1.2
+          description: Extent of the table top along world x and y, metres.
+          maxItems: 2
+          minItems: 2
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Size
+          type: array
+        thickness:
+          default: 0.05
+          description: Thickness of the table slab, metres.
+          exclusiveMinimum: 0.0
+          maximum: 5.0
+          title: Thickness
+          type: number
+      title: TableSpec
+      type: object
+    TargetSpec:
+      additionalProperties: false
+      description: 'Where an object must end up: a 6D pose (alignment) or a region (tool tasks).'
+      properties:
+        object:
+          description: Name of the movable object the target is for.
+          title: Object
+          type: string
+        pose:
+          anyOf:
+          - $ref: '#/components/schemas/Pose'
+          - type: 'null'
+          description: Target 6D pose; give exactly one of pose and region.
+        region:
+          anyOf:
+          - $ref: '#/components/schemas/Region'
+          - type: 'null'
+          description: Target region the object's centre must lie in.
+        tolerances:
+          $ref: '#/components/schemas/Tolerances'
+          description: Success thresholds for a pose target.
+      required:
+      - object
+      title: TargetSpec
+      type: object
+    Tolerances:
+      additionalProperties: false
+      description: Success thresholds for alignment tasks.
+      properties:
+        orientation_deg:
+          default: 10.0
+          description: Maximum geodesic orientation error, degrees, minimised over the object's symmetries.
+          exclusiveMinimum: 0.0
+          maximum: 180.0
+          title: Orientation Deg
+          type: number
+        position_m:
+          default: 0.03
+          description: Maximum distance between object centre and target centre, metres.
+          exclusiveMinimum: 0.0
+          maximum: 1.0
+          title: Position M
+          type: number
+      title: Tolerances
+      type: object
+info:
+  description: 'Digital twin of AdaptPNP: samples sub-goal object poses for a plan step around an anchor point,
+
+    settles each candidate in pybullet (the scene without the arm), drops the infeasible ones (toppled, fallen off,
+
+    interpenetrating, outside the workspace, never settled), ranks the rest by reachability and renders the top ones
+
+    as numbered visual prompts. In celery mode the candidates are simulated by twin workers over Redis.'
+  title: AdaptPNP twin
+  version: 0.1.0
+openapi: 3.1.0
+paths:
+  /healthz:
+    get:
+      description: The process is up.
+      operationId: healthz
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      summary: Liveness
+  /readyz:
+    get:
+      description: 'Ready to sample: inline mode always; celery mode when Redis answers and at least one worker does.'
+      operationId: readyz
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+        '503':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Health'
+          description: 'Not ready: a dependency is missing.'
+      summary: Readiness
+  /v1/sample:
+    post:
+      description: 'Feasible sub-goal poses around the anchor, best first, the top ones with visual prompts.
+
+
+        422 with code ``invalid_request`` for a bad request (unknown object, anchor off the support
+
+        surface, a primitive without a sampler) and with code ``no_feasible_subgoal`` when every
+
+        candidate was rejected (the message gives the counts by reason).'
+      operationId: sample_subgoals
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/SampleRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SampleResult'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+        '503':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The twin workers or their Redis cannot be reached.
+        '504':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The twin workers did not finish in time.
+      summary: Sample, settle, filter, rank and render sub-goal candidates for one plan step
