@@ -9,16 +9,15 @@ off the table, and say why.)
 from __future__ import annotations
 
 import fakeredis
-import pytest
 import schemathesis
 from hypothesis import HealthCheck, settings
+from schemathesis.checks import not_a_server_error
 from schemathesis.specs.openapi.checks import (
     content_type_conformance,
     response_headers_conformance,
     response_schema_conformance,
     status_code_conformance,
 )
-from schemathesis.checks import not_a_server_error
 
 CHECKS = [
     not_a_server_error,
