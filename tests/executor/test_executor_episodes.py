@@ -121,3 +121,28 @@ def test_observation_after_a_step_shows_the_new_pose(manager: EpisodeManager) ->
     moved = obs.object_poses["box"].position[0] - spec.objects[0].pose.position[0]
     assert moved == pytest.approx(0.04, abs=0.015)
     assert abs(yaw_of(obs.object_poses["box"].orientation) - yaw_of(spec.objects[0].pose.orientation)) < 0.1
+
+
+def test_two_episodes_step_in_parallel_threads() -> None:
+    """Each episode owns its pybullet client; steps of different episodes may run at the same time."""
+    manager = EpisodeManager(max_episodes=2)
+    try:
+        specs = {"a": box_scene(5), "b": box_scene(6)}
+        for name, spec in specs.items():
+            manager.create(EpisodeCreate(episode_id=name, scene=spec))
+        results: dict[str, object] = {}
+
+        def run(name: str) -> None:
+            results[name] = manager.execute(name, short_push(specs[name], f"{name}-1"))
+
+        threads = [threading.Thread(target=run, args=(n,)) for n in specs]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        for name in specs:
+            fb = results[name]
+            assert fb.success, fb.error  # type: ignore[attr-defined]
+            assert fb.position_error_m <= 0.015  # type: ignore[attr-defined]
+    finally:
+        manager.close()
