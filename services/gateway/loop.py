@@ -146,6 +146,17 @@ class Evaluation:
     in_region: bool | None = None
     message: str = ""
 
+    def result(self, *, success: bool, replans: int, message: str) -> TaskResult:
+        """The task result carrying this evaluation's errors."""
+        return TaskResult(
+            success=success,
+            position_error_m=self.position_error_m,
+            orientation_error_deg=self.orientation_error_deg,
+            in_region=self.in_region,
+            replans=replans,
+            message=message,
+        )
+
 
 def evaluate_target(scene: SceneSpec, poses: dict[str, Pose]) -> Evaluation:
     """Whether the target object meets the scene target (pose within tolerances, or inside the region)."""
@@ -585,14 +596,7 @@ class JobRunner:
             output=output,
             task_update=TaskUpdate(
                 status=Status.succeeded,
-                result=TaskResult(
-                    success=True,
-                    position_error_m=verdict.position_error_m,
-                    orientation_error_deg=verdict.orientation_error_deg,
-                    in_region=verdict.in_region,
-                    replans=job.attempt,
-                    message=message,
-                ),
+                result=verdict.result(success=True, replans=job.attempt, message=message),
                 message=message,
             ),
             progress=[message],
@@ -657,14 +661,7 @@ class JobRunner:
             task_update=TaskUpdate(
                 status=Status.failed,
                 error=failed.error,
-                result=TaskResult(
-                    success=False,
-                    position_error_m=verdict.position_error_m,
-                    orientation_error_deg=verdict.orientation_error_deg,
-                    in_region=verdict.in_region,
-                    replans=job.attempt,
-                    message=message,
-                ),
+                result=verdict.result(success=False, replans=job.attempt, message=message),
                 message=message,
             ),
             progress=[f"no replans left: {message}"],

@@ -18,6 +18,7 @@ import threading
 
 from celery import Celery
 
+from adaptpnp.queueing import reliable_celery_conf
 from services.gateway.loop import JobRunner
 from services.gateway.queue import EPISODES_QUEUE, CeleryQueue
 from services.gateway.settings import GatewaySettings
@@ -31,24 +32,17 @@ def make_celery(settings: GatewaySettings | None = None) -> Celery:
     app = Celery("adaptpnp-gateway", broker=s.redis_url, backend=s.redis_url)
     hard = s.job_time_limit_s
     app.conf.update(
-        task_serializer="json",
-        result_serializer="json",
-        accept_content=["json"],
-        result_accept_content=["json"],
-        task_acks_late=True,
-        task_reject_on_worker_lost=True,
-        worker_prefetch_multiplier=1,
-        task_time_limit=hard,
-        task_soft_time_limit=max(hard - 30, 1),
-        broker_transport_options={"visibility_timeout": hard + 600, "global_keyprefix": f"{s.key_prefix}:celery:"},
-        result_backend_transport_options={"global_keyprefix": f"{s.key_prefix}:celery:"},
-        result_expires=3600,
+        **reliable_celery_conf(
+            key_prefix=s.key_prefix,
+            queue=EPISODES_QUEUE,
+            task_name="services.gateway.worker.run_job",
+            time_limit_s=hard,
+            soft_time_limit_s=max(hard - 30, 1),
+            visibility_timeout_s=hard + 600,
+            max_tasks_per_child=s.worker_max_tasks_per_child,
+            result_expires_s=3600,
+        ),
         task_ignore_result=True,
-        worker_max_tasks_per_child=s.worker_max_tasks_per_child,
-        task_default_queue=EPISODES_QUEUE,
-        task_routes={"services.gateway.worker.run_job": {"queue": EPISODES_QUEUE}},
-        broker_connection_retry_on_startup=True,
-        worker_hijack_root_logger=False,
     )
     return app
 

@@ -34,6 +34,7 @@ from kombu.exceptions import OperationalError
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.twin import SampleRequest
+from adaptpnp.queueing import reliable_celery_conf
 from services.twin.sampler import ChunkResult, TwinError, WorldCache, evaluate_chunk
 from services.twin.settings import TwinSettings
 
@@ -67,30 +68,21 @@ def create_celery_app(settings: TwinSettings | None = None) -> Celery:
     """A Celery app configured from ``settings``, with the chunk task registered."""
     settings = settings or TwinSettings()
     app = Celery("adaptpnp_twin", broker=settings.redis_url, backend=settings.redis_url)
-    prefix = f"{settings.key_prefix}:celery:"
     app.conf.update(
-        task_serializer="json",
-        result_serializer="json",
-        accept_content=["json"],
-        result_accept_content=["json"],
-        task_acks_late=True,
-        task_reject_on_worker_lost=True,
+        **reliable_celery_conf(
+            key_prefix=settings.key_prefix,
+            queue=settings.queue,
+            task_name=TASK_NAME,
+            time_limit_s=settings.task_time_limit_s,
+            soft_time_limit_s=settings.soft_time_limit_s,
+            visibility_timeout_s=settings.visibility_timeout_s,
+            max_tasks_per_child=settings.max_tasks_per_child,
+            result_expires_s=settings.result_expires_s,
+        ),
         task_acks_on_failure_or_timeout=True,
-        worker_prefetch_multiplier=1,
-        task_time_limit=settings.task_time_limit_s,
-        task_soft_time_limit=settings.soft_time_limit_s,
-        broker_transport_options={"visibility_timeout": settings.visibility_timeout_s, "global_keyprefix": prefix},
-        result_backend_transport_options={"global_keyprefix": prefix},
-        worker_max_tasks_per_child=settings.max_tasks_per_child,
         worker_max_memory_per_child=settings.max_memory_per_child_kb or None,
-        result_expires=settings.result_expires_s,
-        task_default_queue=settings.queue,
-        task_routes={TASK_NAME: {"queue": settings.queue}},
-        broker_connection_retry_on_startup=True,
         broker_connection_timeout=4,
         task_publish_retry_policy={"max_retries": 3, "interval_start": 0, "interval_step": 0.5, "interval_max": 1},
-        worker_hijack_root_logger=False,
-        enable_utc=True,
     )
     app.twin_settings = settings  # type: ignore[attr-defined]
     clients: dict[int, redis.Redis] = {}

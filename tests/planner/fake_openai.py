@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
 import threading
 import time
 from collections import deque
@@ -22,6 +21,8 @@ from typing import Any
 import uvicorn
 from fastapi import FastAPI, Request
 from fastapi.responses import JSONResponse
+
+from tests.helpers import free_port
 
 
 @dataclass
@@ -135,12 +136,6 @@ def _check_request(body: dict[str, Any]) -> str:
     if rf is not None and rf.get("type") not in ("text", "json_object", "json_schema"):
         return "response_format.type is invalid"
     return ""
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @contextmanager

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import socket
 import time
 
 import pytest
@@ -13,12 +12,7 @@ from adaptpnp.contracts import Health, PlanStep, Problem, SampleRequest, SampleR
 from services.twin.app import create_app
 from services.twin.sampler import ChunkResult, InlineRunner
 from services.twin.settings import TwinSettings
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+from tests.helpers import free_port
 
 
 class CountingRunner(InlineRunner):
@@ -105,7 +99,7 @@ def test_malformed_body_is_rejected_with_the_field(client: TestClient) -> None:
 
 
 def test_celery_mode_without_redis_is_not_ready_and_sampling_fails_clearly() -> None:
-    url = f"redis://127.0.0.1:{_free_port()}/0"  # nothing listens there
+    url = f"redis://127.0.0.1:{free_port()}/0"  # nothing listens there
     settings = TwinSettings(mode="celery", redis_url=url, key_prefix="twin-test-noredis", readiness_timeout_s=0.5)
     client = TestClient(create_app(settings))
     t0 = time.monotonic()

@@ -11,9 +11,7 @@ import contextlib
 import gc
 import json
 import os
-import shutil
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -32,22 +30,14 @@ from services.twin.app import create_app
 from services.twin.sampler import InlineRunner, TwinError, evaluate_all, finish, make_chunks, sample
 from services.twin.settings import TwinSettings
 from services.twin.worker import CeleryRunner, ping_workers, running_pattern
+from tests.helpers import private_redis
 
-pytestmark = [
-    pytest.mark.slow,
-    pytest.mark.skipif(shutil.which("redis-server") is None, reason="needs the redis-server binary"),
-]
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[2]
 #: The worker command line of the brief, as the README and ``adaptpnp up`` run it.
 WORKER_COMMAND = [sys.executable, "-m", "celery", "-A", "services.twin.worker", "worker", "-Q", "twin"]
 WORKER_COMMAND += ["-c", "2", "--pool", "prefork"]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _stop(proc: subprocess.Popen, grace_s: float = 10.0) -> None:
@@ -80,29 +70,9 @@ class Stack:
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
     tmp = tmp_path_factory.mktemp("twin-celery")
-    port = _free_port()
-    url = f"redis://127.0.0.1:{port}/0"
     prefix = f"twin-kill-{uuid.uuid4().hex[:8]}"
-    procs: list[subprocess.Popen] = []
-    try:
-        redis_proc = subprocess.Popen(
-            ["redis-server", "--port", str(port), "--bind", "127.0.0.1", "--save", "", "--appendonly", "no"],
-            cwd=tmp,
-            stdout=(tmp / "redis.log").open("w"),
-            stderr=subprocess.STDOUT,
-            start_new_session=True,
-        )
-        procs.append(redis_proc)
+    with private_redis() as url:
         client = redis.Redis.from_url(url, socket_timeout=2)
-        deadline = time.monotonic() + 10
-        while True:
-            try:
-                client.ping()
-                break
-            except redis.ConnectionError:
-                if time.monotonic() > deadline:
-                    raise RuntimeError(f"private redis-server on port {port} did not start") from None
-                time.sleep(0.05)
         settings = TwinSettings(
             mode="celery", redis_url=url, key_prefix=prefix, gather_timeout_s=120, readiness_timeout_s=1.0
         )
@@ -117,17 +87,16 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Stack]:
             stderr=subprocess.STDOUT,
             start_new_session=True,
         )
-        procs.append(worker)
-        s = Stack(settings, client, worker, log)
-        deadline = time.monotonic() + 60
-        while not ping_workers(s.runner.app, 1.0):
-            if worker.poll() is not None or time.monotonic() > deadline:
-                raise RuntimeError(f"twin worker did not come up; its log:\n{log.read_text()[-3000:]}")
-        yield s
-    finally:
-        gc.collect()  # pending AsyncResults unsubscribe on collection: let them while Redis still runs
-        for proc in reversed(procs):
-            _stop(proc)
+        try:
+            s = Stack(settings, client, worker, log)
+            deadline = time.monotonic() + 60
+            while not ping_workers(s.runner.app, 1.0):
+                if worker.poll() is not None or time.monotonic() > deadline:
+                    raise RuntimeError(f"twin worker did not come up; its log:\n{log.read_text()[-3000:]}")
+            yield s
+        finally:
+            gc.collect()  # pending AsyncResults unsubscribe on collection: let them while Redis still runs
+            _stop(worker)
 
 
 def _running(stack: Stack) -> dict[str, dict]:
