@@ -615,6 +615,11 @@ components:
           description: Widest opening of the gripper, metres.
           title: Gripper Max Aperture M
           type: number
+        scene_name:
+          default: ''
+          description: Name of the scene spec, e.g. 'box-3' for seed 3 of the Box benchmark task.
+          title: Scene Name
+          type: string
         table_bounds:
           description: Table top extent (x_min, x_max, y_min, y_max), metres.
           maxItems: 4

@@ -37,6 +37,9 @@ class SceneDescription(Contract):
     """A short structured description of the scene, plus the same as a sentence for a VLM prompt."""
 
     text: str = Field(description="One paragraph describing the scene in words.")
+    scene_name: str = Field(
+        default="", description="Name of the scene spec, e.g. 'box-3' for seed 3 of the Box benchmark task."
+    )
     bodies: list[ObjectDescription] = Field(description="Every table, fixture and object in view.")
     table_top_z: FiniteFloat = Field(description="World z of the support surface, metres.")
     table_bounds: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] = Field(

@@ -115,6 +115,7 @@ def describe(world: World, *, gripper_aperture_m: float = PANDA_MAX_APERTURE_M) 
     lines.append(f"The gripper opens at most {gripper_aperture_m * 100:.0f} cm.")
     return SceneDescription(
         text=" ".join(lines),
+        scene_name=spec.name,
         bodies=bodies,
         table_top_z=t.height,
         table_bounds=bounds,
