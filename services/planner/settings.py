@@ -17,10 +17,11 @@ class PlannerSettings(BaseSettings):
 
     model_config = SettingsConfigDict(env_prefix="PLANNER_", extra="ignore", populate_by_name=True)
 
-    backend: Literal["offline", "openai"] = Field(
+    backend: Literal["offline", "openai", "oracle"] = Field(
         default="offline",
-        description="Planner backend: 'offline' (built-in deterministic rules, no network) or 'openai' "
-        "(an OpenAI-compatible chat-completions endpoint: OpenAI, vLLM, Ollama, ...).",
+        description="Planner backend: 'offline' (built-in deterministic rules, no network), 'openai' "
+        "(an OpenAI-compatible chat-completions endpoint: OpenAI, vLLM, Ollama, ...) or 'oracle' (the "
+        "benchmark tasks' scripted known-correct plans, for measuring the tasks and skills).",
     )
     host: str = Field(default="127.0.0.1", description="Interface the HTTP server binds to.")
     port: Annotated[int, Field(ge=1, le=65535)] = Field(default=8001, description="TCP port of the HTTP server.")

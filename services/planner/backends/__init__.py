@@ -7,7 +7,11 @@ from services.planner.settings import PlannerSettings
 
 
 def make_backend(settings: PlannerSettings) -> PlannerBackend:
-    """The backend ``settings.backend`` names: ``offline`` (no network) or ``openai``."""
+    """The backend ``settings.backend`` names: ``offline`` (no network), ``openai`` or ``oracle`` (benchmarks)."""
+    if settings.backend == "oracle":
+        from services.planner.backends.oracle import OracleBackend
+
+        return OracleBackend()
     if settings.backend == "openai":
         from services.planner.backends.openai import OpenAIBackend
 
