@@ -1,4 +1,4 @@
-"""The ``adaptpnp`` command: demo (embedded), up (distributed), serve, openapi, scene export.
+"""The ``adaptpnp`` command: demo (embedded), bench, up (distributed), serve, openapi, scene export.
 
 Exit codes: 0 success, 1 the task failed, 2 an error (bad arguments, a service down, ...).
 """
@@ -124,7 +124,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", required=True, help="directory for report.json and the images")
     demo.add_argument("--instruction", default=None, help="instruction (default: the task's own)")
     demo.add_argument("--max-replans", type=int, default=3, help="replans allowed after the first plan")
-    demo.add_argument("--planner", default="offline", choices=["offline", "openai"], help="planner backend")
+    demo.add_argument("--planner", default="offline", choices=["offline", "openai", "oracle"], help="planner backend")
     demo.add_argument("--quiet", action="store_true", help="print only the final line")
     demo.set_defaults(func=cmd_demo)
 
@@ -169,7 +169,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("benchmarks", help="list the benchmark tasks")
     bench.set_defaults(func=cmd_benchmarks)
+
+    from adaptpnp.bench import add_arguments as add_bench_arguments
+
+    run_bench = sub.add_parser("bench", help="run benchmark trials in parallel and compare with the paper's table")
+    add_bench_arguments(run_bench)
+    run_bench.set_defaults(func=cmd_bench)
     return parser
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    from adaptpnp.bench import run_command
+
+    return run_command(args)
 
 
 def cmd_settings(_: argparse.Namespace) -> int:
