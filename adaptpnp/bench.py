@@ -19,6 +19,8 @@ request; :data:`ABLATIONS` lists the ablations this version knows (none yet).
 
 ``python -m adaptpnp.bench --refresh-docs`` rewrites the task section of ``docs/benchmarks.md``
 from the registry's docstrings (:func:`tasks_markdown`); a test checks the doc is current.
+``python -m adaptpnp.bench --embed-results DIR/results.json`` puts a run's table, command and times
+into the doc's measured-results section unedited.
 """
 
 from __future__ import annotations
@@ -425,17 +427,22 @@ def run_trials(
         max_workers=n, mp_context=ctx, initializer=_init_worker, initargs=(planner, str(artifact_dir))
     ) as pool:
         pending: dict[Future[dict[str, Any]], TrialSpec] = {pool.submit(_run_trial, s): s for s in specs}
-        while pending:
-            done, _ = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in done:
-                spec = pending.pop(fut)
-                try:
-                    record = fut.result()
-                except Exception as exc:  # the worker process died (a crash in pybullet, out of memory, ...)
-                    record = crashed_trial(spec, f"worker process failed: {type(exc).__name__}: {exc}", 0.0)
-                records.append(record)
-                if on_result is not None:
-                    on_result(record)
+        try:
+            while pending:
+                done, _ = wait(pending, return_when=FIRST_COMPLETED)
+                for fut in done:
+                    spec = pending.pop(fut)
+                    try:
+                        record = fut.result()
+                    except Exception as exc:  # the worker process died (a crash in pybullet, out of memory, ...)
+                        record = crashed_trial(spec, f"worker process failed: {type(exc).__name__}: {exc}", 0.0)
+                    records.append(record)
+                    if on_result is not None:
+                        on_result(record)
+        except BaseException:  # Ctrl-C or a failing callback: drop the trials not started, then stop
+            for fut in pending:
+                fut.cancel()
+            raise
     return records
 
 
@@ -615,6 +622,20 @@ def refresh_docs(path: Path = DOCS_PATH) -> bool:
     return False
 
 
+RESULTS_BEGIN = "<!-- results:begin -->\n"
+RESULTS_END = "<!-- results:end -->"
+
+
+def embed_results(results_json: Path, path: Path = DOCS_PATH) -> None:
+    """Put a run's ``results.md`` (table, command, machine, times) into the doc's measured-results section, as is."""
+    results = json.loads(Path(results_json).read_text())
+    body = results_markdown(results).split("\n", 2)[2]  # without the "# Benchmark results" heading
+    text = path.read_text()
+    head, rest = text.split(RESULTS_BEGIN, 1)
+    _, tail = rest.split(RESULTS_END, 1)
+    path.write_text(f"{head}{RESULTS_BEGIN}{body.strip()}\n{RESULTS_END}{tail}")
+
+
 # ------------------------------------------------------------------------------ command line
 
 
@@ -684,6 +705,10 @@ def main(argv: list[str] | None = None) -> int:
     if argv == ["--refresh-docs"]:
         changed = refresh_docs()
         print(f"{DOCS_PATH}: {'refreshed' if changed else 'already current'}")
+        return 0
+    if len(argv) == 2 and argv[0] == "--embed-results":
+        embed_results(Path(argv[1]))
+        print(f"{DOCS_PATH}: measured results from {argv[1]}")
         return 0
     p = argparse.ArgumentParser(prog="adaptpnp bench", description=__doc__.split("\n\n")[0])
     add_arguments(p)
