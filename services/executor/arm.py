@@ -50,6 +50,10 @@ FINGERTIP_HALF_EXTENTS_M = (0.026, 0.011)
 DEFAULT_GRIP_FORCE_N = 30.0
 #: Never command the fingertips closer than this to the table top, metres.
 TABLE_CLEARANCE_M = 0.003
+#: Half extents of one finger as a box in the tool-centre-point frame (x across, y along closing, z along
+#: the approach), and the z of its centre: the pads run from 4.3 cm behind the TCP to the tips 1.15 cm ahead.
+FINGER_HALF_EXTENTS_M = (0.011, 0.009, 0.02725)
+FINGER_CENTER_Z_M = -0.01575
 
 #: Joint angles that fold the arm above its base, out of the top-down camera's view of the table.
 HOME_JOINTS = (0.0, -1.76, 0.0, -2.8, 0.0, 1.1, 0.785)
@@ -174,6 +178,8 @@ class Arm:
         )
         p.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=50, physicsClientId=self.client)
         self.holding: str | None = None
+        #: Pose of the held object in the tool-centre-point frame (position, quaternion), set by a grasp.
+        self.held_in_hand: tuple[tuple[float, float, float], tuple[float, float, float, float]] | None = None
         self._finger_target = MAX_APERTURE_M / 2
         self.reset_joints(HOME_JOINTS, aperture=MAX_APERTURE_M)
         self._q_cmd = np.array(HOME_JOINTS, dtype=float)
@@ -429,8 +435,38 @@ class Arm:
         target_pos, _ = self.fk(q_target)
         return MoveResult(tuple(pos), float(np.linalg.norm(pos - target_pos)), steps)  # type: ignore[arg-type]
 
-    def _check_height(self, pos: Sequence[float]) -> None:
-        tip = float(pos[2]) - FINGERTIP_BELOW_TCP_M
+    def finger_corners(self, pos: Sequence[float], orn: Sequence[float], aperture: float | None = None) -> np.ndarray:
+        """World corners (16 x 3) of the two finger boxes for a tool centre point pose and total opening."""
+        opening = 2 * self._finger_target if aperture is None else aperture
+        hx, hy, hz = FINGER_HALF_EXTENTS_M
+        rot = quat_to_matrix(orn)
+        out = []
+        for side in (-1.0, 1.0):
+            cy = side * (opening / 2 + hy)
+            for sx in (-1, 1):
+                for sy in (-1, 1):
+                    for sz in (-1, 1):
+                        out.append((sx * hx, cy + sy * hy, FINGER_CENTER_Z_M + sz * hz))
+        return np.asarray(out) @ rot.T + np.asarray(pos, dtype=float)
+
+    def lowest_fingertip_over_table(self, pos: Sequence[float], orn: Sequence[float] | None = None) -> float:
+        """World z of the lowest finger point above the table's footprint (fingers may pass below it beside it).
+
+        For a hand pointing down this is the fingertip height. Returns +inf when no finger is over the table.
+        """
+        if orn is None:
+            return float(pos[2]) - FINGERTIP_BELOW_TCP_M
+        corners = self.finger_corners(pos, orn)
+        t = self.world.spec.table
+        over = (np.abs(corners[:, 0] - t.center[0]) <= t.size[0] / 2) & (
+            np.abs(corners[:, 1] - t.center[1]) <= t.size[1] / 2
+        )
+        if not np.any(over):
+            return math.inf
+        return float(corners[over, 2].min())
+
+    def _check_height(self, pos: Sequence[float], orn: Sequence[float] | None = None) -> None:
+        tip = self.lowest_fingertip_over_table(pos, orn)
         if tip < self.table_top + TABLE_CLEARANCE_M - 1e-9:
             raise MotionError(
                 ErrorCode.collision,
@@ -459,7 +495,7 @@ class Arm:
         start_pos, start_orn = self.fk(self._q_cmd)
         end_orn = tuple(orn) if orn is not None else start_orn
         end_pos = np.asarray(pos, dtype=float)
-        self._check_height(end_pos)
+        self._check_height(end_pos, end_orn)
         dist = float(np.linalg.norm(end_pos - start_pos))
         ang = quat_angle(start_orn, end_orn)
         dt = STEPS_PER_WAYPOINT * self.world.time_step
@@ -500,6 +536,39 @@ class Arm:
         steps += self._converge(max_steps=120)
         now, _ = self.tcp_pose()
         return MoveResult(tuple(now), float(np.linalg.norm(now - end_pos)), steps)  # type: ignore[arg-type]
+
+    def follow_joint_path(
+        self,
+        path: Sequence[Sequence[float]],
+        *,
+        speed: float = 1.0,
+        on_waypoint: Callable[[], bool] | None = None,
+    ) -> MoveResult:
+        """Track a joint-space path (e.g. from a motion planner) at ``speed`` rad/s for the fastest joint.
+
+        Segments are cut into waypoints commanded ``STEPS_PER_WAYPOINT`` steps apart; ``on_waypoint`` is
+        called after each and stops the motion (``aborted``) when it returns true.
+        """
+        steps = 0
+        dt = STEPS_PER_WAYPOINT * self.world.time_step
+        for q_next in path:
+            q_next = np.asarray(q_next, dtype=float)
+            if np.any(q_next < self.lower - 1e-4) or np.any(q_next > self.upper + 1e-4):
+                raise MotionError(ErrorCode.ik_failure, "a path waypoint lies outside the arm's joint limits")
+            q0 = self._q_cmd.copy()
+            n = max(1, math.ceil(float(np.max(np.abs(q_next - q0))) / (speed * dt)))
+            for i in range(1, n + 1):
+                self._q_cmd = q0 + (q_next - q0) * (i / n)
+                self._command(self._q_cmd)
+                self._step(STEPS_PER_WAYPOINT)
+                steps += STEPS_PER_WAYPOINT
+                if on_waypoint is not None and on_waypoint():
+                    now, _ = self.tcp_pose()
+                    return MoveResult(tuple(now), 0.0, steps, aborted=True)  # type: ignore[arg-type]
+        steps += self._converge()
+        pos, _ = self.tcp_pose()
+        target, _ = self.fk(self._q_cmd)
+        return MoveResult(tuple(pos), float(np.linalg.norm(pos - target)), steps)  # type: ignore[arg-type]
 
     def move_to_home(self) -> MoveResult:
         """Lift straight up if low, then fold into the home pose (out of the camera's view)."""
@@ -585,6 +654,8 @@ class Arm:
 
 __all__ = [
     "FINGERTIP_BELOW_TCP_M",
+    "FINGER_CENTER_Z_M",
+    "FINGER_HALF_EXTENTS_M",
     "HOME_JOINTS",
     "MAX_APERTURE_M",
     "Arm",

@@ -16,12 +16,15 @@ from services.executor.skills.base import orientation_error
 
 @pytest.mark.parametrize("seed", range(5))
 def test_the_box_is_too_wide_to_grasp(seed: int) -> None:
-    world, arm = world_and_arm(box_scene(seed))
+    spec = box_scene(seed)
+    world, arm = world_and_arm(spec)
     try:
         before = world.get_pose("box")
         result = grasp(world, arm, "box")
         assert not result.success and result.code is ErrorCode.no_grasp_found
-        assert "12.0 cm" in result.message and "8.0 cm" in result.message
+        # the planner names its narrowest antipodal width (the box's smallest extent) and the aperture
+        narrowest = min(spec.objects[0].size)
+        assert f"{narrowest * 100:.1f} cm across" in result.message and "8.0 cm" in result.message
         assert world.get_pose("box").position == pytest.approx(before.position, abs=1e-4), "nothing may move"
     finally:
         arm.close()

@@ -1,12 +1,17 @@
-"""Grasp: a top-down parallel-jaw grasp across the object's narrowest horizontal extent.
+"""Grasp: execute the best grasp of the antipodal grasp planner (:mod:`services.executor.grasping`).
 
-Simple by design (issue 3 replaces the candidate choice with an antipodal grasp planner): the
-closing axis is the footprint's narrowest direction; when that width exceeds the gripper's
-aperture minus a margin there is no grasp and the skill says so with both numbers
-(``no_grasp_found``). Otherwise it approaches from above with the gripper open, descends,
-closes, lifts a little and checks that both fingers still touch the object and that it rose
-with the hand (``not_grasped`` when the fingers closed on nothing, ``slipped`` when the object
-stayed behind).
+The planner returns ranked grasps (tool-centre-point pose, opening, approach direction) that are
+antipodal, fit the 8 cm aperture, keep a gripper proxy clear of the table, the fixtures and the other
+objects, and have an IK solution; or ``no_grasp_found`` with the filter that removed them.
+
+Execution of a grasp: a collision-free motion (RRT-Connect, :mod:`services.executor.motion`) to a
+point above the pre-grasp pose, a straight descent to the pre-grasp pose 8 cm back along the
+approach, the fingers opened to the grasp width plus clearance, a slow straight approach, closing
+with the grip force (30 N per finger by default, within the fingers' 20-40 N), and a small lift.
+The grasp is verified: both fingers touch the object (``not_grasped`` otherwise) and it rose with
+the hand (``slipped`` otherwise). The object's pose in the hand frame is kept on the arm
+(``arm.held_in_hand``) for moveto. When a motion to the next-best grasp fails before contact,
+the next grasp is tried.
 """
 
 from __future__ import annotations
@@ -16,33 +21,19 @@ import math
 import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode
+from adaptpnp.geometry import pose_invert, pose_multiply
 from adaptpnp.sim.world import World
-from services.executor.arm import (
-    FINGERTIP_BELOW_TCP_M,
-    MAX_APERTURE_M,
-    VERTICAL_SPEED,
-    Arm,
-    MotionError,
-    top_down_orientation,
-)
+from services.executor.arm import READY_JOINTS, VERTICAL_SPEED, Arm, MotionError
+from services.executor.grasping import Grasp, GraspConfig, plan_grasps
+from services.executor.motion import MotionPlanner
 from services.executor.skills.base import SkillResult, lowest_point_z
-from services.executor.skills.planar import edges, footprint
 
-#: Clearance the open fingers need on each side of the object, metres (total margin is twice this).
-DEFAULT_MARGIN_M = 0.01
 #: How far the grasp lifts the object to check it holds, metres.
-CHECK_LIFT_M = 0.04
-
-
-def narrowest_width(hull: np.ndarray) -> tuple[float, np.ndarray]:
-    """Minimum width of a convex outline and the unit direction it is measured along (rotating calipers)."""
-    best, best_n = math.inf, np.array([1.0, 0.0])
-    for _, _, n in edges(hull):
-        proj = hull @ n
-        w = float(proj.max() - proj.min())
-        if w < best:
-            best, best_n = w, n
-    return best, best_n
+CHECK_LIFT_M = 0.03
+#: Approach speed for the last centimetres, m/s.
+APPROACH_SPEED = 0.05
+#: Grasps tried (in rank order) when the motion to one fails before contact.
+MAX_ATTEMPTS = 3
 
 
 def object_top(world: World, name: str) -> float:
@@ -56,79 +47,128 @@ def safe_height(world: World, *, above: float = 0.05) -> float:
     return max(object_top(world, o) for o in world.object_names) + above
 
 
+def plan_for(world: World, arm: Arm, name: str, *, config: GraspConfig | None = None, seed: int = 0):
+    """Run the grasp planner on the world's current state with the arm's IK as the feasibility filter."""
+    ready = np.asarray(READY_JOINTS, dtype=float)
+    return plan_grasps(
+        world.spec,
+        name,
+        world.object_poses(),
+        ik=lambda pos, orn: arm.solve_ik(pos, orn, q_seed=READY_JOINTS, restarts=2),
+        ik_cost=lambda q: float(np.linalg.norm(q - ready)),
+        config=config,
+        seed=seed,
+    )
+
+
+def _go_to_pregrasp(world: World, arm: Arm, g: Grasp, cfg: GraspConfig, seed: int) -> None:
+    """Collision-free motion above the pre-grasp pose, then straight down to it."""
+    pre = np.asarray(g.pregrasp(cfg.pregrasp_m))
+    tcp, _ = arm.fk(arm._q_cmd)
+    high = max(safe_height(world, above=0.08) + 0.05, pre[2], tcp[2])
+    above = (float(pre[0]), float(pre[1]), float(high))
+    if tcp[2] < high - 0.01:
+        here, orn = arm.fk(arm._q_cmd)
+        arm.move_linear((here[0], here[1], high), orn, speed=VERTICAL_SPEED)
+    arm.ensure_ready()
+    q_goal = arm.solve_ik(above, g.orientation, q_seed=np.asarray(g.joints) if g.joints else None)
+    planner = MotionPlanner(arm, world.spec, world.object_poses(), margin_m=0.01)
+    try:
+        path = planner.plan(arm._q_cmd, q_goal, time_budget_s=2.0, seed=seed)
+    finally:
+        planner.close()
+    arm.follow_joint_path(path[1:])
+    arm.move_linear(tuple(pre), g.orientation, speed=VERTICAL_SPEED)
+
+
 def grasp(
     world: World,
     arm: Arm,
     name: str,
     *,
-    margin_m: float = 2 * DEFAULT_MARGIN_M,
     lift_m: float = CHECK_LIFT_M,
+    config: GraspConfig | None = None,
+    seed: int = 0,
 ) -> SkillResult:
-    """Grasp object ``name`` from above and lift it ``lift_m`` to check the grasp holds."""
+    """Plan antipodal grasps of object ``name``, execute the best, lift ``lift_m`` and verify the hold."""
     if arm.holding == name:
         return SkillResult.ok(f"{name!r} is already in the gripper")
     if arm.holding is not None:
         return SkillResult.fail(
             ErrorCode.not_grasped, f"the gripper holds {arm.holding!r}; release it before grasping {name!r}"
         )
-    spec = world.object_spec(name)
-    pose = world.get_pose(name)
-    hull = footprint(spec, pose)
-    width, axis = narrowest_width(hull)
-    usable = MAX_APERTURE_M - margin_m
-    if width > usable:
-        return SkillResult.fail(
-            ErrorCode.no_grasp_found,
-            f"no top-down grasp of {name!r}: its narrowest horizontal extent is {width * 100:.1f} cm but the "
-            f"gripper opens {MAX_APERTURE_M * 100:.1f} cm (usable {usable * 100:.1f} cm with a "
-            f"{margin_m * 100:.1f} cm margin); make it graspable first, e.g. push it so part of it overhangs "
-            "a table edge, or tip it onto a narrower side",
+    cfg = config or GraspConfig()
+    result = plan_for(world, arm, name, config=cfg, seed=seed)
+    counts = ", ".join(f"{k} {v}" for k, v in result.counts.items())
+    log = [f"grasp planner: {counts}"]
+    if not result.found:
+        return SkillResult.fail(ErrorCode.no_grasp_found, f"no grasp of {name!r}: {result.reason}", log=log)
+    errors: list[str] = []
+    for attempt, g in enumerate(result.grasps[:MAX_ATTEMPTS]):
+        log.append(
+            f"grasp {attempt}: {g.kind} approach ({g.approach[0]:.2f}, {g.approach[1]:.2f}, {g.approach[2]:.2f}), "
+            f"width {g.width * 100:.1f} cm, {g.com_distance * 100:.1f} cm from the centre of mass"
         )
-    log = [f"closing across the narrowest extent, {width * 100:.1f} cm"]
-    center = np.asarray(pose.position, dtype=float)
-    yaw = arm.hand_yaw_for(math.atan2(axis[1], axis[0]) + math.pi / 2, center)
-    orn = top_down_orientation(yaw)
-    top = object_top(world, name)
-    table = world.spec.table.height
-    tip_grasp = max(table + 0.008, top - 0.035, lowest_point_z(spec, pose) + 0.005)
-    tip_safe = safe_height(world)
-    z_above = tip_safe + FINGERTIP_BELOW_TCP_M
-    z_grasp = tip_grasp + FINGERTIP_BELOW_TCP_M
-    start_z = float(pose.position[2])
+        try:
+            if arm.aperture() < g.width + 2 * cfg.clearance_m:
+                # open above the objects, before any approach
+                arm.set_aperture(min(g.width + 2 * cfg.clearance_m + 0.004, 0.08))
+            _go_to_pregrasp(world, arm, g, cfg, seed + attempt)
+            arm.set_aperture(min(g.width + 2 * cfg.clearance_m + 0.004, 0.08))
+        except MotionError as exc:
+            errors.append(exc.message)
+            log.append(f"  cannot reach the pre-grasp pose: {exc.message}")
+            continue
+        return _close_and_lift(world, arm, name, g, lift_m, attempt + 1, log)
+    code = ErrorCode.collision if errors else ErrorCode.no_grasp_found
+    return SkillResult.fail(
+        code,
+        f"none of the {min(len(result.grasps), MAX_ATTEMPTS)} best grasps of {name!r} could be approached: "
+        + "; ".join(errors),
+        actions=1,
+        log=log,
+    )
+
+
+def _close_and_lift(world: World, arm: Arm, name: str, g: Grasp, lift_m: float, actions: int, log: list[str]):
+    start_z = float(world.get_pose(name).position[2])
     try:
-        arm.ensure_ready()
-        pos, _ = arm.fk(arm._q_cmd)
-        if pos[2] < z_above - 0.005:
-            arm.move_linear((pos[0], pos[1], z_above), speed=VERTICAL_SPEED)
-        arm.open_gripper()
-        arm.transit((center[0], center[1], z_above), orn, min_fingertip_z=tip_safe - 0.01)
-        arm.move_linear((center[0], center[1], z_grasp), orn, speed=0.1)
+        arm.move_linear(g.position, g.orientation, speed=APPROACH_SPEED)
         aperture = arm.close_gripper()
         left, right = arm.finger_contacts(name)
         if aperture < 0.003 or not (left and right):
-            arm.open_gripper()
-            arm.move_linear((center[0], center[1], z_above), orn, speed=VERTICAL_SPEED)
+            arm.set_aperture(min(g.width + 0.02, 0.08))
+            arm.move_linear(g.pregrasp(0.06), g.orientation, speed=VERTICAL_SPEED)
             return SkillResult.fail(
                 ErrorCode.not_grasped,
                 f"the fingers closed to {aperture * 100:.1f} cm without holding {name!r} "
                 f"(left finger {'touching' if left else 'free'}, right {'touching' if right else 'free'}); "
                 "the object may have moved while the gripper approached",
-                actions=1,
+                actions=actions,
                 log=log,
             )
-        arm.move_linear((center[0], center[1], z_grasp + lift_m), orn, speed=0.08)
+        here, orn = arm.fk(arm._q_cmd)
+        arm.move_linear((here[0], here[1], here[2] + lift_m), orn, speed=0.05)
         arm.wait(0.3)
     except MotionError as exc:
-        return SkillResult.fail(exc.code, f"cannot grasp {name!r}: {exc.message}", actions=1, log=log)
+        return SkillResult.fail(exc.code, f"cannot grasp {name!r}: {exc.message}", actions=actions, log=log)
     left, right = arm.finger_contacts(name)
     rose = float(world.get_pose(name).position[2]) - start_z
     if not (left and right) or rose < 0.6 * lift_m:
         return SkillResult.fail(
             ErrorCode.slipped,
             f"{name!r} slipped out of the gripper while lifting (it rose {rose * 100:.1f} cm of {lift_m * 100:.1f} cm)",
-            actions=1,
+            actions=actions,
             log=log,
         )
     arm.holding = name
+    tcp, tcp_orn = arm.tcp_pose()
+    obj = world.get_pose(name)
+    arm.held_in_hand = pose_multiply(pose_invert((tcp, tcp_orn)), obj.as_tuple())
     log.append(f"lifted {rose * 100:.1f} cm with an opening of {arm.aperture() * 100:.1f} cm")
-    return SkillResult.ok(f"{name!r} grasped and lifted {rose * 100:.1f} cm", actions=1, log=log)
+    return SkillResult.ok(
+        f"{name!r} grasped ({g.kind}, {math.degrees(math.acos(max(-1.0, min(1.0, -g.approach[2])))):.0f} deg from "
+        f"top-down) and lifted {rose * 100:.1f} cm",
+        actions=actions,
+        log=log,
+    )

@@ -1,26 +1,59 @@
-"""Moveto: carry a grasped object to a sub-goal pose: lift, move above it, lower, keep the grasp.
+"""Moveto: carry the grasped object to a sub-goal pose with a collision-free motion plan.
 
-Simple by design (issue 3 adds a real motion planner): the hand stays pointing down and turns
-about z by the sub-goal's change of heading, so the sub-goal's roll and pitch are taken as the
-object has them in the hand. The object is checked in hand after each leg (``slipped`` when it
-dropped, ``not_grasped`` when nothing is held).
+1. **Lift** straight up until the held object is well clear of the table (lift before transit).
+2. **Goal.** The hand pose that puts the object at the sub-goal is ``subgoal x grasp^-1`` (the grasp
+   transform ``arm.held_in_hand`` recorded by the grasp). Every symmetric equivalent of the sub-goal
+   orientation gives the same placed object, so each is tried; the place pose is raised where needed
+   so no finger over the table comes within 3 mm of it (a side grasp has a finger under the object).
+   IK with restarts within the joint limits, for the place pose and a pre-place pose above it; the
+   cheapest (nearest the current joints) wins.
+3. **Transit.** RRT-Connect in joint space (:class:`~services.executor.motion.MotionPlanner`: arm plus
+   the attached object against the table, fixtures and other objects), executed with joint position
+   control while the grasp is watched.
+4. **Descent** in a straight line to the place pose.
+
+Failures: ``not_grasped`` (nothing held), ``ik_failure`` / ``out_of_reach`` (no hand pose for the
+sub-goal), ``collision`` (start or goal in collision, or no path within the planning budget, with the
+reason), ``slipped`` (the object left the fingers on the way).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
-from adaptpnp.geometry import quat_from_yaw, quat_multiply, rotate, wrap_angle, yaw_of
+from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.geometry import (
+    box_corners,
+    pose_invert,
+    pose_multiply,
+    quat_angle,
+    quat_from_axis_angle,
+    quat_multiply,
+    quat_to_matrix,
+    rotate,
+)
 from adaptpnp.sim.world import World
-from services.executor.arm import FINGERTIP_BELOW_TCP_M, VERTICAL_SPEED, Arm, MotionError, top_down_orientation
+from services.executor.arm import TABLE_CLEARANCE_M, VERTICAL_SPEED, Arm, MotionError
+from services.executor.grasping import gripper_boxes
+from services.executor.motion import MotionPlanner
 from services.executor.skills.base import SkillResult, lowest_point_z
-from services.executor.skills.grasp import safe_height
 
 #: The object is lowered until its lowest point is this far above where the sub-goal puts it, metres.
 PLACE_CLEARANCE_M = 0.005
+#: Lift before transit: the held object's lowest point rises at least this far above the table, metres.
+LIFT_CLEARANCE_M = 0.06
+#: Pre-place pose: this far above the place pose, metres.
+PREPLACE_M = 0.06
+#: A side grasp whose hand would reach this far below the table at the flat place pose sets the object down tilted.
+PIVOT_TRIGGER_M = 0.015
+#: Tilts tried for such a place, degrees.
+PIVOT_ANGLES_DEG = (35.0, 45.0, 55.0, 65.0)
+#: Planning budget of the transit, seconds of wall time.
+PLAN_BUDGET_S = 3.0
 
 
 def _held(arm: Arm, name: str) -> bool:
@@ -28,59 +61,178 @@ def _held(arm: Arm, name: str) -> bool:
     return left and right
 
 
-def moveto(world: World, arm: Arm, name: str, subgoal: Pose) -> SkillResult:
-    """Carry the grasped object ``name`` so its centre ends at the sub-goal (heading turned to match)."""
+def hand_lowest_over_table(world: World, arm: Arm, pos: Sequence[float], orn: Sequence[float]) -> float:
+    """World z of the lowest point of the hand (fingers at the current opening, palm, wrist) over the table."""
+    rot = quat_to_matrix(orn)
+    t = world.spec.table
+    low = math.inf
+    for _, centre, half in gripper_boxes(arm.aperture(), 0.0):
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+        corners = (np.asarray(centre) + signs * np.asarray(half)) @ rot.T + np.asarray(pos, dtype=float)
+        over = (np.abs(corners[:, 0] - t.center[0]) <= t.size[0] / 2) & (
+            np.abs(corners[:, 1] - t.center[1]) <= t.size[1] / 2
+        )
+        if np.any(over):
+            low = min(low, float(corners[over, 2].min()))
+    return low
+
+
+def pivot_place(
+    spec: ObjectSpec,
+    obj_pose: tuple[Sequence[float], Sequence[float]],
+    inv_grasp: tuple[Sequence[float], Sequence[float]],
+    clear: Callable[[Sequence[float], Sequence[float]], bool],
+) -> tuple[tuple[float, float, float], tuple[float, float, float, float]] | None:
+    """Hand pose that holds the object at ``obj_pose`` tilted up about its bottom edge farthest from the hand.
+
+    Released there, the object falls flat about that edge onto ``obj_pose``. Tries tilts of
+    ``PIVOT_ANGLES_DEG`` and returns the first hand pose ``clear`` accepts, or None.
+    """
+    obj_pos = np.asarray(obj_pose[0], dtype=float)
+    hand, _ = pose_multiply(obj_pose, inv_grasp)
+    u = obj_pos[:2] - np.asarray(hand[:2])
+    if np.linalg.norm(u) < 0.01:
+        return None
+    u = np.array([*(u / np.linalg.norm(u)), 0.0])
+    corners = box_corners(obj_pos, obj_pose[1], spec.size)
+    e = obj_pos + u * float((corners @ u).max() - obj_pos @ u)
+    e[2] = float(corners[:, 2].min())
+    axis = np.cross(u, (0.0, 0.0, 1.0))
+    for deg in PIVOT_ANGLES_DEG:
+        for sign in (1.0, -1.0):
+            q = quat_from_axis_angle(axis, sign * math.radians(deg))
+            pos = e + rotate(q, obj_pos - e)
+            orn = quat_multiply(q, obj_pose[1])
+            hp, ho = pose_multiply((pos, orn), inv_grasp)
+            if hp[2] <= hand[2]:
+                continue
+            if clear(hp, ho):
+                return hp, ho
+    return None
+
+
+def hand_goals(world: World, arm: Arm, name: str, subgoal: Pose) -> list[tuple[float, np.ndarray, tuple, tuple]]:
+    """Feasible ``(cost, q_preplace, place_pose, preplace_pose)`` for the sub-goal, cheapest first.
+
+    Raises :class:`MotionError` with the last IK error when no symmetric equivalent is reachable.
+    """
+    spec = world.object_spec(name)
+    assert arm.held_in_hand is not None
+    inv = pose_invert(arm.held_in_hand)
+    out = []
+    last: MotionError | None = None
+    top = world.spec.table.height
+    for g in spec.symmetries():
+        obj_orn = quat_multiply(subgoal.orientation, g)
+        lowest = lowest_point_z(spec, Pose(position=subgoal.position, orientation=obj_orn))
+        lift = max(0.0, top - lowest) + PLACE_CLEARANCE_M
+        obj_pos = (subgoal.position[0], subgoal.position[1], subgoal.position[2] + lift)
+        pos, orn = pose_multiply((obj_pos, obj_orn), inv)
+        low = hand_lowest_over_table(world, arm, pos, orn)
+        need = top + TABLE_CLEARANCE_M + 0.002
+        if low < need - PIVOT_TRIGGER_M:
+            # the hand hangs below the object (a side grasp): set the object down tilted on its far edge
+            def clear(pp: Sequence[float], oo: Sequence[float], floor: float = need) -> bool:
+                return hand_lowest_over_table(world, arm, pp, oo) >= floor
+
+            pivoted = pivot_place(spec, (obj_pos, obj_orn), inv, clear)
+            if pivoted is not None:
+                pos, orn = pivoted
+                low = need
+        if low < need:
+            pos = (pos[0], pos[1], pos[2] + need - low)
+        pre = (pos[0], pos[1], pos[2] + PREPLACE_M)
+        try:
+            q_pre = arm.solve_ik(pre, orn, restarts=3)
+            arm.solve_ik(pos, orn, q_seed=q_pre, restarts=2)
+        except MotionError as exc:
+            last = exc
+            continue
+        out.append((float(np.linalg.norm(q_pre - arm._q_cmd)), q_pre, (pos, orn), (pre, orn)))
+    if not out:
+        assert last is not None
+        raise last
+    out.sort(key=lambda row: row[0])
+    return out
+
+
+def moveto(
+    world: World, arm: Arm, name: str, subgoal: Pose, *, seed: int = 0, plan_budget_s: float = PLAN_BUDGET_S
+) -> SkillResult:
+    """Carry the grasped object ``name`` so that it ends at the sub-goal pose (still grasped)."""
     if arm.holding != name:
         held = f"the gripper holds {arm.holding!r}" if arm.holding else "the gripper holds nothing"
         return SkillResult.fail(ErrorCode.not_grasped, f"cannot move {name!r}: {held}; grasp it first")
+    if arm.held_in_hand is None:
+        tcp, tcp_orn = arm.tcp_pose()
+        arm.held_in_hand = pose_multiply(pose_invert((tcp, tcp_orn)), world.get_pose(name).as_tuple())
     spec = world.object_spec(name)
-    pose = world.get_pose(name)
-    tcp, tcp_orn = arm.tcp_pose()
-    offset = np.asarray(pose.position) - tcp  # object centre relative to the hand, world frame
-    dyaw = wrap_angle(yaw_of(subgoal.orientation) - yaw_of(pose.orientation))
-    hand_yaw = wrap_angle(yaw_of(tcp_orn) + dyaw)
-    # the finger pair is symmetric: turning the hand by pi gives the same grasp, pick the wrist-friendlier one
-    goal_center = np.asarray(subgoal.position, dtype=float)
-    chosen = arm.hand_yaw_for(hand_yaw, goal_center)
-    if abs(wrap_angle(chosen - hand_yaw)) > 1e-6:
-        dyaw = wrap_angle(dyaw + math.pi)
-        hand_yaw = chosen
-    orn = top_down_orientation(hand_yaw)
-    new_offset = rotate(quat_from_yaw(dyaw), offset)
-    # lowest point of the object at the sub-goal, assuming it turns with the hand
-    final_orn = quat_multiply(quat_from_yaw(dyaw), pose.orientation)
-    drop = float(subgoal.position[2]) - lowest_point_z(spec, Pose(position=subgoal.position, orientation=final_orn))
-    bottom_below_center = float(pose.position[2]) - lowest_point_z(spec, pose)
-    carry_bottom = max(safe_height(world, above=0.05), world.spec.table.height + 0.05)
-    carry_z = carry_bottom + bottom_below_center - offset[2]
-    place_z = float(subgoal.position[2]) + PLACE_CLEARANCE_M - new_offset[2] + max(0.0, drop - bottom_below_center)
-    goal_xy = goal_center[:2] - new_offset[:2]
     log: list[str] = []
+    top = world.spec.table.height
     try:
-        arm.move_linear((tcp[0], tcp[1], max(carry_z, tcp[2])), speed=VERTICAL_SPEED / 2)
+        goals = hand_goals(world, arm, name, subgoal)
+    except MotionError as exc:
+        return SkillResult.fail(
+            exc.code, f"no hand pose puts {name!r} at the sub-goal: {exc.message}", actions=0, log=log
+        )
+    try:
+        pose = world.get_pose(name)
+        rise = max(0.0, top + LIFT_CLEARANCE_M - lowest_point_z(spec, pose))
+        here, orn = arm.fk(arm._q_cmd)
+        if rise > 0:
+            arm.move_linear((here[0], here[1], here[2] + rise), orn, speed=VERTICAL_SPEED / 2)
         if not _held(arm, name):
             return _slipped(arm, name, "while lifting", log)
-        here, _ = arm.fk(arm._q_cmd)
-        arm.transit(
-            (goal_xy[0], goal_xy[1], here[2]),
-            orn,
-            min_fingertip_z=min(here[2], carry_z) - FINGERTIP_BELOW_TCP_M - 0.01,
-        )
-        if not _held(arm, name):
+        poses = world.object_poses()
+        planner = MotionPlanner(arm, world.spec, poses, held=name, held_in_hand=arm.held_in_hand)
+        path = None
+        place = goals[0][2]
+        error: MotionError | None = None
+        try:
+            for k, (_, q_pre, goal_place, _pre) in enumerate(goals[:3]):
+                try:
+                    path = planner.plan(arm._q_cmd, q_pre, time_budget_s=plan_budget_s, seed=seed + k)
+                    place = goal_place
+                    break
+                except MotionError as exc:
+                    error = exc
+        finally:
+            planner.close()
+        if path is None:
+            assert error is not None
+            return SkillResult.fail(
+                error.code, f"cannot carry {name!r} to the sub-goal: {error.message}", actions=1, log=log
+            )
+        log.append(f"transit: {len(path)} waypoints")
+        dropped = {"flag": False}
+
+        def lost() -> bool:
+            dropped["flag"] = not _held(arm, name)
+            return dropped["flag"]
+
+        arm.follow_joint_path(path[1:], speed=1.0, on_waypoint=lost)
+        if dropped["flag"] or not _held(arm, name):
             return _slipped(arm, name, "while carrying", log)
-        arm.move_linear((goal_xy[0], goal_xy[1], place_z), orn, speed=0.08)
+        arm.move_linear(place[0], place[1], speed=0.05)
         arm.wait(0.3)
     except MotionError as exc:
         return SkillResult.fail(exc.code, f"cannot carry {name!r} to the sub-goal: {exc.message}", actions=1, log=log)
     if not _held(arm, name):
         return _slipped(arm, name, "while lowering", log)
-    d = float(np.linalg.norm(np.asarray(world.get_pose(name).position) - goal_center))
-    log.append(f"carried {name!r}; centre {d * 100:.1f} cm from the sub-goal")
-    return SkillResult.ok(f"{name!r} carried to the sub-goal ({d * 100:.1f} cm off), still grasped", actions=1, log=log)
+    now = world.get_pose(name)
+    d = float(np.linalg.norm(np.asarray(now.position[:2]) - np.asarray(subgoal.position[:2])))
+    err = math.degrees(
+        min(quat_angle(quat_multiply(now.orientation, g), subgoal.orientation) for g in spec.symmetries())
+    )
+    log.append(f"carried {name!r}; centre {d * 100:.1f} cm (in xy) and {err:.1f} deg from the sub-goal")
+    return SkillResult.ok(
+        f"{name!r} carried to the sub-goal ({d * 100:.1f} cm, {err:.1f} deg off), still grasped", actions=1, log=log
+    )
 
 
 def _slipped(arm: Arm, name: str, when: str, log: list[str]) -> SkillResult:
     arm.holding = None
+    arm.held_in_hand = None
     return SkillResult.fail(
         ErrorCode.slipped,
         f"{name!r} slipped out of the gripper {when}; grasp it again (a firmer or lower grasp) or push it instead",

@@ -1,26 +1,70 @@
-"""Release: open the gripper and retract straight up, leaving the object where it is."""
+"""Release: open the gripper, back the hand away from the object, retract up, and check the object rests.
+
+For a top-down grasp the hand opens and lifts straight up. When a finger is under the object (a side
+grasp, closing axis near vertical), the hand rises by half the opening while the fingers open, so the
+lower finger does not press into the table, then withdraws back along its approach before lifting.
+The object is then left to settle: ``object_fell`` when it ends off the table (its lowest point well
+below the table top).
+"""
 
 from __future__ import annotations
 
+import numpy as np
+
+from adaptpnp.contracts.common import ErrorCode
+from adaptpnp.geometry import quat_to_matrix
 from adaptpnp.sim.world import World
-from services.executor.arm import VERTICAL_SPEED, Arm, MotionError
-from services.executor.skills.base import SkillResult
+from services.executor.arm import MAX_APERTURE_M, TABLE_CLEARANCE_M, VERTICAL_SPEED, Arm, MotionError
+from services.executor.skills.base import SkillResult, lowest_point_z
 
 #: How far the hand retracts upward after opening, metres.
 RETRACT_M = 0.08
+#: How far a side grasp backs off along its approach before lifting, metres.
+WITHDRAW_M = 0.07
 
 
 def release(world: World, arm: Arm) -> SkillResult:
-    """Open the fingers, let the object settle, and lift the hand ``RETRACT_M``."""
+    """Open the fingers, let the object settle, withdraw and lift the hand."""
     held = arm.holding
-    arm.open_gripper()
     arm.holding = None
+    arm.held_in_hand = None
     try:
         pos, orn = arm.fk(arm._q_cmd)
-        arm.move_linear((pos[0], pos[1], pos[2] + RETRACT_M), orn, speed=VERTICAL_SPEED)
+        rot = quat_to_matrix(orn)
+        finger_under = abs(float(rot[2, 1])) > 0.5
+        if finger_under:
+            # open as wide as the lower finger's room above the table allows, rising to make room if needed
+            room = arm.lowest_fingertip_over_table(pos, orn) - (arm.table_top + TABLE_CLEARANCE_M + 0.002)
+            travel = (MAX_APERTURE_M - arm.aperture()) / 2 * abs(float(rot[2, 1]))
+            rise = max(0.0, travel - room)
+            arm._finger_target = MAX_APERTURE_M / 2
+            if rise > 0:
+                arm.move_linear((pos[0], pos[1], pos[2] + rise), orn, speed=0.03)
+            arm.wait(0.4)
+            here, _ = arm.fk(arm._q_cmd)
+            back = np.asarray(here) - WITHDRAW_M * rot[:, 2]
+            back[2] = max(back[2], here[2])
+            arm.move_linear(tuple(back), orn, speed=0.05)
+        else:
+            arm.open_gripper()
+        here, _ = arm.fk(arm._q_cmd)
+        arm.move_linear((here[0], here[1], here[2] + RETRACT_M), orn, speed=VERTICAL_SPEED)
     except MotionError as exc:
         return SkillResult.fail(exc.code, f"opened the gripper but cannot retract: {exc.message}", actions=1)
-    if held is not None:
-        world.settle([held], max_steps=240)
-        return SkillResult.ok(f"released {held!r} and retracted {RETRACT_M * 100:.0f} cm", actions=1)
-    return SkillResult.ok("nothing was held; opened the gripper and retracted", actions=1)
+    if held is None:
+        return SkillResult.ok("nothing was held; opened the gripper and retracted", actions=1)
+    world.settle([held], max_steps=360)
+    pose = world.get_pose(held)
+    top = world.spec.table.height
+    low = lowest_point_z(world.object_spec(held), pose)
+    if low < top - 0.02:
+        x, y, z = pose.position
+        return SkillResult.fail(
+            ErrorCode.object_fell,
+            f"{held!r} fell after release: it is at ({x:.3f}, {y:.3f}, {z:.3f}), {(top - low) * 100:.0f} cm below "
+            "the table top; place it fully on the table",
+            actions=1,
+        )
+    return SkillResult.ok(
+        f"released {held!r}; it rests at its lowest point {(low - top) * 1000:.0f} mm above the table", actions=1
+    )
