@@ -515,7 +515,7 @@ def results_markdown(results: dict[str, Any]) -> str:
             f"Machine: {results['machine']['cpu_count']} CPUs ({results['machine']['platform']}); "
             f"{results['workers']} worker processes; started {results['started_at']}.",
             f"Total wall time {results['total_wall_s']:.1f} s; median episode wall time "
-            f"{'-' if med is None else f'{med:.1f} s'}; trials that could not run: "
+            f"{'-' if med is None else f'{med:.1f} s'}; trials ended by a system error: "
             f"{sum(p['errored'] for p in results['tasks'].values())}.",
             "",
         ]
@@ -694,7 +694,12 @@ def run_command(args: argparse.Namespace) -> int:
     )
     if not run.ok():
         bad = sum(1 for r in run.trials if r["infrastructure_error"])
-        print(f"error: {bad} trial(s) could not run (see 'errors' in results.json)", file=sys.stderr)
+        print(
+            f"error: {bad} trial(s) ended in a system error (internal_error, service_unavailable, invalid_request "
+            "or a crash), "
+            "not a task failure; see 'errors' in results.json",
+            file=sys.stderr,
+        )
         return 2
     return 0
 
