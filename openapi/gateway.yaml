@@ -60,6 +60,33 @@ components:
       - benchmark
       title: BenchmarkScene
       type: object
+    BoxPart:
+      additionalProperties: false
+      description: One box of a compound rigid body (e.g. the shaft or the blade of an L-shaped hook), in the body frame.
+      properties:
+        pose:
+          $ref: '#/components/schemas/Pose'
+          description: Pose of the box's centre in the body frame (not the world frame).
+        size:
+          description: Full extents of the box along its own x, y, z axes, metres.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          - exclusiveMinimum: 0.0
+            maximum: 5.0
+            type: number
+          title: Size
+          type: array
+      required:
+      - size
+      title: BoxPart
+      type: object
     CameraIntrinsics:
       additionalProperties: false
       description: Pinhole intrinsics in pixels.
@@ -221,6 +248,18 @@ components:
           pattern: ^[a-z][a-z0-9_]{0,31}$
           title: Name
           type: string
+        parts:
+          anyOf:
+          - items:
+              $ref: '#/components/schemas/BoxPart'
+            maxItems: 8
+            minItems: 1
+            type: array
+          - type: 'null'
+          description: 'Boxes making up a compound rigid body (e.g. an L-shaped hook), posed in the body frame; ''shape''
+            must then be ''box'' and ''size'' the parts'' bounding box, which must be centred on the body origin (so every
+            bounding-box check sees the compound''s extent). None: a single box or cylinder.'
+          title: Parts
         pose:
           $ref: '#/components/schemas/Pose'
           description: Pose of the body's centre in the world frame.
@@ -424,6 +463,18 @@ components:
           pattern: ^[a-z][a-z0-9_]{0,31}$
           title: Name
           type: string
+        parts:
+          anyOf:
+          - items:
+              $ref: '#/components/schemas/BoxPart'
+            maxItems: 8
+            minItems: 1
+            type: array
+          - type: 'null'
+          description: 'Boxes making up a compound rigid body (e.g. an L-shaped hook), posed in the body frame; ''shape''
+            must then be ''box'' and ''size'' the parts'' bounding box, which must be centred on the body origin (so every
+            bounding-box check sees the compound''s extent). None: a single box or cylinder.'
+          title: Parts
         pose:
           $ref: '#/components/schemas/Pose'
           description: Pose of the body's centre in the world frame.

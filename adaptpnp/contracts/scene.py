@@ -69,8 +69,24 @@ class TableSpec(Contract):
     )
 
 
+class BoxPart(Contract):
+    """One box of a compound rigid body (e.g. the shaft or the blade of an L-shaped hook), in the body frame."""
+
+    size: tuple[PositiveLength, PositiveLength, PositiveLength] = Field(
+        description="Full extents of the box along its own x, y, z axes, metres."
+    )
+    pose: Pose = Field(
+        default_factory=lambda: Pose(position=(0.0, 0.0, 0.0)),
+        description="Pose of the box's centre in the body frame (not the world frame).",
+    )
+
+
+#: How far (metres) the parts' bounding box may disagree with a compound body's ``size`` and centre.
+PARTS_BOUNDS_TOLERANCE_M = 0.001
+
+
 class BodySpec(Contract):
-    """A rigid body: its shape, size and pose."""
+    """A rigid body: its shape, size and pose; optionally a compound of boxes (``parts``)."""
 
     name: str = Field(pattern=r"^[a-z][a-z0-9_]{0,31}$", description="Unique name, lower-case snake_case.")
     shape: Shape = Field(default=Shape.box, description="Collision shape.")
@@ -80,9 +96,43 @@ class BodySpec(Contract):
     pose: Pose = Field(description="Pose of the body's centre in the world frame.")
     friction: Annotated[float, Field(ge=0.0, le=5.0)] = Field(default=0.5, description="Lateral friction coefficient.")
     color: RGBA = Field(default=(0.6, 0.6, 0.6, 1.0), description="RGBA colour in [0, 1].")
+    parts: list[BoxPart] | None = Field(
+        default=None,
+        min_length=1,
+        max_length=8,
+        description="Boxes making up a compound rigid body (e.g. an L-shaped hook), posed in the body frame; "
+        "'shape' must then be 'box' and 'size' the parts' bounding box, which must be centred on the body "
+        "origin (so every bounding-box check sees the compound's extent). None: a single box or cylinder.",
+    )
+
+    @model_validator(mode="after")
+    def _parts_bounds(self) -> BodySpec:
+        if self.parts is None:
+            return self
+        if self.shape is not Shape.box:
+            raise ValueError(
+                f"{self.name!r}: a compound body ('parts') must have shape 'box', not {self.shape.value!r}"
+            )
+        with np.errstate(over="ignore", invalid="ignore"):
+            corners = np.concatenate([box_corners(pt.pose.position, pt.pose.orientation, pt.size) for pt in self.parts])
+            lo, hi = corners.min(axis=0), corners.max(axis=0)
+            size, center = hi - lo, (hi + lo) / 2
+        if not (np.all(np.isfinite(size)) and np.all(np.isfinite(center))):
+            raise ValueError(f"{self.name!r}: the parts lie too far from the body origin to bound them")
+        if np.any(np.abs(center) > PARTS_BOUNDS_TOLERANCE_M) or np.any(
+            np.abs(size - np.asarray(self.size)) > PARTS_BOUNDS_TOLERANCE_M
+        ):
+            raise ValueError(
+                f"{self.name!r}: the parts' bounding box has size ({size[0]:.4f}, {size[1]:.4f}, {size[2]:.4f}) m "
+                f"centred at ({center[0]:.4f}, {center[1]:.4f}, {center[2]:.4f}) m in the body frame; set 'size' "
+                "to that size and shift every part by minus that centre so the box is centred on the body origin"
+            )
+        return self
 
     def symmetries(self) -> list[tuple[float, float, float, float]]:
         """Body-frame rotations that leave the shape unchanged, for symmetry-aware orientation error."""
+        if self.parts is not None:
+            return [(0.0, 0.0, 0.0, 1.0)]  # a compound (hook, T-bar) is taken as asymmetric
         if self.shape is Shape.cylinder:
             return cylinder_symmetries()
         return box_symmetries(self.size)

@@ -80,7 +80,9 @@ class World:
 
     def _build_body(self, body: BodySpec, *, mass: float) -> int:
         cid = self.client
-        if body.shape is Shape.cylinder:
+        if body.parts is not None:
+            col, vis = self._compound_shapes(body)
+        elif body.shape is Shape.cylinder:
             radius, height = body.size[0] / 2, body.size[2]
             col = p.createCollisionShape(p.GEOM_CYLINDER, radius=radius, height=height, physicsClientId=cid)
             vis = p.createVisualShape(
@@ -108,6 +110,34 @@ class World:
             physicsClientId=cid,
         )
         return bid
+
+    def _compound_shapes(self, body: BodySpec) -> tuple[int, int]:
+        """Collision and visual shape arrays of a compound body.
+
+        Its centre of mass stays at the body origin (the bounding-box centre): pybullet reports a base's
+        pose at its inertial frame, and the body pose must stay the frame the spec describes.
+        """
+        cid = self.client
+        parts = body.parts or []
+        halves = [[s / 2 for s in part.size] for part in parts]
+        positions = [list(part.pose.position) for part in parts]
+        orientations = [list(part.pose.orientation) for part in parts]
+        col = p.createCollisionShapeArray(
+            shapeTypes=[p.GEOM_BOX] * len(parts),
+            halfExtents=halves,
+            collisionFramePositions=positions,
+            collisionFrameOrientations=orientations,
+            physicsClientId=cid,
+        )
+        vis = p.createVisualShapeArray(
+            shapeTypes=[p.GEOM_BOX] * len(parts),
+            halfExtents=halves,
+            rgbaColors=[list(body.color)] * len(parts),
+            visualFramePositions=positions,
+            visualFrameOrientations=orientations,
+            physicsClientId=cid,
+        )
+        return col, vis
 
     # -- state --------------------------------------------------------------------------------
 

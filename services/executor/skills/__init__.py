@@ -19,6 +19,7 @@ from services.executor.skills.grasp import grasp
 from services.executor.skills.moveto import moveto
 from services.executor.skills.push import PushConfig, push
 from services.executor.skills.release import release
+from services.executor.skills.tool import tool_push
 
 #: Primitives that need a sub-goal pose.
 NEEDS_SUBGOAL = frozenset({Primitive.push, Primitive.moveto, Primitive.rotate})
@@ -53,6 +54,17 @@ def run_step(world: World, arm: Arm, request: StepRequest, *, seed: int = 0) -> 
     """Execute one plan step with the matching skill (validates the request first)."""
     validate_step(world, request)
     step = request.step
+    if step.primitive is Primitive.push and step.params.get("tool"):
+        assert step.object is not None and request.subgoal is not None
+        return tool_push(
+            world,
+            arm,
+            step.object,
+            request.subgoal,
+            str(step.params["tool"]),
+            position_tolerance_m=request.position_tolerance_m,
+            time_budget_s=request.time_budget_s,
+        )
     if step.primitive is Primitive.push:
         assert step.object is not None and request.subgoal is not None
         return push(

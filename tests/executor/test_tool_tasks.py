@@ -1,0 +1,266 @@
+"""Tool use: compound bodies, the tool skill's geometry, and the two tool tasks end to end on the executor.
+
+The task tests drive the executor's episode API (``EpisodeManager``: create, observe, execute) with the
+oracle skill sequence, the push step's sub-goal sampled by the real twin around the target region's
+centre. The "direct" tests prove each task needs the tool: a direct grasp-and-move fails with
+``out_of_reach`` on every seed.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from adaptpnp.benchmarks import get
+from adaptpnp.benchmarks.tool_hook import make_hook
+from adaptpnp.benchmarks.tool_hook import oracle_plan as hook_oracle
+from adaptpnp.benchmarks.tool_pusher import make_pusher
+from adaptpnp.benchmarks.tool_pusher import oracle_plan as pusher_oracle
+from adaptpnp.contracts.common import ErrorCode, Pose
+from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
+from adaptpnp.contracts.plan import PlanStep, Primitive
+from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.contracts.twin import SampleRequest
+from adaptpnp.geometry import quat_from_yaw
+from adaptpnp.sim.world import World
+from services.executor.episodes import EpisodeManager
+from services.executor.skills.planar import footprint
+from services.executor.skills.tool import ToolConfig, plan_stroke, tool_geometry
+from services.twin.sampler import sample
+
+SEEDS = range(10)
+TOOLS = {"tool_hook": "hook", "tool_pusher": "pusher"}
+
+
+# -- compound bodies ------------------------------------------------------------------------------
+
+
+def test_a_compound_body_must_give_its_parts_bounding_box_centred_on_the_origin() -> None:
+    hook = make_hook()
+    assert hook.size == pytest.approx((0.46, 0.15, 0.025))
+    assert hook.symmetries() == [(0.0, 0.0, 0.0, 1.0)]  # an L has no symmetry
+    bad_size = hook.model_dump()
+    bad_size["size"] = (0.5, 0.15, 0.025)
+    with pytest.raises(ValueError, match="bounding box has size"):
+        ObjectSpec.model_validate(bad_size)
+    off_centre = hook.model_dump()
+    off_centre["parts"] = [
+        {"size": (0.46, 0.025, 0.025), "pose": {"position": (0.0, 0.0, 0.0)}},
+        {"size": (0.025, 0.15, 0.025), "pose": {"position": (0.2175, 0.0625, 0.0)}},
+    ]
+    with pytest.raises(ValueError, match="centred at"):
+        ObjectSpec.model_validate(off_centre)
+    far = hook.model_dump()
+    far["parts"] = [
+        {"size": (0.1, 0.1, 0.1), "pose": {"position": (1.7e308, 0.0, 0.0)}},
+        {"size": (0.1, 0.1, 0.1), "pose": {"position": (-1.7e308, 0.0, 0.0)}},
+    ]
+    with pytest.raises(ValueError, match="too far"):
+        ObjectSpec.model_validate(far)
+    cyl = hook.model_dump()
+    cyl["shape"] = "cylinder"
+    with pytest.raises(ValueError, match="must have shape 'box'"):
+        ObjectSpec.model_validate(cyl)
+
+
+def test_the_table_penetration_check_uses_the_compounds_bounding_box() -> None:
+    spec = get("tool_hook").make_scene(0)
+    hook = spec.objects[1]
+    sunk = hook.model_copy(update={"pose": Pose(position=(0.55, -0.25, 0.008))})
+    with pytest.raises(ValueError, match="into the table"):
+        type(spec).model_validate({**spec.model_dump(), "objects": [spec.objects[0].model_dump(), sunk.model_dump()]})
+
+
+def test_the_world_builds_an_l_that_collides_as_two_boxes_not_as_its_bounding_box() -> None:
+    spec = get("tool_hook").make_scene(0)
+    with World(spec) as world:
+        assert world.settle(max_steps=480)
+        pose = world.get_pose("hook")
+        assert pose.position[2] == pytest.approx(0.0125, abs=0.002)  # lies flat on the table
+        bid, cid = world.body_id("hook"), world.client
+        # a ray straight down through the L's empty corner passes the hook; one through the blade hits it
+        empty = (0.55 - 0.05, -0.25 + 0.03)
+        blade = (0.55 + 0.2175, -0.25 + 0.03)
+        hits = p.rayTestBatch([(*empty, 0.2), (*blade, 0.2)], [(*empty, 0.001), (*blade, 0.001)], physicsClientId=cid)
+        assert hits[0][0] != bid
+        assert hits[1][0] == bid
+
+
+# -- tool geometry --------------------------------------------------------------------------------
+
+
+def test_tool_geometry_tells_a_hook_from_a_pusher() -> None:
+    hook = tool_geometry(make_hook())
+    assert hook.kind == "hook" and hook.side == 1.0
+    assert hook.face_x == pytest.approx(0.23 - 0.025)  # the blade's inner face pulls
+    assert hook.handle_width == pytest.approx(0.025)
+    assert hook.grasp == pytest.approx((-0.23 + 0.05, -0.0625))
+    pusher = tool_geometry(make_pusher())
+    assert pusher.kind == "pusher" and pusher.face_x == pytest.approx(0.18)
+    assert pusher.lane_y == pytest.approx((-0.05, 0.05))
+    stick = ObjectSpec(name="stick", size=(0.4, 0.03, 0.03), mass=0.1, pose=Pose(position=(0.5, 0, 0.015)))
+    assert tool_geometry(stick).kind == "pusher"
+    cube = ObjectSpec(name="cube", size=(0.05, 0.05, 0.05), mass=0.1, pose=Pose(position=(0.5, 0, 0.025)))
+    with pytest.raises(ValueError, match="no shaft"):
+        tool_geometry(cube)
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.4, -0.5])
+def test_a_hook_stroke_puts_the_blade_behind_the_object_and_the_shaft_beside_it(yaw: float) -> None:
+    block = ObjectSpec(name="block", size=(0.06, 0.06, 0.05), mass=0.2, pose=Pose(position=(0.95, 0.02, 0.025)))
+    pose = Pose(position=(0.95, 0.02, 0.025), orientation=quat_from_yaw(yaw))
+    hull = footprint(block, pose)
+    center = np.array([0.95, 0.02])
+    target = np.array([0.7, -0.03])
+    geom = tool_geometry(make_hook())
+    cfg = ToolConfig()
+    stroke = plan_stroke(geom, hull, center, target, 0.05, cfg)
+    u = (target - center) / np.linalg.norm(target - center)
+    f = -u  # the hook points away from where it pulls
+    yv = np.array([-f[1], f[0]])
+    assert stroke.yaw == pytest.approx(math.atan2(f[1], f[0]))
+    face = stroke.start + f * geom.face_x
+    assert float(face @ u) == pytest.approx(float(np.min(hull @ u)) - cfg.gap_m)  # blade gap_m behind the object
+    shaft_side = float(stroke.start @ yv) + geom.shaft_inner_y
+    assert shaft_side == pytest.approx(float(np.min(hull @ yv)) - cfg.lateral_clearance_m)  # shaft beside it
+    blade_end = float(stroke.start @ yv) + geom.lane_y[1]
+    assert blade_end > float(np.max(hull @ yv))  # the blade spans the object
+    assert np.allclose(stroke.end - stroke.start, u * (cfg.gap_m + 0.05))
+
+
+def test_a_pusher_stroke_pushes_through_the_centre_from_behind() -> None:
+    block = ObjectSpec(name="block", size=(0.06, 0.06, 0.05), mass=0.2, pose=Pose(position=(0.7, 0.0, 0.025)))
+    hull = footprint(block, block.pose)
+    center = np.array([0.7, 0.0])
+    target = np.array([1.0, 0.04])
+    geom = tool_geometry(make_pusher())
+    stroke = plan_stroke(geom, hull, center, target, 0.05, ToolConfig())
+    u = (target - center) / np.linalg.norm(target - center)
+    face = stroke.start + u * geom.face_x
+    assert float(face @ u) == pytest.approx(float(np.min(hull @ u)) - ToolConfig().gap_m)
+    v = np.array([-u[1], u[0]])
+    assert float((face - center) @ v) == pytest.approx(0.0, abs=1e-9)
+
+
+# -- the tasks ------------------------------------------------------------------------------------
+
+
+def test_both_tasks_are_reproducible_randomised_and_need_the_tool() -> None:
+    for name, tool in TOOLS.items():
+        task = get(name)
+        assert task.kind == "tool_use"
+        assert task.make_scene(3) == task.make_scene(3)
+        specs = [task.make_scene(s) for s in SEEDS]
+        xs = [s.objects[0].pose.position[0] for s in specs]
+        centers = [s.target.region.center for s in specs]
+        assert max(xs) - min(xs) > 0.03 and len({c[:2] for c in centers}) == 10
+        for spec in specs:
+            assert spec.target.region is not None and spec.object(tool).parts
+            obj = spec.objects[0].pose.position
+            region = spec.target.region.center
+            if name == "tool_hook":  # the object beyond reach, the region within
+                assert math.hypot(obj[0], obj[1]) > 0.9 and math.hypot(region[0], region[1]) < 0.8
+            else:  # the object within reach, the region beyond
+                assert math.hypot(obj[0], obj[1]) < 0.8 and math.hypot(region[0], region[1]) > 0.95
+
+
+def _manager_episode(name: str, seed: int) -> tuple[EpisodeManager, str]:
+    manager = EpisodeManager(max_episodes=1)
+    episode = f"{name}-{seed}"
+    manager.create(EpisodeCreate(episode_id=episode, scene=get(name).make_scene(seed), seed=seed))
+    return manager, episode
+
+
+def _step(manager: EpisodeManager, episode: str, k: int, step: PlanStep, subgoal: Pose | None):
+    return manager.execute(episode, StepRequest(step_id=f"s{k}", step=step, subgoal=subgoal))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", SEEDS)
+def test_tool_hook_a_direct_grasp_of_the_object_is_out_of_reach(seed: int) -> None:
+    manager, episode = _manager_episode("tool_hook", seed)
+    try:
+        pose = manager.observation(episode, depth=False).object_poses["block"]
+        fb = _step(manager, episode, 0, PlanStep(primitive=Primitive.grasp, object="block"), pose)
+        assert not fb.success
+        # every grasp of an object beyond reach fails for reach: the code must say so (not no_grasp_found)
+        assert fb.error is not None and fb.error.code is ErrorCode.out_of_reach, fb.error
+    finally:
+        manager.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", SEEDS)
+def test_tool_pusher_a_direct_grasp_and_move_cannot_reach_the_region(seed: int) -> None:
+    manager, episode = _manager_episode("tool_pusher", seed)
+    try:
+        spec = get("tool_pusher").make_scene(seed)
+        pose = manager.observation(episode, depth=False).object_poses["block"]
+        grasped = _step(manager, episode, 0, PlanStep(primitive=Primitive.grasp, object="block"), pose)
+        assert grasped.success, grasped.error  # the object itself is within reach ...
+        goal = Pose(position=spec.target.region.center, orientation=pose.orientation)
+        fb = _step(
+            manager, episode, 1, PlanStep(primitive=Primitive.moveto, object="block", params={"place": "target"}), goal
+        )
+        assert not fb.success  # ... the region is not
+        assert fb.error is not None and fb.error.code is ErrorCode.out_of_reach, fb.error
+    finally:
+        manager.close()
+
+
+def _twin_subgoal(spec, poses: dict[str, Pose], step: PlanStep, seed: int) -> Pose:
+    """The sub-goal the pipeline would pick: the twin's feasible candidate nearest the region centre."""
+    assert spec.target.region is not None
+    anchor = tuple(spec.target.region.center)
+    result = sample(
+        SampleRequest(
+            scene=spec, object_poses=poses, step=step, anchor=anchor, n_candidates=32, render=False, seed=seed
+        )
+    )
+    assert result.candidates, result.rejected
+    return min(result.candidates, key=lambda c: math.dist(c.pose.position[:2], anchor[:2])).pose
+
+
+def run_oracle(name: str, seed: int) -> tuple[bool, float, list[str]]:
+    """Drive the task's oracle plan through the executor; (object inside the region, wall seconds, errors)."""
+    t0 = time.perf_counter()
+    manager, episode = _manager_episode(name, seed)
+    errors: list[str] = []
+    try:
+        spec = get(name).make_scene(seed)
+        obs = manager.observation(episode, depth=False)
+        plan = (hook_oracle if name == "tool_hook" else pusher_oracle)(obs.description)
+        poses = obs.object_poses
+        for k, step in enumerate(plan.steps):
+            subgoal = _twin_subgoal(spec, poses, step, seed) if step.primitive is Primitive.push else None
+            fb = _step(manager, episode, k, step, subgoal)
+            poses = fb.object_poses
+            if not fb.success:
+                errors.append(f"{step.label()}: {fb.error.code.value if fb.error else '?'}")
+                break
+        assert spec.target.region is not None
+        inside = spec.target.region.contains(poses[spec.target.object].position)
+        return inside and not errors, time.perf_counter() - t0, errors
+    finally:
+        manager.close()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(TOOLS))
+def test_the_oracle_plan_through_the_executor_succeeds_on_seeds_0_to_9(name: str) -> None:
+    outcomes = [run_oracle(name, seed) for seed in SEEDS]
+    rows = zip(SEEDS, outcomes, strict=True)
+    report = ", ".join(f"seed {s}: {'ok' if ok else errs} {wall:.1f} s" for s, (ok, wall, errs) in rows)
+    successes = sum(ok for ok, _, _ in outcomes)
+    assert successes >= 9, report
+    assert max(wall for _, wall, _ in outcomes) < 40.0, report
+
+
+def test_one_tool_hook_episode_through_the_executor_fits_the_budget() -> None:
+    ok, wall, errors = run_oracle("tool_hook", 11)
+    assert ok, errors
+    assert wall < 40.0
