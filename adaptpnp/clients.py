@@ -39,6 +39,7 @@ from adaptpnp.contracts import (
     SelectResponse,
     StepRequest,
 )
+from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -201,7 +202,7 @@ class ServiceClient:
 
 
 class PlannerClient(ServiceClient):
-    """Client of the planner service (plan, reflect, select)."""
+    """Client of the planner service (plan, reflect, select, ground)."""
 
     service = "planner"
     default_timeout_s = 180.0
@@ -217,6 +218,10 @@ class PlannerClient(ServiceClient):
     def select(self, request: SelectRequest) -> SelectResponse:
         """``POST /v1/select``: pick one of the rendered sub-goal candidates."""
         return self._call(SelectResponse, "POST", "/v1/select", body=request)
+
+    def ground(self, request: GroundRequest) -> GroundResponse:
+        """``POST /v1/ground``: the region a step's place word means and a pixel of the image on it."""
+        return self._call(GroundResponse, "POST", "/v1/ground", body=request)
 
 
 class TwinClient(ServiceClient):

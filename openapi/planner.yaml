@@ -242,6 +242,90 @@ components:
       - message
       title: ErrorInfo
       type: object
+    GroundRequest:
+      additionalProperties: false
+      description: Ground one plan step's place word to a pixel of the observation image.
+      properties:
+        instruction:
+          description: The task instruction.
+          maxLength: 2000
+          minLength: 1
+          title: Instruction
+          type: string
+        observation:
+          $ref: '#/components/schemas/Observation'
+          description: 'The current observation: the colour image to point into, the scene description and the camera matrices
+            (a depth image is not needed and may be left out).'
+        step:
+          $ref: '#/components/schemas/PlanStep'
+          description: The step whose params['place'] is grounded, e.g. push(card, place='nearest table edge').
+      required:
+      - instruction
+      - step
+      - observation
+      title: GroundRequest
+      type: object
+    GroundResponse:
+      additionalProperties: false
+      description: 'Where the step''s place is: a positional description, a pixel on it and, when known, its world point.'
+      properties:
+        anchor:
+          anyOf:
+          - maxItems: 3
+            minItems: 3
+            prefixItems:
+            - type: number
+            - type: number
+            - type: number
+            type: array
+          - type: 'null'
+          description: World point (metres) the backend projected to the pixel, when it reasoned in 3D (the offline backend);
+            none for a VLM that only points into the image. The gateway uses the back-projected pixel.
+          title: Anchor
+        backend:
+          description: Planner backend that answered.
+          title: Backend
+          type: string
+        model:
+          default: ''
+          description: Grounding model name, for VLM backends.
+          title: Model
+          type: string
+        pixel:
+          description: 'Pixel (u, v) of the observation image on the region: u to the right, v down, pixel centres at integers
+            (OpenCV); always inside the image.'
+          maxItems: 2
+          minItems: 2
+          prefixItems:
+          - maximum: 4096.0
+            minimum: 0.0
+            type: number
+          - maximum: 4096.0
+            minimum: 0.0
+            type: number
+          title: Pixel
+          type: array
+        place:
+          description: The place word that was grounded, as the step gave it.
+          title: Place
+          type: string
+        reasoning:
+          default: ''
+          description: How the region was found.
+          maxLength: 20000
+          title: Reasoning
+          type: string
+        region:
+          description: The region in words, e.g. 'the nearest table edge to the card (the +y edge), on the table top'.
+          title: Region
+          type: string
+      required:
+      - place
+      - region
+      - pixel
+      - backend
+      title: GroundResponse
+      type: object
     Health:
       additionalProperties: false
       description: Liveness or readiness answer.
@@ -732,7 +816,10 @@ info:
   description: "Task planner, reflector and sub-goal selector of AdaptPNP.\n\n- `POST /v1/plan`: a plan skeleton (primitives\
     \ push, rotate, grasp, moveto, release with discrete parameters)\n  for an instruction, an observation and the earlier\
     \ attempts.\n- `POST /v1/reflect`: why a step failed, and advice for the replan.\n- `POST /v1/select`: which rendered\
-    \ sub-goal candidate to execute; `index` is always one of the candidates'\n  numbers.\n\nBackends: `offline` (deterministic\
+    \ sub-goal candidate to execute; `index` is always one of the candidates'\n  numbers.\n- `POST /v1/ground`: region reasoning\
+    \ and 2D grounding of a step's place word (`params[\"place\"]`: \"target\",\n  \"nearest table edge\", \"toward target\"\
+    , \"nearest fixture\" or a fixture's name): the region in words and a pixel\n  (u, v) of the observation image on it,\
+    \ always inside the image; an unknown place word is a 422 naming the\n  known ones.\n\nBackends: `offline` (deterministic\
     \ rules, no network) and `openai` (any OpenAI-compatible chat-completions\nendpoint). Errors are `Problem` bodies; a backend\
     \ failure is a 502 with code `planner_error` or\n`service_unavailable`.\n"
   title: AdaptPNP planner
@@ -827,6 +914,63 @@ paths:
       summary: Readyz
       tags:
       - health
+  /v1/ground:
+    post:
+      description: Describe the region the step's place word means and give a pixel of the observation image on it.
+      operationId: ground
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/GroundRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/GroundResponse'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+        '502':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
+            planner_error or service_unavailable); the detail says what was wrong.'
+      summary: Ground
+      tags:
+      - planner
   /v1/plan:
     post:
       description: Generate a plan skeleton for the instruction from the observation and the earlier attempts.

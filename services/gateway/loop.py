@@ -10,8 +10,14 @@ One attempt ``a`` of a task runs these jobs, each created and enqueued by the on
   objects of the scene (an invalid plan is a reflectable failure).
 * ``sample`` (push, rotate, moveto): observes the current poses and asks the twin for sub-goal
   candidates around the anchor: the target pose when ``params["place"] == "target"`` (its
-  position and yaw), else the object's current position. The seed derives from the task seed,
-  attempt and step, so a rerun samples the same candidates.
+  position and yaw); for any other place word the planner grounds it (``POST /v1/ground``:
+  region reasoning, then a pixel of the observation image) and the pixel is back-projected
+  through the observation's depth image and camera to the world anchor (the observation is then
+  fetched with depth); a step with no place samples around the object's current position. A
+  grounding pixel outside the image fails the job ``invalid_request``, one on the background (no
+  depth) ``no_feasible_subgoal``; a place the planner cannot ground (422, e.g. an unknown word)
+  ``invalid_plan``. The seed derives from the task seed, attempt and step, so a rerun samples
+  the same candidates.
 * ``select``: shows the rendered candidates to the planner's selector; the choice is the sub-goal.
 * ``execute``: the executor runs the step with ``step_id`` = the job id (the executor dedupes by
   it). Grasp and release skip sampling: grasp's sub-goal is the object's current pose, release
@@ -40,6 +46,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from adaptpnp.camera import decode_depth, decode_png, deproject, encode_png, pixel_to_world
 from adaptpnp.clients import Clients, ServiceCallError
 from adaptpnp.contracts import (
     AttemptRecord,
@@ -70,7 +79,8 @@ from adaptpnp.contracts import (
     TaskResult,
     check_plan,
 )
-from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
+from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from adaptpnp.contracts.scene import CameraSpec, orientation_error_deg, position_error_m
 from adaptpnp.geometry import yaw_of
 from services.gateway.queue import JobQueue
 from services.gateway.store import Store, TaskUpdate, utcnow
@@ -100,6 +110,9 @@ REFLECTABLE = frozenset(
         ErrorCode.invalid_plan,
     }
 )
+
+#: The place word the gateway resolves itself, to the scene's target pose or region; others are grounded.
+TARGET_PLACE = "target"
 
 #: Longest free text (reasoning) copied into a job summary.
 SUMMARY_TEXT_CHARS = 600
@@ -134,6 +147,73 @@ def first_job(task_id: str) -> Job:
 def derive_seed(task_seed: int, attempt: int, step_index: int) -> int:
     """Seed of one step's sampling: a fixed function of the task seed, attempt and step."""
     return (task_seed * 1_000_003 + attempt * 10_007 + (step_index + 1) * 101) % (2**31 - 1)
+
+
+class GroundingError(Exception):
+    """A step's place could not be grounded to a world anchor; ``error`` says why, ``summary`` what was tried."""
+
+    def __init__(self, error: ErrorInfo, summary: dict[str, Any]) -> None:
+        super().__init__(error.message)
+        self.error = error
+        self.summary = summary
+
+
+def needs_grounding(step: PlanStep) -> bool:
+    """Whether the step's sub-goal anchor comes from grounding: a sampled step with a place other than the target."""
+    place = step.params.get("place")
+    return step.primitive in SAMPLED_PRIMITIVES and place is not None and place != TARGET_PLACE
+
+
+#: Neighbouring depths further apart than this (metres) are a discontinuity: no interpolation across it.
+DEPTH_EDGE_M = 0.01
+
+
+def interpolated_depth(depth: np.ndarray, u: float, v: float, far: float) -> float | None:
+    """Bilinear depth at a fractional pixel, or None where a neighbour is background or across a depth edge."""
+    h, w = depth.shape
+    u0, v0 = min(max(math.floor(u), 0), w - 1), min(max(math.floor(v), 0), h - 1)
+    u1, v1 = min(u0 + 1, w - 1), min(v0 + 1, h - 1)
+    quad = np.array([[depth[v0, u0], depth[v0, u1]], [depth[v1, u0], depth[v1, u1]]], dtype=float)
+    if not np.all(np.isfinite(quad)) or quad.max() >= far * 0.999 or quad.max() - quad.min() > DEPTH_EDGE_M:
+        return None
+    fu, fv = min(max(u - u0, 0.0), 1.0), min(max(v - v0, 0.0), 1.0)
+    top = quad[0, 0] * (1 - fu) + quad[0, 1] * fu
+    bottom = quad[1, 0] * (1 - fu) + quad[1, 1] * fu
+    return float(top * (1 - fv) + bottom * fv)
+
+
+def back_project(observation: Observation, pixel: tuple[float, float]) -> np.ndarray:
+    """World point (metres) of an image pixel (u, v) through the observation's depth image and camera.
+
+    ``adaptpnp.camera.pixel_to_world`` checks the pixel and reads the nearest pixel's depth; where the four
+    neighbouring depths lie on one surface the depth is interpolated bilinearly instead (seen obliquely, a
+    surface's depth changes by millimetres across half a pixel). ``ValueError`` when the observation has no
+    depth image, the pixel is outside the image, or it has no depth (the background).
+    """
+    if observation.depth is None:
+        raise ValueError("the observation has no depth image; fetch it with depth=true to back-project a pixel")
+    k = observation.camera.intrinsics
+    depth = decode_depth(observation.depth)
+    if depth.shape != (k.height, k.width):
+        raise ValueError(
+            f"the depth image is {depth.shape[1]}x{depth.shape[0]} but the camera's is {k.width}x{k.height}"
+        )
+    camera = CameraSpec(intrinsics=k, extrinsics=observation.camera.extrinsics)
+    u, v = float(pixel[0]), float(pixel[1])
+    point = pixel_to_world(u, v, depth, camera)
+    d = interpolated_depth(depth, u, v, k.far)
+    return point if d is None else deproject(u, v, d, camera)
+
+
+def mark_pixel(image: EncodedImage, pixel: tuple[float, float], radius: int = 6) -> EncodedImage:
+    """The image with a crosshair at ``pixel`` (the grounding artefact)."""
+    rgb = np.array(decode_png(image))
+    h, w = rgb.shape[:2]
+    u, v = round(pixel[0]), round(pixel[1])
+    color = np.array([255, 0, 255], dtype=np.uint8)
+    rgb[max(0, v - 1) : v + 2, max(0, u - radius) : u + radius + 1] = color
+    rgb[max(0, v - radius) : v + radius + 1, max(0, u - 1) : u + 2] = color
+    return encode_png(rgb[:h, :w])
 
 
 @dataclass
@@ -342,8 +422,8 @@ class JobRunner:
         kind = JobKind.sample if plan.steps[index].primitive in SAMPLED_PRIMITIVES else JobKind.execute
         return new_job(parent.task_id, kind, parent.attempt, step_index=index, parent_id=parent.id)
 
-    def _observe(self, task_id: str) -> Observation:
-        return self.clients.executor.observation(task_id, depth=False)
+    def _observe(self, task_id: str, *, depth: bool = False) -> Observation:
+        return self.clients.executor.observation(task_id, depth=depth)
 
     def _failure(
         self,
@@ -422,26 +502,87 @@ class JobRunner:
         )
 
     def _anchor(
-        self, scene: SceneSpec, step: PlanStep, poses: dict[str, Pose]
-    ) -> tuple[tuple[float, float, float], float | None]:
+        self, task: Task, scene: SceneSpec, step: PlanStep, obs: Observation, prefix: str
+    ) -> tuple[tuple[float, float, float], float | None, dict[str, Any] | None]:
+        """The world anchor (and heading) to sample around, and a summary of the grounding when there was one.
+
+        ``place == "target"``: the target pose (or region centre). Another place: grounded by the planner to a
+        pixel, back-projected through the depth image (:func:`back_project`); :class:`GroundingError` when that
+        cannot be done. No place: the object's current position.
+        """
         target = scene.target
-        if step.params.get("place") == "target":
+        if step.params.get("place") == TARGET_PLACE:
             if target.pose is not None:
-                return tuple(target.pose.position), yaw_of(target.pose.orientation)  # type: ignore[return-value]
+                return tuple(target.pose.position), yaw_of(target.pose.orientation), None  # type: ignore[return-value]
             assert target.region is not None
-            return tuple(target.region.center), None  # type: ignore[return-value]
+            return tuple(target.region.center), None, None  # type: ignore[return-value]
+        if needs_grounding(step):
+            anchor, grounding = self._ground(task, step, obs, prefix)
+            return anchor, None, grounding
         name = step.object or target.object
-        pose = poses.get(name)
+        pose = obs.object_poses.get(name)
         if pose is None:
-            raise RuntimeError(f"the observation has no pose of {name!r}; observed: {sorted(poses)}")
-        return tuple(pose.position), None  # type: ignore[return-value]
+            raise RuntimeError(f"the observation has no pose of {name!r}; observed: {sorted(obs.object_poses)}")
+        return tuple(pose.position), None, None  # type: ignore[return-value]
+
+    def _ground(
+        self, task: Task, step: PlanStep, obs: Observation, prefix: str
+    ) -> tuple[tuple[float, float, float], dict[str, Any]]:
+        place = step.params.get("place")
+        summary: dict[str, Any] = {"place": place}
+        try:
+            request = GroundRequest(
+                instruction=task.instruction, step=step, observation=obs.model_copy(update={"depth": None})
+            )
+            answer: GroundResponse = self.clients.planner.ground(request)
+        except ServiceCallError as exc:
+            if exc.status != 422:
+                raise
+            error = ErrorInfo(
+                code=ErrorCode.invalid_plan,
+                message=f"the planner cannot ground place {place!r} of {step.label()}: {exc.error.message}",
+            )
+            raise GroundingError(error, summary) from exc
+        u, v = answer.pixel
+        summary.update(
+            region=_short(answer.region),
+            pixel=[round(u, 2), round(v, 2)],
+            backend=answer.backend,
+            model=answer.model,
+            backend_anchor=None if answer.anchor is None else [round(c, 4) for c in answer.anchor],
+            reasoning=_short(answer.reasoning),
+            image=self._save_png(task.id, f"{prefix}-grounding.png", mark_pixel(obs.rgb, (u, v))),
+        )
+        k = obs.camera.intrinsics
+        if not (0 <= u <= k.width - 1 and 0 <= v <= k.height - 1):
+            error = ErrorInfo(
+                code=ErrorCode.invalid_request,
+                message=f"the planner grounded place {place!r} of {step.label()} ({answer.region}) to pixel "
+                f"({u:.1f}, {v:.1f}), outside the {k.width}x{k.height} observation image",
+            )
+            raise GroundingError(error, summary)
+        try:
+            point = back_project(obs, (u, v))
+        except ValueError as exc:
+            error = ErrorInfo(
+                code=ErrorCode.no_feasible_subgoal,
+                message=f"cannot back-project place {place!r} of {step.label()} ({answer.region}): {exc}",
+            )
+            raise GroundingError(error, summary) from exc
+        anchor = (float(point[0]), float(point[1]), float(point[2]))
+        summary["anchor"] = [round(c, 4) for c in anchor]
+        return anchor, summary
 
     def _sample(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
         plan = self._require_plan(job)
         index = job.step_index or 0
         step = plan.steps[index]
-        obs = self._observe(task.id)
-        anchor, anchor_yaw = self._anchor(scene, step, obs.object_poses)
+        obs = self._observe(task.id, depth=needs_grounding(step))
+        prefix = f"attempt{job.attempt}-step{index}"
+        try:
+            anchor, anchor_yaw, grounding = self._anchor(task, scene, step, obs, prefix)
+        except GroundingError as exc:
+            return self._failure(job, task, exc.error, summary={"step": step.label(), "grounding": exc.summary})
         seed = derive_seed(task.seed, job.attempt, index)
         result = self.clients.twin.sample(
             SampleRequest(
@@ -454,7 +595,6 @@ class JobRunner:
                 seed=seed,
             )
         )
-        prefix = f"attempt{job.attempt}-step{index}"
         views = []
         for c in result.candidates:
             views.append(
@@ -470,6 +610,7 @@ class JobRunner:
             "seed": seed,
             "anchor": [round(v, 4) for v in anchor],
             "anchor_yaw_deg": None if anchor_yaw is None else round(math.degrees(anchor_yaw), 2),
+            **({"grounding": grounding} if grounding is not None else {}),
             "n_sampled": result.n_sampled,
             "n_feasible": result.n_feasible,
             "rejected": result.rejected,

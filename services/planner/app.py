@@ -23,8 +23,10 @@ from adaptpnp.contracts import (
     SelectRequest,
     SelectResponse,
 )
+from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.service import ServiceError, create_service_app
 from services.planner.backends import PlannerBackend, PlannerError, make_backend
+from services.planner.backends.offline import offline_ground
 from services.planner.settings import PlannerSettings
 
 T = TypeVar("T")
@@ -45,6 +47,10 @@ Task planner, reflector and sub-goal selector of AdaptPNP.
 - `POST /v1/reflect`: why a step failed, and advice for the replan.
 - `POST /v1/select`: which rendered sub-goal candidate to execute; `index` is always one of the candidates'
   numbers.
+- `POST /v1/ground`: region reasoning and 2D grounding of a step's place word (`params["place"]`: "target",
+  "nearest table edge", "toward target", "nearest fixture" or a fixture's name): the region in words and a pixel
+  (u, v) of the observation image on it, always inside the image; an unknown place word is a 422 naming the
+  known ones.
 
 Backends: `offline` (deterministic rules, no network) and `openai` (any OpenAI-compatible chat-completions
 endpoint). Errors are `Problem` bodies; a backend failure is a 502 with code `planner_error` or
@@ -108,6 +114,25 @@ def create_app(settings: PlannerSettings | None = None, backend: PlannerBackend 
             )
         return answer
 
+    @app.post("/v1/ground", response_model=GroundResponse, responses=BACKEND_ERRORS, tags=["planner"])
+    def ground(body: GroundRequest, backend: Backend) -> GroundResponse:
+        """Describe the region the step's place word means and give a pixel of the observation image on it."""
+        own = getattr(backend, "ground", None)
+        if callable(own):
+            answer = _call(lambda: own(body))
+        else:  # a backend without its own grounding reasons from the scene description like the offline one
+            answer = _call(lambda: offline_ground(body, backend=getattr(backend, "name", "offline")))
+        k = body.observation.camera.intrinsics
+        u, v = answer.pixel
+        if not (0 <= u <= k.width - 1 and 0 <= v <= k.height - 1):
+            raise ServiceError(
+                502,
+                ErrorCode.planner_error,
+                f"backend {answer.backend!r} grounded {answer.place!r} to pixel ({u:g}, {v:g}), outside the "
+                f"{k.width}x{k.height} image",
+            )
+        return answer
+
     @app.get("/healthz", response_model=Health, tags=["health"])
     def healthz() -> Health:
         """Liveness: the process answers."""
@@ -124,6 +149,7 @@ def create_app(settings: PlannerSettings | None = None, backend: PlannerBackend 
         if name == "openai":
             if s.openai_base_url.startswith(("http://", "https://")) and s.openai_model:
                 checks["endpoint"] = f"configured ({s.openai_model})"
+                checks["grounding_model"] = s.grounding_model or s.openai_model
             else:
                 ok = False
                 checks["endpoint"] = "PLANNER_OPENAI_BASE_URL must be an http(s) URL"

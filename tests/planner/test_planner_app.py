@@ -175,7 +175,7 @@ def test_readiness_of_a_misconfigured_openai_backend() -> None:
 def test_openapi_documents_the_routes() -> None:
     spec = create_app(PlannerSettings()).openapi()
     ops = {op["operationId"]: op for path in spec["paths"].values() for op in path.values()}
-    assert set(ops) == {"plan", "reflect", "select", "healthz", "readyz"}
-    for name in ("plan", "reflect", "select"):
+    assert set(ops) == {"plan", "reflect", "select", "ground", "healthz", "readyz"}
+    for name in ("plan", "reflect", "select", "ground"):
         assert {"200", "422", "502"} <= set(ops[name]["responses"])
         assert ops[name]["responses"]["502"]["content"]["application/json"]["schema"]["$ref"].endswith("/Problem")

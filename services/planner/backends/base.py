@@ -18,6 +18,7 @@ from adaptpnp.contracts import (
     SelectRequest,
     SelectResponse,
 )
+from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 
 
 class PlannerError(Exception):
@@ -53,6 +54,13 @@ class PlannerBackend(Protocol):
         """The chosen candidate; ``index`` is always one of the request's candidate numbers."""
         ...
 
+    def ground(self, request: GroundRequest) -> GroundResponse:
+        """Region reasoning and 2D grounding of the step's place word: a description and a pixel inside the image.
+
+        An unknown place word raises ``PlannerError(invalid_request)`` naming the known ones (:func:`known_places`).
+        """
+        ...
+
 
 def movable_object_names(description: SceneDescription) -> list[str]:
     """Names of the movable objects (role 'object'): the only names a plan step may act on."""
@@ -69,3 +77,57 @@ def check_candidates(candidates: list[CandidateView]) -> None:
             f"candidate numbers must be unique; repeated: {repeated}. "
             "Number the candidates 0..n-1 as the twin ranks them.",
         )
+
+
+#: Place words every backend grounds (besides the name of any fixture of the scene), with their meaning.
+GENERIC_PLACES: dict[str, str] = {
+    "target": "the target pose (or region) of the object",
+    "nearest table edge": "the table edge nearest the object (the twin places it overhanging there)",
+    "toward target": "a point part-way from the object to its target, inside the arm's reach",
+    "nearest fixture": "the foot of the static fixture nearest the object, on the side facing it",
+}
+
+
+def normalise_place(word: str) -> str:
+    """A place word in canonical form: trimmed, lower case, single spaces."""
+    return " ".join(str(word).strip().lower().split())
+
+
+def fixture_names(description: SceneDescription) -> list[str]:
+    """Names of the static fixtures (role 'fixture'): each is a place word too."""
+    return [b.name for b in description.bodies if b.role == "fixture"]
+
+
+def known_places(description: SceneDescription) -> list[str]:
+    """Every place word the scene can ground: the generic ones, then the fixtures' names."""
+    return [*GENERIC_PLACES, *fixture_names(description)]
+
+
+def check_place(request: GroundRequest) -> str:
+    """The step's place word in canonical form; ``PlannerError(invalid_request)`` naming the known words otherwise.
+
+    Also checks the step acts on one of the scene's movable objects (the region is found relative to it).
+    """
+    d = request.observation.description
+    step = request.step
+    objects = movable_object_names(d)
+    if step.object is None or step.object not in objects:
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            f"step {step.label()} must act on one of the scene's movable objects ({', '.join(objects) or 'none'}) "
+            "for its place to be grounded",
+        )
+    known = known_places(d)
+    raw = step.params.get("place")
+    if raw is None or isinstance(raw, bool) or not isinstance(raw, str):
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            f"step {step.label()} has no place word to ground (params['place']); give one of: {', '.join(known)}",
+        )
+    place = normalise_place(raw)
+    if place not in known:
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            f"unknown place word {raw!r} in step {step.label()}; the known place words are: {', '.join(known)}",
+        )
+    return place

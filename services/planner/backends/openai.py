@@ -11,7 +11,8 @@ Failures are handled in two layers:
   ``Retry-After``; other 4xx answers fail at once. Exhausted retries raise
   ``PlannerError(service_unavailable)``.
 - content: the answer is parsed as JSON and validated against the contract (a plan skeleton whose
-  objects exist in the scene; a reflection; a candidate number that was offered). An invalid answer
+  objects exist in the scene; a reflection; a candidate number that was offered; a pixel inside the
+  image for grounding, asked of the separate ``grounding_model``). An invalid answer
   is retried once with the validation error appended as a user message; a second invalid answer
   raises ``PlannerError(planner_error)`` quoting what was wrong.
 """
@@ -47,9 +48,16 @@ from adaptpnp.contracts import (
     SelectResponse,
     check_plan,
 )
+from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.geometry import yaw_of
 from services.planner import prompts
-from services.planner.backends.base import PlannerError, check_candidates, movable_object_names
+from services.planner.backends.base import (
+    GENERIC_PLACES,
+    PlannerError,
+    check_candidates,
+    check_place,
+    movable_object_names,
+)
 from services.planner.settings import PlannerSettings
 
 log = logging.getLogger("adaptpnp.planner.openai")
@@ -142,6 +150,35 @@ def validate_selection(content: str, numbers: list[int]) -> tuple[int, str]:
         raise InvalidAnswerError(f"index {index} is out of range: the candidates are numbered {numbers}")
     reasoning = data.get("reasoning", "")
     return index, reasoning if isinstance(reasoning, str) else json.dumps(reasoning)
+
+
+def validate_grounding(content: str, width: int, height: int) -> tuple[str, tuple[float, float], str]:
+    """The region description, the pixel (u, v) inside a ``width`` x ``height`` image and the reasoning.
+
+    The pixel may come as ``"pixel": [u, v]`` (asked for), ``"point": [u, v]`` or ``"u"``/``"v"`` keys.
+    """
+    data = parse_json_object(content)
+    raw = data.get("pixel", data.get("point"))
+    if raw is None and "u" in data and "v" in data:
+        raw = [data["u"], data["v"]]
+    if not isinstance(raw, list | tuple) or len(raw) != 2:
+        raise InvalidAnswerError(f"'pixel' must be a list of two numbers [u, v], got {json.dumps(raw)}")
+    pixel: list[float] = []
+    for name, value in zip(("u", "v"), raw, strict=True):
+        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+            raise InvalidAnswerError(f"pixel {name} must be a finite number, got {json.dumps(value)}")
+        pixel.append(float(value))
+    u, v = pixel
+    if not (0 <= u <= width - 1 and 0 <= v <= height - 1):
+        raise InvalidAnswerError(
+            f"pixel ({u:g}, {v:g}) is outside the {width}x{height} image: u must be in 0..{width - 1} and v in "
+            f"0..{height - 1}"
+        )
+    region = data.get("region", "")
+    if not isinstance(region, str) or not region.strip():
+        raise InvalidAnswerError(f"'region' must be a short description of the region, got {json.dumps(region)}")
+    reasoning = data.get("reasoning", "")
+    return region.strip(), (u, v), reasoning if isinstance(reasoning, str) else json.dumps(reasoning)
 
 
 def _fmt(p: tuple[float, ...] | list[float]) -> str:
@@ -277,6 +314,48 @@ class OpenAIBackend:
         index, reasoning = self._ask(self._messages(content), lambda a: validate_selection(a, numbers), "selection")
         return SelectResponse(index=index, reasoning=reasoning, backend=self.name)
 
+    def ground(self, request: GroundRequest) -> GroundResponse:
+        """Ask the grounding model (setting ``grounding_model``) for the region and a pixel on it.
+
+        The pixel is validated inside the image sent (one retry on a bad answer) and scaled to the
+        camera's intrinsics when the image was sent at another size.
+        """
+        place = check_place(request)
+        obs = request.observation
+        d = obs.description
+        width, height = obs.rgb.width, obs.rgb.height
+        meaning = GENERIC_PLACES.get(place) or f"the foot of the fixture '{place}' on the side facing the object"
+        text = prompts.render(
+            "ground.md",
+            instruction=request.instruction,
+            step_label=request.step.label(),
+            scene_text=d.text,
+            place=place,
+            place_meaning=meaning,
+            width=width,
+            height=height,
+            u_max=width - 1,
+            v_max=height - 1,
+        )
+        messages = [{"role": "user", "content": [{"type": "text", "text": text}, image_part(obs.rgb)]}]
+        model = self.settings.grounding_model or self.settings.openai_model
+        region, (u, v), reasoning = self._ask(
+            messages, lambda c: validate_grounding(c, width, height), "grounding", model=model
+        )
+        k = obs.camera.intrinsics
+        if (k.width, k.height) != (width, height):
+            u = min(max(u * k.width / width, 0.0), k.width - 1.0)
+            v = min(max(v * k.height / height, 0.0), k.height - 1.0)
+        return GroundResponse(
+            place=str(request.step.params["place"]),
+            region=region,
+            pixel=(u, v),
+            anchor=None,
+            reasoning=reasoning,
+            backend=self.name,
+            model=model,
+        )
+
     # ------------------------------------------------------------------ plumbing
 
     def _messages(self, user_content: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -285,14 +364,20 @@ class OpenAIBackend:
             {"role": "user", "content": user_content},
         ]
 
-    def _ask(self, messages: list[dict[str, Any]], validate: Callable[[str], T], what: str) -> T:
-        """Complete, validate, and on an invalid answer ask once more with the problem spelled out."""
-        content = self._complete(messages)
+    def _ask(
+        self, messages: list[dict[str, Any]], validate: Callable[[str], T], what: str, *, model: str | None = None
+    ) -> T:
+        """Complete, validate, and on an invalid answer ask once more with the problem spelled out.
+
+        ``model`` overrides ``openai_model`` (grounding uses ``grounding_model``).
+        """
+        model = model or self.settings.openai_model
+        content = self._complete(messages, model=model)
         try:
             return validate(content)
         except InvalidAnswerError as exc:
             first = str(exc)
-            log.warning("invalid %s from %s, asking again: %s", what, self.settings.openai_model, first)
+            log.warning("invalid %s from %s, asking again: %s", what, model, first)
             retry = [
                 *messages,
                 {"role": "assistant", "content": content},
@@ -302,13 +387,13 @@ class OpenAIBackend:
                     "Answer again with only the JSON object described above, fixing that problem.",
                 },
             ]
-        content = self._complete(retry)
+        content = self._complete(retry, model=model)
         try:
             return validate(content)
         except InvalidAnswerError as second:
             raise PlannerError(
                 ErrorCode.planner_error,
-                f"model {self.settings.openai_model!r} gave an invalid {what} twice; "
+                f"model {model!r} gave an invalid {what} twice; "
                 f"first: {first}; then: {second}. Try a stronger model or check the prompts.",
             ) from None
 
@@ -321,11 +406,12 @@ class OpenAIBackend:
         delay = min(BACKOFF_CAP_S, BACKOFF_BASE_S * 2**attempt)
         return delay * (0.5 + 0.5 * self._rng.random())
 
-    def _complete(self, messages: list[dict[str, Any]]) -> str:
+    def _complete(self, messages: list[dict[str, Any]], *, model: str | None = None) -> str:
         """One chat completion's message content, with bounded retries on 429, 5xx and transport errors."""
         s = self.settings
+        model = model or s.openai_model
         body = {
-            "model": s.openai_model,
+            "model": model,
             "messages": messages,
             "response_format": {"type": "json_object"},
             "temperature": s.temperature,
@@ -352,7 +438,7 @@ class OpenAIBackend:
                     raise PlannerError(
                         ErrorCode.planner_error,
                         f"VLM endpoint {self._url} refused the request with HTTP {response.status_code}: "
-                        f"{_quote(response.text)}.{hint} Check the model name {s.openai_model!r} and the base URL.",
+                        f"{_quote(response.text)}.{hint} Check the model name {model!r} and the base URL.",
                     )
                 else:
                     return self._content(response)

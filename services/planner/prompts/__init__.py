@@ -10,8 +10,9 @@ from functools import cache
 from importlib.resources import files
 from string import Template
 
-#: The template files: the system prompt (primitives, reasoning rules) and one per request kind.
-TEMPLATES = ("system.md", "plan.md", "reflect.md", "select.md")
+#: The template files: the system prompt (primitives, reasoning rules) and one per request kind (``ground.md``
+#: stands alone: the grounding model gets no planner system prompt).
+TEMPLATES = ("system.md", "plan.md", "reflect.md", "select.md", "ground.md")
 
 
 @cache
