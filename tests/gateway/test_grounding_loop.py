@@ -215,3 +215,39 @@ def test_back_projection_needs_depth() -> None:
         obs = observe(world, with_depth=False)
     with pytest.raises(ValueError, match="no depth image"):
         back_project(obs, (100.0, 100.0))
+
+
+def test_real_twin_samples_an_overhang_at_the_grounded_edge(harness_factory) -> None:  # type: ignore[no-untyped-def]
+    """Planner grounding, the real executor's observation (depth) and the real twin, over HTTP in process."""
+    from adaptpnp.clients import ExecutorClient, TwinClient
+    from services.executor.app import create_app as create_executor_app
+    from services.twin.app import create_app as create_twin_app
+    from services.twin.settings import TwinSettings
+
+    card = {
+        "name": "card",
+        "size": [0.15, 0.10, 0.01],
+        "mass": 0.1,
+        "pose": {"position": [0.5, -0.42, 0.005], "orientation": [0, 0, 0, 1]},
+    }
+    spec = scene_dict(
+        objects=[card],
+        camera=default_camera().model_dump(mode="json"),
+        target={"object": "card", "pose": {"position": [0.45, 0.1, 0.005], "orientation": [0, 0, 0, 1]}},
+    )
+    twin = TwinClient("http://twin", client=TestClient(create_twin_app(TwinSettings(mode="inline"))))
+    executor = ExecutorClient("http://executor", client=TestClient(create_executor_app()))
+    steps = PlanSkeleton(steps=[PlanStep(primitive="push", object="card", params={"place": "nearest table edge"})])
+    h = harness_factory(SceneSpec.model_validate(spec), planner=GroundingPlanner([steps]), twin=twin, executor=executor)
+    # stop after sampling and selecting: the push itself is the executor's business
+    task_id = h.submit(spec, max_replans=0)
+    assert h.queue.drain(max_jobs=3) == 3  # plan, sample, select
+    (job,) = sample_jobs(h, task_id)
+    assert job.status is Status.succeeded, job.error
+    anchor = np.asarray(job.summary["anchor"])
+    assert np.linalg.norm(anchor - np.array([0.5, -0.6 + EDGE_INSET_M, 0.0])) < TOLERANCE_M
+    assert job.summary["n_feasible"] > 0
+    for c in job.summary["candidates"]:
+        y = c["pose"]["position"][1]
+        overhang = (-0.6) - (y - 0.05)  # the card's -y side (half width 5 cm) past the edge at y = -0.6
+        assert 0.01 < overhang < 0.05, c
