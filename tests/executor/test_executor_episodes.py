@@ -127,7 +127,7 @@ def test_two_episodes_step_in_parallel_threads() -> None:
     """Each episode owns its pybullet client; steps of different episodes may run at the same time."""
     manager = EpisodeManager(max_episodes=2)
     try:
-        specs = {"a": box_scene(5), "b": box_scene(6)}
+        specs = {"a": box_scene(3), "b": box_scene(4)}  # two lying boxes (seeds 5-9 stand)
         for name, spec in specs.items():
             manager.create(EpisodeCreate(episode_id=name, scene=spec))
         results: dict[str, object] = {}

@@ -8,10 +8,22 @@ from adaptpnp.benchmarks import get
 from adaptpnp.contracts import FixtureSpec, ObjectSpec, PlanStep, Pose, SampleRequest, SceneSpec
 from services.twin import bench
 
+#: The walking skeleton's lying box, which these tests' numbers are written for (the Box benchmark's box grew).
+SKELETON_BOX_SIZE = (0.16, 0.12, 0.06)
+
 
 def box_scene(seed: int = 0) -> SceneSpec:
-    """The Box benchmark scene."""
-    return get("box").make_scene(seed)
+    """The Box benchmark scene's layout with the walking skeleton's 0.16 x 0.12 x 0.06 m box, lying."""
+    spec = get("box").make_scene(seed)
+    box, target = spec.objects[0], spec.target.pose
+    assert target is not None
+    half = SKELETON_BOX_SIZE[2] / 2
+    pose = Pose(position=(box.pose.position[0], box.pose.position[1], half), orientation=target.orientation)
+    if box.pose.orientation[2] ** 2 + box.pose.orientation[3] ** 2 > 1 - 1e-9:  # lying: keep its heading
+        pose = Pose(position=pose.position, orientation=box.pose.orientation)
+    obj = box.model_copy(update={"size": SKELETON_BOX_SIZE, "mass": 0.5, "friction": 0.5, "pose": pose})
+    goal = target.model_copy(update={"position": (target.position[0], target.position[1], half)})
+    return spec.model_copy(update={"objects": [obj], "target": spec.target.model_copy(update={"pose": goal})})
 
 
 def push_request(spec: SceneSpec | None = None, **overrides: Any) -> SampleRequest:

@@ -19,6 +19,7 @@ from services.executor.skills.grasp import grasp
 from services.executor.skills.moveto import moveto
 from services.executor.skills.push import PushConfig, push
 from services.executor.skills.release import release
+from services.executor.skills.rotate import rotate
 from services.executor.skills.tool import tool_push
 
 #: Primitives that need a sub-goal pose.
@@ -85,6 +86,9 @@ def run_step(world: World, arm: Arm, request: StepRequest, *, seed: int = 0) -> 
         return moveto(world, arm, step.object, request.subgoal)
     if step.primitive is Primitive.release:
         return release(world, arm)
+    if step.primitive is Primitive.rotate:
+        assert step.object is not None and request.subgoal is not None
+        return rotate(world, arm, step.object, request.subgoal, time_budget_s=request.time_budget_s, seed=seed)
     return SkillResult.fail(
         ErrorCode.invalid_plan,
         f"this executor has no {step.primitive.value} skill yet; plan with push, grasp, moveto and release",
@@ -100,6 +104,7 @@ __all__ = [
     "moveto",
     "push",
     "release",
+    "rotate",
     "run_step",
     "validate_step",
 ]

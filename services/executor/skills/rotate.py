@@ -1,0 +1,502 @@
+"""Rotate: tip an object about one of its support edges onto the face the sub-goal rests on.
+
+Following the paper's Low-Level Execution section: "identify the support edge of the 3D bounding
+box closest to the target and apply forces on the opposite edge's normals to induce rotation about
+that edge, aligning the object's orientation with the target's".
+
+1. **Choose the edge.** The sub-goal (a 6D pose from the twin) names the face the object must rest
+   on after the rotation: the body axis that points down in it. Tipping 90 degrees toward a
+   horizontal direction ``u`` puts the face that now looks along ``u`` down, so each resting face
+   adjacent to the current one has one (or, for a symmetric box, two opposite) tipping directions.
+   Among the directions whose predicted orientation rests on the sub-goal's face (symmetry-aware),
+   the skill takes the one whose support edge (the bottom edge on the ``u`` side) is closest to the
+   sub-goal's position: the paper's "support edge closest to the target".
+2. **Push on the opposite side, high** ("poke high on the side", the design the feasibility study
+   measured 10/10 with table x object friction near 0.5): the closed fingertips, hand pointing down,
+   touch the face opposite the support edge a few centimetres below the object's top and push along
+   ``u``. A narrow face (the back of a book between its neighbours) is pushed with one finger's
+   narrow side so the pusher never touches what stands beside it. The stroke's speed is regulated by
+   the measured contact force (it slows to a stop as the force nears the cap, so the pusher never
+   presses harder than ``force_limit_n``); a force held at the cap means the object is blocked. The
+   stroke ends once the object has tilted past its balance angle plus a margin; gravity completes
+   the rotation. The fingertips are never commanded below the object's mid-height nor below the table.
+3. **Check.** After the object settles: it must still be on the table, rest on the sub-goal's face
+   (within ``face_tolerance_deg`` of the sub-goal's up direction, symmetry-aware), and not have gone
+   over onto a further face. Position is reported, not required: a rotation moves the object by
+   about its own size, and the position is the next step's job (typically a push); the sub-goal's
+   position chooses the edge.
+
+Standing an object up (the new resting height above the current one) needs a support to pivot
+against. This release does not implement it: such a sub-goal fails with ``push_stalled`` and a
+message saying so, before anything moves.
+
+Failures: ``push_stalled`` (the object did not rotate: blocked, or it slid instead of tipping, or
+the stroke ran out), ``object_fell`` (off the table, or over onto a face other than the
+sub-goal's), ``ik_failure`` / ``out_of_reach`` (no arm motion for the push), ``timeout`` (the
+simulated-time budget ran out), ``invalid_plan`` (the sub-goal's face is not adjacent to the current
+one, or the object is not a box). What a failed push did to the object stays done.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from adaptpnp.contracts.common import ErrorCode, Pose
+from adaptpnp.contracts.scene import ObjectSpec, Shape
+from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, quat_to_matrix
+from adaptpnp.sim.world import World
+from services.executor.arm import (
+    FINGERTIP_BELOW_TCP_M,
+    FINGERTIP_HALF_EXTENTS_M,
+    TABLE_CLEARANCE_M,
+    VERTICAL_SPEED,
+    Arm,
+    MotionError,
+    top_down_orientation,
+)
+from services.executor.skills.base import SkillResult, lowest_point_z, position_error
+
+#: The push speed limit the feasibility study found safe, m/s.
+MAX_PUSH_SPEED = 0.15
+
+
+@dataclass(frozen=True)
+class RotateConfig:
+    """Tuning of the rotate skill."""
+
+    speed: float = 0.08  # m/s of the stroke while the contact force is low, at most MAX_PUSH_SPEED
+    approach_m: float = 0.04  # pre-contact gap between pusher and face
+    below_top_m: float = 0.03  # fingertip bottoms this far below the object's top: poke high
+    max_stroke_m: float = 0.24  # longest stroke beyond the pre-contact point
+    force_limit_n: float = 20.0  # the stroke slows to a stop as the contact force nears this
+    stalled_s: float = 0.5  # force held at the cap this long without tilting: blocked
+    tilt_margin_deg: float = 12.0  # push until the tilt exceeds the balance angle by this
+    face_tolerance_deg: float = 15.0  # resting face matches the sub-goal's within this
+    settle_max_s: float = 3.0
+    attempts: int = 2
+    slide_limit_m: float = 0.03  # the object moved this far along the push without tilting: it slides
+    flat_face_width_m: float = 2 * FINGERTIP_HALF_EXTENTS_M[0] + 0.004  # narrower faces: a finger side, or on top
+    narrow_contact: str = "edge"  # "edge": poke a narrow face with one finger's side; "top": press and drag
+    below_top_narrow_m: float = 0.03  # fingertip bottoms this far below the top when poking with a finger's side
+    press_force_n: float = 8.0  # regulated normal force of the press-and-drag
+    press_gain_m_per_n: float = 0.0001  # admittance: height change per tick per newton of force error
+    press_step_max_m: float = 0.0015  # largest height change per tick
+    press_inset_m: float = 0.006  # gap between the pads' leading end and the top face's edge over the support edge
+
+    def __post_init__(self) -> None:
+        if not 0 < self.speed <= MAX_PUSH_SPEED:
+            raise ValueError(f"rotate push speed {self.speed} m/s must be in (0, {MAX_PUSH_SPEED}]")
+
+
+@dataclass(frozen=True)
+class TipPlan:
+    """One tipping move: toward ``direction`` about the support edge at ``edge_point``."""
+
+    direction: np.ndarray  # unit xy direction the object tips toward
+    axis: int  # body axis that ends pointing down (either sign, for symmetric boxes)
+    edge_point: np.ndarray  # middle of the support edge, xy
+    push_point: np.ndarray  # middle of the opposite face, xy
+    face_width: float  # extent of the pushed face along the edge, metres
+    width: float  # extent along the tipping direction (the lever of gravity is half of it), metres
+    height: float  # current height of the object, metres
+    new_height: float  # height after the rotation, metres
+    predicted: tuple[float, float, float, float]  # orientation after tipping 90 degrees
+    edge_distance: float  # support edge to the sub-goal position, metres
+
+    @property
+    def balance_angle(self) -> float:
+        """Tilt (radians) at which the centre of mass passes over the support edge."""
+        return math.atan2(self.width / 2, self.height / 2)
+
+    @property
+    def stands_up(self) -> bool:
+        """Whether the rotation raises the centre of mass (needs a support to pivot against)."""
+        return self.new_height > self.height + 1e-3
+
+
+def up_in_body(q: tuple[float, ...] | list[float]) -> np.ndarray:
+    """World up expressed in the body frame."""
+    return quat_to_matrix(q)[2, :]
+
+
+def face_error(spec: ObjectSpec, q: tuple[float, ...], q_goal: tuple[float, ...]) -> float:
+    """Angle (radians) between the body-frame up directions of two orientations, minimised over symmetries.
+
+    0 when both rest on the same face (or symmetric equivalents), whatever their headings.
+    """
+    goal_up = up_in_body(q_goal)
+    best = math.pi
+    for g in spec.symmetries():
+        up = up_in_body(quat_multiply(q, g))
+        best = min(best, math.acos(float(np.clip(up @ goal_up, -1.0, 1.0))))
+    return best
+
+
+def tilt_from(q: tuple[float, ...], q0: tuple[float, ...]) -> float:
+    """How far (radians) the body's up direction turned since ``q0``."""
+    return math.acos(float(np.clip(up_in_body(q) @ up_in_body(q0), -1.0, 1.0)))
+
+
+def tip_plans(spec: ObjectSpec, pose: Pose, subgoal: Pose, tolerance: float) -> list[TipPlan]:
+    """Tipping moves that put the object on the sub-goal's face, support edge closest to the sub-goal first."""
+    m = quat_to_matrix(pose.orientation)
+    center = np.asarray(pose.position[:2], dtype=float)
+    goal_xy = np.asarray(subgoal.position[:2], dtype=float)
+    down_axis = int(np.argmax(np.abs(m[2, :])))
+    height = float(spec.size[down_axis])
+    out = []
+    for axis in range(3):
+        if axis == down_axis:
+            continue
+        horizontal = m[:2, axis]
+        if np.linalg.norm(horizontal) < 0.7:
+            continue
+        for sign in (1.0, -1.0):
+            u = sign * horizontal / np.linalg.norm(horizontal)
+            tip_axis = np.array([-u[1], u[0], 0.0])  # z x u: tipping toward u
+            predicted = quat_multiply(quat_from_axis_angle(tip_axis, math.pi / 2), pose.orientation)
+            if face_error(spec, predicted, subgoal.orientation) > tolerance:
+                continue
+            width = float(spec.size[axis])
+            edge_dir_axis = 3 - axis - down_axis
+            edge = center + u * width / 2
+            out.append(
+                TipPlan(
+                    direction=u,
+                    axis=axis,
+                    edge_point=edge,
+                    push_point=center - u * width / 2,
+                    face_width=float(spec.size[edge_dir_axis]),
+                    width=width,
+                    height=height,
+                    new_height=width,
+                    predicted=predicted,
+                    edge_distance=float(np.linalg.norm(edge - goal_xy)),
+                )
+            )
+    out.sort(key=lambda t: t.edge_distance)
+    return out
+
+
+def _object_top(spec: ObjectSpec, pose: Pose) -> float:
+    return 2 * float(pose.position[2]) - lowest_point_z(spec, pose)
+
+
+def _fell_off(world: World, spec: ObjectSpec, name: str) -> str | None:
+    pose = world.get_pose(name)
+    top = world.spec.table.height
+    low = lowest_point_z(spec, pose)
+    if low < top - 0.02:
+        x, y, z = pose.position
+        return f"{name!r} fell off the table while being rotated: it is at ({x:.3f}, {y:.3f}, {z:.3f})"
+    return None
+
+
+def _stroke(
+    arm: Arm,
+    name: str,
+    start: np.ndarray,
+    direction: np.ndarray,
+    z: float,
+    orn: tuple[float, float, float, float],
+    plan: TipPlan,
+    start_q: tuple[float, ...],
+    cfg: RotateConfig,
+) -> str:
+    """Advance the pusher along ``direction`` with force-regulated speed until the object tilts far enough.
+
+    Returns ``"tipped"`` (tilt past the balance angle plus the margin), ``"blocked"`` (the force sat at
+    the cap without the object tilting, or the pusher touched a fixture), ``"slid"`` (the object
+    slid ``slide_limit_m`` along the push without tilting, or the stroke ran out after touching it)
+    or ``"missed"`` (the stroke ran out without touching the object).
+    """
+    world = arm.world
+    spec = world.object_spec(name)
+    dt = 4 * world.time_step
+    done_tilt = plan.balance_angle + math.radians(cfg.tilt_margin_deg)
+    below_top = _object_top(spec, world.get_pose(name)) - (z - FINGERTIP_BELOW_TCP_M)
+    travelled = 0.0
+    at_cap = 0.0
+    touched = False
+    q_prev = arm._q_cmd
+    c0 = np.asarray(world.get_pose(name).position[:2], dtype=float)
+    max_stroke = min(cfg.max_stroke_m, plan.width + 0.5 * plan.height + cfg.approach_m)
+    while travelled < max_stroke:
+        if any(arm.contacts(f.name) for f in world.spec.fixtures):
+            return "blocked"
+        pose = world.get_pose(name)
+        tilt = tilt_from(pose.orientation, start_q)
+        moved = float((np.asarray(pose.position[:2]) - c0) @ direction)
+        if tilt < math.radians(5.0) and moved > cfg.slide_limit_m:
+            return "slid"
+        force = arm.contact_force(name)
+        touched = touched or force > 0.0
+        # regulated advance: full speed when free, slowing linearly to zero as the force reaches the cap
+        scale = float(np.clip(1.0 - force / cfg.force_limit_n, 0.0, 1.0))
+        at_cap = at_cap + dt if scale < 0.05 else 0.0
+        if at_cap >= cfg.stalled_s:
+            return "blocked"
+        travelled += cfg.speed * dt * max(scale, 0.0)
+        wp = start + direction * travelled
+        # the far top corner rises as the object tips: raise the pusher with it so the hand stays above it
+        top_now = float(box_corners(pose.position, pose.orientation, spec.size)[:, 2].max())
+        z = max(z, min(z + 0.003, top_now - below_top + FINGERTIP_BELOW_TCP_M))
+        q = arm.refine_ik((wp[0], wp[1], z), orn, q_prev)
+        if q is None:
+            q = arm.solve_ik((wp[0], wp[1], z), orn, q_seed=q_prev, restarts=4)
+        arm._q_cmd = q
+        arm._command(q)
+        world.step(4)
+        q_prev = q
+        if tilt_from(world.get_pose(name).orientation, start_q) >= done_tilt:
+            return "tipped"
+    return "slid" if touched else "missed"
+
+
+def _press_drag(
+    arm: Arm,
+    name: str,
+    start: np.ndarray,
+    direction: np.ndarray,
+    z_top: float,
+    orn: tuple[float, float, float, float],
+    plan: TipPlan,
+    start_q: tuple[float, ...],
+    cfg: RotateConfig,
+) -> str:
+    """Press the fingertip pads on the object's top with a regulated normal force and drag along ``direction``.
+
+    The height is not position-commanded into the object: every tick it moves by
+    ``press_gain_m_per_n`` times the force error (an admittance law), so the pads follow the top as it
+    tilts and the normal force stays near ``press_force_n``. Friction at the pads drags the top over
+    the support edge. Same outcomes as :func:`_stroke` (``"missed"``: the pads never reached the force).
+    """
+    world = arm.world
+    dt = 4 * world.time_step
+    done_tilt = plan.balance_angle + math.radians(cfg.tilt_margin_deg)
+    floor = world.spec.table.height + min(plan.new_height, plan.height) / 2 + TABLE_CLEARANCE_M
+    z = z_top + 0.004 + FINGERTIP_BELOW_TCP_M
+    q_prev = arm._q_cmd
+    xy = start.copy()
+    travelled = 0.0
+    pressed = False
+    at_cap = 0.0
+    c0 = np.asarray(world.get_pose(name).position[:2], dtype=float)
+    max_ticks = round(8.0 / dt)
+    for _ in range(max_ticks):
+        if any(arm.contacts(f.name) for f in world.spec.fixtures):
+            return "blocked"
+        force = arm.contact_force(name)
+        pose = world.get_pose(name)
+        tilt = tilt_from(pose.orientation, start_q)
+        if tilt >= done_tilt:
+            return "tipped"
+        moved = float((np.asarray(pose.position[:2]) - c0) @ direction)
+        if tilt < math.radians(5.0) and moved > cfg.slide_limit_m:
+            return "slid"
+        pressed = pressed or force >= 0.5 * cfg.press_force_n
+        at_cap = at_cap + dt if force > 3 * cfg.press_force_n else 0.0
+        if at_cap >= cfg.stalled_s:
+            return "blocked"
+        dz = float(
+            np.clip(cfg.press_gain_m_per_n * (force - cfg.press_force_n), -cfg.press_step_max_m, cfg.press_step_max_m)
+        )
+        z = max(floor + FINGERTIP_BELOW_TCP_M, z + dz)
+        if pressed:
+            scale = float(np.clip(1.5 - force / (2 * cfg.press_force_n), 0.0, 1.0))
+            travelled += cfg.speed * 0.5 * dt * scale
+            xy = start + direction * travelled
+            if travelled > cfg.max_stroke_m:
+                break
+        q = arm.refine_ik((xy[0], xy[1], z), orn, q_prev)
+        if q is None:
+            q = arm.solve_ik((xy[0], xy[1], z), orn, q_seed=q_prev, restarts=4)
+        arm._q_cmd = q
+        arm._command(q)
+        world.step(4)
+        q_prev = q
+        if z <= floor + FINGERTIP_BELOW_TCP_M + 1e-6 and not pressed:
+            return "missed"
+    return "slid" if pressed else "missed"
+
+
+def rotate(
+    world: World,
+    arm: Arm,
+    name: str,
+    subgoal: Pose,
+    *,
+    time_budget_s: float = 60.0,
+    seed: int = 0,
+    config: RotateConfig | None = None,
+) -> SkillResult:
+    """Tip object ``name`` about a support edge so it rests on the sub-goal's face, or say why not."""
+    del seed  # the skill is deterministic; the argument keeps the skills' common signature
+    cfg = config or RotateConfig()
+    spec = world.object_spec(name)
+    tol = math.radians(cfg.face_tolerance_deg)
+    start_time = world.sim_time
+    log: list[str] = []
+    if spec.shape is not Shape.box:
+        return SkillResult.fail(
+            ErrorCode.invalid_plan,
+            f"rotate tips boxes about a support edge; {name!r} is a {spec.shape.value}: push or grasp it instead",
+        )
+    if arm.holding is not None:
+        return SkillResult.fail(
+            ErrorCode.invalid_request,
+            f"the gripper holds {arm.holding!r}; release it before rotating (the pusher is the closed fingertips)",
+        )
+    pose = world.get_pose(name)
+    if face_error(spec, pose.orientation, subgoal.orientation) <= tol:
+        return SkillResult.ok(
+            f"{name!r} already rests on the sub-goal's face; nothing to rotate "
+            f"({position_error(pose, subgoal, planar=True) * 100:.1f} cm from the sub-goal)"
+        )
+    plans = tip_plans(spec, pose, subgoal, tol)
+    if not plans:
+        return SkillResult.fail(
+            ErrorCode.invalid_plan,
+            f"the sub-goal's resting face of {name!r} is not adjacent to the face it rests on now "
+            f"({math.degrees(face_error(spec, pose.orientation, subgoal.orientation)):.0f} degrees away): "
+            "one rotation about a support edge cannot reach it; rotate twice or choose another sub-goal",
+        )
+    plan = plans[0]
+    log.append(
+        f"tipping toward ({plan.direction[0]:+.2f}, {plan.direction[1]:+.2f}) about the support edge "
+        f"{plan.edge_distance * 100:.1f} cm from the sub-goal "
+        f"(balance angle {math.degrees(plan.balance_angle):.0f} deg)"
+    )
+    if plan.stands_up:
+        return SkillResult.fail(
+            ErrorCode.push_stalled,
+            f"standing {name!r} up onto a face {plan.new_height * 100:.0f} cm tall raises its centre of mass; this "
+            "executor cannot yet pivot an object up against a support; choose a sub-goal on a lower face",
+            log=log,
+        )
+    try:
+        arm.ensure_ready()
+        if arm.aperture() > 0.002:
+            arm.close_gripper(seconds=0.5)
+    except MotionError as exc:
+        return SkillResult.fail(exc.code, exc.message, log=log)
+
+    actions = 0
+    for attempt in range(cfg.attempts):
+        pose = world.get_pose(name)
+        if attempt > 0:
+            plans = tip_plans(spec, pose, subgoal, tol)
+            if not plans:
+                break
+            plan = plans[0]
+        if world.sim_time - start_time > time_budget_s:
+            return SkillResult.fail(
+                ErrorCode.timeout,
+                f"the {time_budget_s:.0f} s time budget ran out after {actions} pushes without tipping {name!r}",
+                actions=actions,
+                log=log,
+            )
+        top_z = _object_top(spec, pose)
+        table = world.spec.table.height
+        mid = table + plan.height / 2
+        tip_z = max(mid, top_z - cfg.below_top_m - 0.01 * attempt, table + TABLE_CLEARANCE_M + 0.005)
+        z_push = tip_z + FINGERTIP_BELOW_TCP_M
+        tallest = max(_object_top(world.object_spec(o), world.get_pose(o)) for o in world.object_names)
+        fixtures_top = max((float(f.pose.position[2]) + max(f.size) / 2 for f in world.spec.fixtures), default=table)
+        z_safe = max(tallest, fixtures_top, top_z) + 0.05 + FINGERTIP_BELOW_TCP_M
+        u = plan.direction
+        q_start = pose.orientation
+        narrow = plan.face_width < cfg.flat_face_width_m
+        on_top = narrow and cfg.narrow_contact == "top"
+        along_closing, across_closing = FINGERTIP_HALF_EXTENTS_M
+        if on_top:
+            # a face narrower than the flat pusher: press the pads on top, their leading end just short of
+            # the edge above the support edge, closing axis along the drag so the pads stay on the top face
+            start = plan.edge_point - u * (along_closing + cfg.press_inset_m)
+            heading = math.atan2(u[1], u[0]) + math.pi / 2
+            z_push = top_z + 0.004 + FINGERTIP_BELOW_TCP_M
+        elif narrow:  # one finger's narrow outer side, 2.2 cm wide: clear of what stands beside the face
+            start = plan.push_point - u * (along_closing + cfg.approach_m)
+            heading = math.atan2(u[1], u[0]) + math.pi / 2
+            z_push = max(mid, top_z - cfg.below_top_narrow_m) + FINGERTIP_BELOW_TCP_M
+        else:
+            start = plan.push_point - u * (across_closing + cfg.approach_m)
+            heading = math.atan2(u[1], u[0])
+        yaw = arm.hand_yaw_for(heading, (start[0], start[1], z_push))
+        orn = top_down_orientation(yaw)
+        try:
+            here, _ = arm.fk(arm._q_cmd)
+            if here[2] < z_safe - 0.005:
+                arm.move_linear((here[0], here[1], z_safe), speed=VERTICAL_SPEED)
+            arm.transit((start[0], start[1], z_safe), orn, min_fingertip_z=z_safe - FINGERTIP_BELOW_TCP_M - 0.01)
+            arm.move_linear((start[0], start[1], z_push), orn, speed=VERTICAL_SPEED, stop_on_contact=name)
+            if on_top:
+                outcome = _press_drag(arm, name, start, u, top_z, orn, plan, q_start, cfg)
+            elif arm.contacts(name):
+                arm.move_linear((start[0], start[1], z_safe), orn, speed=VERTICAL_SPEED)
+                log.append(f"attempt {attempt}: the descent met {name!r}; the approach point is not clear")
+                actions += 1
+                continue
+            else:
+                outcome = _stroke(arm, name, start, u, z_push, orn, plan, q_start, cfg)
+            actions += 1
+            here, _ = arm.tcp_pose()
+            back = here[:2] - u * (0.0 if on_top else 0.03)
+            lift = here[2] + 0.01 if on_top else z_push
+            arm.move_linear((back[0], back[1], lift), orn, speed=VERTICAL_SPEED / 2)
+            arm.move_linear((back[0], back[1], z_safe), orn, speed=VERTICAL_SPEED)
+        except MotionError as exc:
+            return SkillResult.fail(
+                exc.code, f"cannot make the rotate push on {name!r}: {exc.message}", actions=actions, log=log
+            )
+        world.settle([name], max_steps=round(cfg.settle_max_s / world.time_step))
+        after = world.get_pose(name)
+        fell = _fell_off(world, spec, name)
+        if fell:
+            return SkillResult.fail(ErrorCode.object_fell, fell, actions=actions, log=log)
+        err = face_error(spec, after.orientation, subgoal.orientation)
+        turned = tilt_from(after.orientation, q_start)
+        log.append(
+            f"attempt {attempt}: stroke {outcome}; the object turned {math.degrees(turned):.0f} deg, "
+            f"{math.degrees(err):.0f} deg from the sub-goal's face"
+        )
+        if err <= tol:
+            d = position_error(after, subgoal, planar=True)
+            return SkillResult.ok(
+                f"{name!r} tipped onto the sub-goal's face ({math.degrees(err):.1f} deg off) in {actions} "
+                f"push(es); its centre is {d * 100:.1f} cm from the sub-goal (position is the next step's job)",
+                actions=actions,
+                log=log,
+            )
+        if turned > math.radians(45.0):
+            return SkillResult.fail(
+                ErrorCode.object_fell,
+                f"{name!r} went over onto the wrong face: it turned {math.degrees(turned):.0f} deg and rests "
+                f"{math.degrees(err):.0f} deg from the sub-goal's face; push more gently or lower",
+                actions=actions,
+                log=log,
+            )
+        if outcome == "blocked":
+            return SkillResult.fail(
+                ErrorCode.push_stalled,
+                f"{name!r} did not rotate: the pusher met {cfg.force_limit_n:.0f} N for {cfg.stalled_s:.1f} s and "
+                f"it tilted only {math.degrees(turned):.0f} deg; something blocks it from tipping toward "
+                f"({u[0]:+.2f}, {u[1]:+.2f})",
+                actions=actions,
+                log=log,
+            )
+    pose = world.get_pose(name)
+    return SkillResult.fail(
+        ErrorCode.push_stalled,
+        f"{name!r} was not rotated: after {actions} push(es) it rests "
+        f"{math.degrees(face_error(spec, pose.orientation, subgoal.orientation)):.0f} deg from the sub-goal's face "
+        "(it slid instead of tipping, or the pusher missed it); raise the friction to the table or push higher",
+        actions=actions,
+        log=log,
+    )
+
+
+__all__ = ["RotateConfig", "TipPlan", "face_error", "rotate", "tip_plans"]
