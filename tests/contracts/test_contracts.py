@@ -66,7 +66,10 @@ def test_malformed_scenes_are_rejected_with_a_reason(mutate, message: str) -> No
 
 
 def test_nan_in_json_is_rejected() -> None:
-    raw = json.dumps(_box_spec()).replace('"mass": 0.5', '"mass": NaN')
+    spec = _box_spec()
+    spec["objects"][0]["mass"] = float("nan")
+    raw = json.dumps(spec)  # Python's json writes the NaN literal, as a careless client would
+    assert '"mass": NaN' in raw
     with pytest.raises(ValidationError):
         SceneSpec.model_validate_json(raw)
 
