@@ -51,3 +51,4 @@ def names() -> list[str]:
 from adaptpnp.benchmarks import box as _box  # noqa: E402,F401  (registers itself)
 from adaptpnp.benchmarks import tool_hook as _tool_hook  # noqa: E402,F401  (registers itself)
 from adaptpnp.benchmarks import tool_pusher as _tool_pusher  # noqa: E402,F401  (registers itself)
+from adaptpnp.benchmarks import book as _book  # noqa: E402,F401  (registers itself)

@@ -1,17 +1,17 @@
 """Tool Pusher: the target region lies beyond the arm's reach; grasp a pusher stick and push the object into it.
 
 Description
-    A 5 cm cube block (0.2 kg) lies within reach, about 0.72 m in front of the Panda's
-    base. The target region, a 0.14 x 0.14 m square drawn on the table, lies about 1.0 m out,
+    A 5 cm cube block (0.2 kg) lies within reach, about 0.66 m in front of the Panda's
+    base. The target region, a 0.14 x 0.14 m square drawn on the table, lies about 0.97 m out,
     beyond the arm's reach: the block can be grasped, but not carried or pushed there by hand
     (``out_of_reach``). A pusher stick (0.1 kg, friction 0.8) lies on the table within reach, to
-    the robot's right: a square 2.5 x 2.5 cm shaft 0.36 m long (the handle, graspable: narrower
+    the robot's right: a square 2.5 x 2.5 cm shaft 0.32 m long (the handle, graspable: narrower
     than 6 cm) ending in a 10 cm wide, 2 cm thick pad (a T). The robot must grasp the stick by the
     handle and push the block with the pad into the far region.
 
 Randomisation (per seed, uniform)
-    Block centre (0.72, 0.00) m +- 5 cm in x and y, yaw +- 30 degrees; target region centre
-    (1.00, 0.00) m +- 2 cm in x and +- 5 cm in y. The stick's pose is fixed.
+    Block centre (0.66, 0.00) m +- 5 cm in x and y, yaw +- 30 degrees; target region centre
+    (0.97, 0.00) m +- 1.5 cm in x and +- 5 cm in y. The stick's pose is fixed.
 
 Success condition
     The block's centre lies inside the target region (the paper: "success is placing the target
@@ -29,7 +29,7 @@ Deviation from the paper
     stay stable; its mass is centred at its bounding-box centre. The oracle plan has no separate
     ``grasp(pusher)`` step: while a tool is held in the air, the twin (which has no arm) would see
     it fall and reject every sub-goal as ``disturbed``; the tool skill grasps the tool itself. The
-    region's x randomisation is narrower (+- 2 cm) so it stays beyond reach by hand yet within
+    region's x randomisation is narrower (+- 1.5 cm) so it stays beyond reach by hand yet within
     reach of the stick.
 """
 
@@ -47,13 +47,13 @@ from adaptpnp.contracts.scene import BoxPart, ObjectSpec, Region, SceneSpec, Sha
 from adaptpnp.geometry import quat_from_yaw
 
 BLOCK_SIZE = (0.05, 0.05, 0.05)
-BLOCK_CENTER = (0.72, 0.00)
-REGION_CENTER = (1.00, 0.00)
-REGION_NOISE_M = (0.02, 0.05)
+BLOCK_CENTER = (0.66, 0.00)
+REGION_CENTER = (0.97, 0.00)
+REGION_NOISE_M = (0.015, 0.05)
 REGION_HALF_EXTENTS = (0.07, 0.07, 0.05)
 
 #: Pusher: square shaft (handle) along the body x axis, a pad across its +x end.
-PUSHER_SHAFT_LENGTH_M = 0.36
+PUSHER_SHAFT_LENGTH_M = 0.32
 PUSHER_PAD_WIDTH_M = 0.10
 PUSHER_PAD_THICKNESS_M = 0.02
 PUSHER_SECTION_M = 0.025

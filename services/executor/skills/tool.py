@@ -89,6 +89,7 @@ class ToolConfig:
     slip_angle_deg: float = 8.0  # or turned more than this
     blocking_force_factor: float = 8.0
     min_blocking_force_n: float = 20.0
+    axis_deviations_deg: tuple[float, ...] = (45.0, 25.0, 10.0)  # fallback strokes, ever closer to the radial axis
 
     def __post_init__(self) -> None:
         if not 0 < self.speed <= MAX_PUSH_SPEED:
@@ -302,10 +303,19 @@ class Stroke:
 
 
 def plan_stroke(
-    geometry: ToolGeometry, hull: np.ndarray, center: np.ndarray, target: np.ndarray, length: float, cfg: ToolConfig
+    geometry: ToolGeometry,
+    hull: np.ndarray,
+    center: np.ndarray,
+    target: np.ndarray,
+    length: float,
+    cfg: ToolConfig,
+    direction: np.ndarray | None = None,
 ) -> Stroke:
-    """Place the working face ``gap_m`` behind the object (away from the target) and drive it ``length`` through it."""
-    v = target - center
+    """Place the working face ``gap_m`` behind the object (away from the target) and drive it ``length`` through it.
+
+    The stroke runs along ``target - center``, or along ``direction`` (a unit vector) when given.
+    """
+    v = target - center if direction is None else np.asarray(direction, dtype=float)
     u = v / np.linalg.norm(v)
     sigma = 1.0 if geometry.kind == "pusher" else -1.0  # tool forward (+x) along u for a pusher, against it for a hook
     f = sigma * u
@@ -325,6 +335,35 @@ def plan_stroke(
     start = u * along + yv * across
     end = start + u * (cfg.gap_m + length)
     return Stroke(start, end, math.atan2(f[1], f[0]), u, length)
+
+
+def stroke_directions(
+    geometry: ToolGeometry, center: np.ndarray, target: np.ndarray, base_xy: np.ndarray, cfg: ToolConfig
+) -> list[np.ndarray]:
+    """Stroke directions to try: straight at the target, then (when that is far off the arm's natural axis) clamped.
+
+    A tool works comfortably along the radial axis through the object: a pusher pushes away from the
+    base, a hook pulls towards it, so the hand stays between the base and the tool. A stroke turned
+    far from that axis (a small sideways correction, say) may need the hand beyond the arm's reach;
+    the fallbacks turn the stroke to within each of ``axis_deviations_deg`` of the axis in turn,
+    which still removes part of the sideways error.
+    """
+    v = target - center
+    u = v / max(float(np.linalg.norm(v)), 1e-9)
+    radial = center - np.asarray(base_xy, dtype=float)
+    axis = radial / max(float(np.linalg.norm(radial)), 1e-9)
+    if geometry.kind == "hook":
+        axis = -axis
+    dev = math.atan2(axis[0] * u[1] - axis[1] * u[0], float(axis @ u))
+    out = [u]
+    for limit_deg in cfg.axis_deviations_deg:
+        limit = math.radians(limit_deg)
+        if abs(dev) <= limit:
+            continue
+        turn = math.copysign(limit, dev)
+        c, s_ = math.cos(turn), math.sin(turn)
+        out.append(np.array([c * axis[0] - s_ * axis[1], s_ * axis[0] + c * axis[1]]))
+    return out
 
 
 def _blocking_force(world: World, name: str, cfg: ToolConfig) -> float:
@@ -489,13 +528,22 @@ def tool_push(
         hull = footprint(spec, pose)
         center = np.asarray(pose.position[:2], dtype=float)
         stroke_cfg = cfg if gap_extra == 0 else _with_gap(cfg, cfg.gap_m + gap_extra)
-        stroke = plan_stroke(held.geometry, hull, center, target, length, stroke_cfg)
-        try:
-            outcome = execute_stroke(world, arm, held, name, stroke, stroke_cfg)
-        except MotionError as exc:
+        outcome = ""
+        error: MotionError | None = None
+        for direction in stroke_directions(held.geometry, center, target, arm.base_position[:2], cfg):
+            along = float(direction @ (target - center))
+            stroke_len = float(np.clip(min(length, along), cfg.min_stroke_m, cfg.max_stroke_m))
+            stroke = plan_stroke(held.geometry, hull, center, target, stroke_len, stroke_cfg, direction)
+            try:
+                outcome = execute_stroke(world, arm, held, name, stroke, stroke_cfg)
+                break
+            except MotionError as exc:
+                error = exc
+        if not outcome:
+            assert error is not None
             return SkillResult.fail(
-                exc.code,
-                f"cannot make stroke {strokes} with the tool {tool!r}: {exc.message}",
+                error.code,
+                f"cannot make stroke {strokes} with the tool {tool!r}: {error.message}",
                 actions=actions + strokes,
                 log=log,
             )
