@@ -68,7 +68,7 @@ def test_standing_up_and_non_adjacent_faces_fail_before_anything_moves() -> None
         before = world.get_pose("box")
         up = Pose(position=(0.5, 0.0, 0.09), orientation=standing(0.0))
         result = run_step(world, arm, _rotate_request(up))
-        assert not result.success and result.code is ErrorCode.push_stalled
+        assert not result.success and result.code is ErrorCode.invalid_plan
         assert "stand" in result.message and "support" in result.message
         same = run_step(world, arm, _rotate_request(spec.target.pose))
         assert same.success and same.actions == 0, "already on the sub-goal's face: nothing to do"

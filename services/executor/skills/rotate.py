@@ -27,14 +27,15 @@ that edge, aligning the object's orientation with the target's".
    position chooses the edge.
 
 Standing an object up (the new resting height above the current one) needs a support to pivot
-against. This release does not implement it: such a sub-goal fails with ``push_stalled`` and a
+against. This release does not implement it: such a sub-goal fails with ``invalid_plan`` and a
 message saying so, before anything moves.
 
 Failures: ``push_stalled`` (the object did not rotate: blocked, or it slid instead of tipping, or
 the stroke ran out), ``object_fell`` (off the table, or over onto a face other than the
 sub-goal's), ``ik_failure`` / ``out_of_reach`` (no arm motion for the push), ``timeout`` (the
 simulated-time budget ran out), ``invalid_plan`` (the sub-goal's face is not adjacent to the current
-one, or the object is not a box). What a failed push did to the object stays done.
+one, the rotation would stand the object up, or the object is not a box). What a failed push did to
+the object stays done.
 """
 
 from __future__ import annotations
@@ -372,7 +373,7 @@ def rotate(
     )
     if plan.stands_up:
         return SkillResult.fail(
-            ErrorCode.push_stalled,
+            ErrorCode.invalid_plan,
             f"standing {name!r} up onto a face {plan.new_height * 100:.0f} cm tall raises its centre of mass; this "
             "executor cannot yet pivot an object up against a support; choose a sub-goal on a lower face",
             log=log,
