@@ -52,3 +52,6 @@ from adaptpnp.benchmarks import box as _box  # noqa: E402,F401  (registers itsel
 from adaptpnp.benchmarks import tool_hook as _tool_hook  # noqa: E402,F401  (registers itself)
 from adaptpnp.benchmarks import tool_pusher as _tool_pusher  # noqa: E402,F401  (registers itself)
 from adaptpnp.benchmarks import book as _book  # noqa: E402,F401  (registers itself)
+from adaptpnp.benchmarks import wall as _wall  # noqa: E402,F401  (registers itself)
+from adaptpnp.benchmarks import slope as _slope  # noqa: E402,F401  (registers itself)
+from adaptpnp.benchmarks import slot as _slot  # noqa: E402,F401  (registers itself)
