@@ -26,8 +26,12 @@ Deviation from the paper
       feasibility study in this simulator found the same for a horizontal groove), and a far side
       lower than the table lets the tipping card swing out over it; the raised backstop catches it.
     - The slot is 4.5 cm wide for a 1.3 cm card, wider than the card's half width, so the card
-      leaves the table before its front reaches the backstop: it stands leaning (about 25 degrees
-      from vertical) against the table's edge rather than exactly upright.
+      leaves the table before its front reaches the backstop (a 4 cm slot jams it flat against the
+      backstop). Measured on seeds 0-9 the card ends in the slot every time, standing upright
+      against the backstop (7/10) or leaning back on the table's edge about 25-30 degrees from
+      vertical (3/10), its top edge 1.6-2.0 cm above the table top. That is too little for the
+      grasp planner's gripper (it reports the fingers in the table or the backstop); a graspable
+      version needs the card's top well above the backstop (see the issue-3 report).
     - The card is 1.3 cm thick, not 1 cm (the push skill's fingertips, 8 mm above the table, slide
       over a 1 cm card).
 """
