@@ -269,3 +269,83 @@ def test_one_tool_hook_episode_through_the_executor_fits_the_budget() -> None:
     ok, wall, errors = run_oracle("tool_hook", 11)
     assert ok, errors
     assert wall < 40.0
+
+
+# -- failure modes ----------------------------------------------------------------------------------
+
+
+def _pusher_world(**changes) -> tuple[World, object]:  # type: ignore[no-untyped-def]
+    from services.executor.arm import Arm
+
+    spec = get("tool_pusher").make_scene(0)
+    spec = spec.model_copy(update=changes) if changes else spec
+    world = World(spec)
+    arm = Arm(world, seed=0)
+    world.settle(max_steps=240)
+    return world, arm
+
+
+def _region_goal() -> Pose:
+    region = get("tool_pusher").make_scene(0).target.region
+    assert region is not None
+    return Pose(position=region.center)
+
+
+@pytest.mark.slow
+def test_a_slippery_heavy_tool_is_reported_slipped_at_the_grasp() -> None:
+    from services.executor.skills.tool import tool_push
+
+    spec = get("tool_pusher").make_scene(0)
+    tool = spec.objects[1].model_copy(update={"friction": 0.05, "mass": 2.0})
+    world, arm = _pusher_world(objects=[spec.objects[0], tool])
+    with world:
+        result = tool_push(world, arm, "block", _region_goal(), "pusher")  # type: ignore[arg-type]
+        assert result.code is ErrorCode.slipped, result.message
+
+
+@pytest.mark.slow
+def test_a_tool_turned_in_the_hand_is_reported_slipped() -> None:
+    from adaptpnp.geometry import quat_multiply
+    from services.executor.skills.tool import tool_push
+
+    world, arm = _pusher_world()
+    with world:
+        here = world.get_pose("block")
+        first = tool_push(world, arm, "block", here, "pusher")  # type: ignore[arg-type]
+        assert first.success and arm.holding == "pusher", first.message  # grasped; already at the sub-goal
+        tool = world.get_pose("pusher")
+        world.set_pose(
+            "pusher", Pose(position=tool.position, orientation=quat_multiply(quat_from_yaw(0.4), tool.orientation))
+        )
+        result = tool_push(world, arm, "block", _region_goal(), "pusher")  # type: ignore[arg-type]
+        assert result.code is ErrorCode.slipped and "turned" in result.message, result.message
+
+
+@pytest.mark.slow
+def test_an_object_jammed_against_a_wall_stalls_the_tool() -> None:
+    from adaptpnp.contracts.scene import FixtureSpec
+    from services.executor.skills.tool import tool_push
+
+    block = get("tool_pusher").make_scene(0).objects[0].pose.position
+    wall = FixtureSpec(name="wall", size=(0.02, 0.4, 0.08), pose=Pose(position=(block[0] + 0.08, block[1], 0.04)))
+    world, arm = _pusher_world(fixtures=[wall])
+    with world:
+        result = tool_push(world, arm, "block", _region_goal(), "pusher")  # type: ignore[arg-type]
+        assert result.code is ErrorCode.push_stalled, result.message
+        assert world.get_pose("block").position[0] < block[0] + 0.08  # it never passed the wall
+
+
+@pytest.mark.slow
+def test_a_sub_goal_beyond_the_tools_reach_and_a_spent_budget_are_reported() -> None:
+    from services.executor.skills.tool import tool_push
+
+    world, arm = _pusher_world()
+    with world:
+        far = tool_push(world, arm, "block", Pose(position=(1.15, 0.0, 0.025)), "pusher")  # type: ignore[arg-type]
+        assert far.code is ErrorCode.out_of_reach, far.message
+    world, arm = _pusher_world()
+    with world:
+        late = tool_push(world, arm, "block", _region_goal(), "pusher", time_budget_s=6.0)  # type: ignore[arg-type]
+        assert late.code is ErrorCode.timeout, late.message
+        unknown = tool_push(world, arm, "block", _region_goal(), "nothing")  # type: ignore[arg-type]
+        assert unknown.code is ErrorCode.invalid_request and "movable objects" in unknown.message

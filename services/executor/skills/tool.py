@@ -64,6 +64,8 @@ from services.executor.skills.push import _PID, MAX_PUSH_SPEED
 
 #: Tools are held with at least this grip, newtons (the feasibility study: 10 N or more).
 MIN_TOOL_GRIP_N = 10.0
+#: Horizontal distance from the base beyond which the hand, pointing down near the table, has no IK (measured).
+TOOL_HAND_REACH_M = 0.74
 
 
 @dataclass(frozen=True)
@@ -192,6 +194,17 @@ def _measure_hold(world: World, arm: Arm, name: str, geometry: ToolGeometry) -> 
     return Held(name, geometry, rel, bottom)  # type: ignore[arg-type]
 
 
+def _reference_hold(world: World, arm: Arm, name: str, geometry: ToolGeometry) -> Held:
+    """The hold recorded when the tool was grasped (``arm.held_in_hand``), else the hold as measured now."""
+    in_hand = getattr(arm, "held_in_hand", None)
+    if in_hand is None:
+        return _measure_hold(world, arm, name, geometry)
+    tcp, orn = arm.tcp_pose()
+    tool_t = pose_multiply((tuple(float(v) for v in tcp), tuple(orn)), in_hand)
+    bottom = float(tcp[2]) - _tool_bottom(world.object_spec(name), tool_t)  # type: ignore[arg-type]
+    return Held(name, geometry, in_hand, bottom)
+
+
 def _hold_drift(world: World, arm: Arm, held: Held) -> tuple[float, float]:
     """How far (m) and by what angle (deg) the tool moved in the hand since it was grasped."""
     now = _measure_hold(world, arm, held.name, held.geometry).in_hand
@@ -277,7 +290,9 @@ def grasp_tool(world: World, arm: Arm, name: str, cfg: ToolConfig) -> tuple[Held
             actions=1,
         )
     arm.holding = name
-    return _measure_hold(world, arm, name, geometry), None
+    held = _measure_hold(world, arm, name, geometry)
+    arm.held_in_hand = held.in_hand  # the grasp transform, as the grasp skill records it
+    return held, None
 
 
 def _safe_bottom(world: World, cfg: ToolConfig, exclude: str | None = None) -> float:
@@ -461,7 +476,7 @@ def tool_push(
             geometry = tool_geometry(world.object_spec(tool), cfg.grasp_from_end_m)
         except ValueError as exc:
             return SkillResult.fail(ErrorCode.invalid_request, f"cannot use {tool!r} as a tool: {exc}")
-        held = _measure_hold(world, arm, tool, geometry)
+        held = _reference_hold(world, arm, tool, geometry)
         log.append(f"using the tool {tool!r} already in the gripper ({geometry.kind})")
     start_pose = world.get_pose(name)
     target = np.asarray(subgoal.position[:2], dtype=float)
@@ -489,6 +504,7 @@ def tool_push(
             return SkillResult.fail(ErrorCode.object_fell, fell, actions=actions + strokes, log=log)
         if not _fingers_on(arm, tool):
             arm.holding = None
+            arm.held_in_hand = None
             return SkillResult.fail(
                 ErrorCode.slipped,
                 f"the tool {tool!r} dropped out of the gripper after {strokes} strokes; grasp it again",
@@ -530,10 +546,14 @@ def tool_push(
         stroke_cfg = cfg if gap_extra == 0 else _with_gap(cfg, cfg.gap_m + gap_extra)
         outcome = ""
         error: MotionError | None = None
+        hand_reach = 0.0
         for direction in stroke_directions(held.geometry, center, target, arm.base_position[:2], cfg):
             along = float(direction @ (target - center))
             stroke_len = float(np.clip(min(length, along), cfg.min_stroke_m, cfg.max_stroke_m))
             stroke = plan_stroke(held.geometry, hull, center, target, stroke_len, stroke_cfg, direction)
+            end_tcp = tcp_for_tool(held, stroke.end, stroke.yaw, world.spec.table.height + cfg.tool_lift_m)[0]
+            reach = float(np.hypot(*(np.asarray(end_tcp[:2]) - arm.base_position[:2])))
+            hand_reach = reach if not hand_reach else min(hand_reach, reach)
             try:
                 outcome = execute_stroke(world, arm, held, name, stroke, stroke_cfg)
                 break
@@ -541,8 +561,17 @@ def tool_push(
                 error = exc
         if not outcome:
             assert error is not None
+            code = error.code
+            if code is ErrorCode.ik_failure and hand_reach > TOOL_HAND_REACH_M:
+                code = ErrorCode.out_of_reach
+                error = MotionError(
+                    code,
+                    f"with {name!r} {d * 100:.1f} cm from the sub-goal, the next stroke needs the hand "
+                    f"{hand_reach:.2f} m from the base, beyond its ~{TOOL_HAND_REACH_M:.2f} m reach with a tool held "
+                    f"low; the sub-goal is out of the tool's reach ({error.message})",
+                )
             return SkillResult.fail(
-                error.code,
+                code,
                 f"cannot make stroke {strokes} with the tool {tool!r}: {error.message}",
                 actions=actions + strokes,
                 log=log,
