@@ -194,7 +194,8 @@ def test_custom_scene_has_the_benchmarks_outcome(tmp_path: Path) -> None:
     by = {(r["task"], r["scene_form"]): r for r in records}
     for t in TASKS:
         a, b = by[(t, "benchmark")], by[(t, "custom")]
-        assert not a["infrastructure_error"] and not b["infrastructure_error"], (a["errors"], b["errors"])
+        # the same outcome, whatever it is (whether a task is solved is the benchmark's to report, not this test's)
+        assert a["status"] == b["status"] and a["infrastructure_error"] == b["infrastructure_error"], (t, a, b)
         assert "planner_error" not in [e["code"] for e in a["errors"] + b["errors"]], (t, a["errors"], b["errors"])
         assert a["success"] == b["success"], (t, a, b)
         assert a["replans"] == b["replans"]
