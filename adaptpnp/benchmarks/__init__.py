@@ -55,3 +55,4 @@ from adaptpnp.benchmarks import book as _book  # noqa: E402,F401  (registers its
 from adaptpnp.benchmarks import wall as _wall  # noqa: E402,F401  (registers itself)
 from adaptpnp.benchmarks import slope as _slope  # noqa: E402,F401  (registers itself)
 from adaptpnp.benchmarks import slot as _slot  # noqa: E402,F401  (registers itself)
+from adaptpnp.benchmarks import edge as _edge  # noqa: E402,F401  (registers itself)

@@ -62,12 +62,12 @@ class GraspConfig:
     margin_m: float = 0.015  # total aperture margin: usable width = 8 cm - margin
     clearance_m: float = 0.006  # opened fingers stand this far outside each contact
     collision_margin_m: float = 0.002  # proxy closer than this to anything counts as a collision
-    max_pairs: int = 40  # pairs kept (spread out by farthest point sampling of their centres)
+    max_pairs: int = 80  # pairs kept (spread out by farthest point sampling of their centres)
     approaches: int = 16  # approach directions around the grasp axis
     max_upward: float = 0.3  # approaches with a z component above this (from below) are skipped
     depth_offsets_m: tuple[float, ...] = (0.015, 0.0)  # how far the hand reaches past the contact line
     pregrasp_m: float = 0.08  # pre-grasp offset back along the approach
-    ik_checks: int = 24  # IK attempts at most
+    ik_checks: int = 30  # IK attempts at most
     wanted: int = 4  # stop after this many feasible grasps
     ik_restarts: int = 2
 

@@ -32,6 +32,8 @@ from adaptpnp.geometry import pose_multiply
 from services.executor.arm import PANDA_URDF, Arm, MotionError
 from services.executor.grasping import SceneCollider
 
+#: Joint-space resolution at which motions are checked for collisions, radians.
+RESOLUTION_RAD = 0.015
 #: Arm links allowed to touch the table (the base and the first links stand on or beside it).
 BASE_LINKS = (-1, 0, 1)
 
@@ -163,36 +165,35 @@ class MotionPlanner:
             bounds.setLow(i, float(self.arm.lower[i]))
             bounds.setHigh(i, float(self.arm.upper[i]))
         space.setBounds(bounds)
-        ss = og.SimpleSetup(space)
-        ss.setStateValidityChecker(lambda s: self.valid([s[i] for i in range(dim)]))
-        start, goal = space.allocState(), space.allocState()
-        for i in range(dim):
-            start[i] = float(q_start[i])
-            goal[i] = float(q_goal[i])
-        ss.setStartAndGoalStates(start, goal)
-        si = ss.getSpaceInformation()
-        si.setStateValidityCheckingResolution(0.004)
-        planner = og.RRTConnect(si)
-        planner.setRange(0.4)
-        ss.setPlanner(planner)
-        solved = ss.solve(float(time_budget_s))
-        if not (solved and ss.haveExactSolutionPath()):
-            raise MotionError(
-                ErrorCode.collision,
-                f"RRT-Connect found no collision-free path in {time_budget_s:.1f} s ({self.checks} configurations "
-                "checked); the goal may be walled in by fixtures or other objects",
-            )
-        ss.simplifySolution(0.5)
-        path = ss.getSolutionPath()
-        qs = [np.array([path.getState(k)[i] for i in range(dim)]) for k in range(path.getStateCount())]
-        qs[0], qs[-1] = q_start, q_goal
-        for a, b in itertools.pairwise(qs):
-            if not self.segment_valid(a, b, step=0.02):
-                raise MotionError(
-                    ErrorCode.collision,
-                    "the planned path grazes an obstacle between its waypoints; re-plan with a larger margin",
-                )
-        return qs
+        attempts = 3
+        for _attempt in range(attempts):
+            ss = og.SimpleSetup(space)
+            ss.setStateValidityChecker(lambda s: self.valid([s[i] for i in range(dim)]))
+            start, goal = space.allocState(), space.allocState()
+            for i in range(dim):
+                start[i] = float(q_start[i])
+                goal[i] = float(q_goal[i])
+            ss.setStartAndGoalStates(start, goal)
+            si = ss.getSpaceInformation()
+            # motions are checked every RESOLUTION_RAD (Euclidean in joint space, so per joint too)
+            si.setStateValidityCheckingResolution(RESOLUTION_RAD / space.getMaximumExtent())
+            planner = og.RRTConnect(si)
+            planner.setRange(0.4)
+            ss.setPlanner(planner)
+            solved = ss.solve(float(time_budget_s) / attempts)
+            if not (solved and ss.haveExactSolutionPath()):
+                continue
+            ss.simplifySolution(0.3)
+            path = ss.getSolutionPath()
+            qs = [np.array([path.getState(k)[i] for i in range(dim)]) for k in range(path.getStateCount())]
+            qs[0], qs[-1] = q_start, q_goal
+            if all(self.segment_valid(a, b, step=RESOLUTION_RAD) for a, b in itertools.pairwise(qs)):
+                return qs
+        raise MotionError(
+            ErrorCode.collision,
+            f"RRT-Connect found no collision-free path in {time_budget_s:.1f} s ({self.checks} configurations "
+            "checked); the goal may be walled in by fixtures or other objects",
+        )
 
 
 __all__ = ["MotionPlanner"]

@@ -54,7 +54,7 @@ def plan_for(world: World, arm: Arm, name: str, *, config: GraspConfig | None = 
         world.spec,
         name,
         world.object_poses(),
-        ik=lambda pos, orn: arm.solve_ik(pos, orn, q_seed=READY_JOINTS, restarts=2),
+        ik=lambda pos, orn: arm.solve_ik(pos, orn, q_seed=READY_JOINTS, restarts=6),
         ik_cost=lambda q: float(np.linalg.norm(q - ready)),
         config=config,
         seed=seed,

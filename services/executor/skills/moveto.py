@@ -34,7 +34,6 @@ from adaptpnp.geometry import (
     quat_from_axis_angle,
     quat_multiply,
     quat_to_matrix,
-    rotate,
 )
 from adaptpnp.sim.world import World
 from services.executor.arm import TABLE_CLEARANCE_M, VERTICAL_SPEED, Arm, MotionError
@@ -51,7 +50,7 @@ PREPLACE_M = 0.06
 #: A side grasp whose hand would reach this far below the table at the flat place pose sets the object down tilted.
 PIVOT_TRIGGER_M = 0.015
 #: Tilts tried for such a place, degrees.
-PIVOT_ANGLES_DEG = (35.0, 45.0, 55.0, 65.0)
+PIVOT_ANGLES_DEG = (30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 65.0)
 #: Planning budget of the transit, seconds of wall time.
 PLAN_BUDGET_S = 3.0
 
@@ -83,10 +82,12 @@ def pivot_place(
     inv_grasp: tuple[Sequence[float], Sequence[float]],
     clear: Callable[[Sequence[float], Sequence[float]], bool],
 ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]] | None:
-    """Hand pose that holds the object at ``obj_pose`` tilted up about its bottom edge farthest from the hand.
+    """Hand pose that holds the object over ``obj_pose`` tilted (held side up), its lowest edge just above the table.
 
-    Released there, the object falls flat about that edge onto ``obj_pose``. Tries tilts of
-    ``PIVOT_ANGLES_DEG`` and returns the first hand pose ``clear`` accepts, or None.
+    Released there, the object falls flat onto its far edge, which slides on the table while its
+    centre drops almost straight down (pybullet, table friction 0.25: the measured landing is the
+    tilted centre's xy within a few millimetres), so the tilt is about the object's centre above the
+    sub-goal. Tries tilts of ``PIVOT_ANGLES_DEG`` and returns the first hand pose ``clear`` accepts.
     """
     obj_pos = np.asarray(obj_pose[0], dtype=float)
     hand, _ = pose_multiply(obj_pose, inv_grasp)
@@ -94,15 +95,21 @@ def pivot_place(
     if np.linalg.norm(u) < 0.01:
         return None
     u = np.array([*(u / np.linalg.norm(u)), 0.0])
-    corners = box_corners(obj_pos, obj_pose[1], spec.size)
-    e = obj_pos + u * float((corners @ u).max() - obj_pos @ u)
-    e[2] = float(corners[:, 2].min())
-    axis = np.cross(u, (0.0, 0.0, 1.0))
+    bottom = float(box_corners(obj_pos, obj_pose[1], spec.size)[:, 2].min())
+    # tilt about the object's own horizontal axis most across the hand direction: it then lands on a full edge
+    rot = quat_to_matrix(obj_pose[1])
+    horizontal = [rot[:, i] for i in range(3) if abs(rot[2, i]) < 0.3]
+    if horizontal:
+        axis = max(horizontal, key=lambda v: abs(float(np.cross(u, v)[2])))
+        axis = np.array([axis[0], axis[1], 0.0]) / np.linalg.norm(axis[:2])
+    else:
+        axis = np.cross(u, (0.0, 0.0, 1.0))
     for deg in PIVOT_ANGLES_DEG:
         for sign in (1.0, -1.0):
             q = quat_from_axis_angle(axis, sign * math.radians(deg))
-            pos = e + rotate(q, obj_pos - e)
             orn = quat_multiply(q, obj_pose[1])
+            low = float(box_corners(obj_pos, orn, spec.size)[:, 2].min())
+            pos = obj_pos + np.array([0.0, 0.0, bottom - low])
             hp, ho = pose_multiply((pos, orn), inv_grasp)
             if hp[2] <= hand[2]:
                 continue
@@ -163,9 +170,7 @@ def moveto(
     if arm.holding != name:
         held = f"the gripper holds {arm.holding!r}" if arm.holding else "the gripper holds nothing"
         return SkillResult.fail(ErrorCode.not_grasped, f"cannot move {name!r}: {held}; grasp it first")
-    if arm.held_in_hand is None:
-        tcp, tcp_orn = arm.tcp_pose()
-        arm.held_in_hand = pose_multiply(pose_invert((tcp, tcp_orn)), world.get_pose(name).as_tuple())
+    arm.held_in_hand = _observed_in_hand(world, arm, name)
     spec = world.object_spec(name)
     log: list[str] = []
     top = world.spec.table.height
@@ -213,6 +218,14 @@ def moveto(
         arm.follow_joint_path(path[1:], speed=1.0, on_waypoint=lost)
         if dropped["flag"] or not _held(arm, name):
             return _slipped(arm, name, "while carrying", log)
+        # the object may have shifted in the fingers on the way: observe it and correct the place pose
+        arm.held_in_hand = _observed_in_hand(world, arm, name)
+        _, here_orn = arm.fk(arm._q_cmd)
+        try:
+            again = hand_goals(world, arm, name, subgoal)
+            place = min(again, key=lambda row: quat_angle(row[2][1], here_orn))[2]
+        except MotionError:
+            pass
         arm.move_linear(place[0], place[1], speed=0.05)
         arm.wait(0.3)
     except MotionError as exc:
@@ -228,6 +241,12 @@ def moveto(
     return SkillResult.ok(
         f"{name!r} carried to the sub-goal ({d * 100:.1f} cm, {err:.1f} deg off), still grasped", actions=1, log=log
     )
+
+
+def _observed_in_hand(world: World, arm: Arm, name: str) -> tuple:
+    """The object's current pose in the tool-centre-point frame."""
+    tcp, tcp_orn = arm.tcp_pose()
+    return pose_multiply(pose_invert((tcp, tcp_orn)), world.get_pose(name).as_tuple())
 
 
 def _slipped(arm: Arm, name: str, when: str, log: list[str]) -> SkillResult:

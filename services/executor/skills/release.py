@@ -1,8 +1,10 @@
 """Release: open the gripper, back the hand away from the object, retract up, and check the object rests.
 
 For a top-down grasp the hand opens and lifts straight up. When a finger is under the object (a side
-grasp, closing axis near vertical), the hand rises by half the opening while the fingers open, so the
-lower finger does not press into the table, then withdraws back along its approach before lifting.
+grasp: the closing axis more than 30 degrees from horizontal, or tilted, as moveto sets such objects down
+tilted on their far edge), the fingers open (the hand rising if the lower finger would reach the table),
+the lower finger drops away from the object's underside as far as the table allows, and the hand
+withdraws horizontally back along its approach, briskly, before lifting.
 The object is then left to settle: ``object_fell`` when it ends off the table (its lowest point well
 below the table top).
 """
@@ -19,8 +21,24 @@ from services.executor.skills.base import SkillResult, lowest_point_z
 
 #: How far the hand retracts upward after opening, metres.
 RETRACT_M = 0.08
-#: How far a side grasp backs off along its approach before lifting, metres.
-WITHDRAW_M = 0.07
+#: How far a side grasp backs off along its approach before lifting, metres (shorter tries when the arm cannot).
+WITHDRAW_TRIES_M = (0.07, 0.05, 0.035)
+#: Speed of that withdrawal, m/s.
+WITHDRAW_SPEED = 0.25
+
+
+def _move(arm: Arm, pos: np.ndarray | tuple, orn: tuple, speed: float) -> None:
+    """A straight move; where the straight line meets a singularity, a short joint-space move to the same pose."""
+    try:
+        arm.move_linear(tuple(pos), orn, speed=speed)
+    except MotionError as exc:
+        if exc.code is not ErrorCode.ik_failure:
+            raise
+        q = arm.solve_ik(tuple(pos), orn, q_seed=arm._q_cmd, restarts=4)
+        jump = float(np.max(np.abs(q - arm._q_cmd)))
+        if jump > 1.0:
+            raise
+        arm.move_joints(q, speed=0.5)
 
 
 def release(world: World, arm: Arm) -> SkillResult:
@@ -41,14 +59,27 @@ def release(world: World, arm: Arm) -> SkillResult:
             if rise > 0:
                 arm.move_linear((pos[0], pos[1], pos[2] + rise), orn, speed=0.03)
             arm.wait(0.4)
-            here, _ = arm.fk(arm._q_cmd)
-            back = np.asarray(here) - WITHDRAW_M * rot[:, 2]
-            back[2] = max(back[2], here[2])
-            arm.move_linear(tuple(back), orn, speed=0.05)
+            # drop the lower finger away from the object's underside as far as the table allows, then pull
+            # it out horizontally and briskly (a slow drag turns the object resting on it)
+            here = np.asarray(arm.fk(arm._q_cmd)[0])
+            down = rot[:, 1] if rot[2, 1] < 0 else -rot[:, 1]
+            room = arm.lowest_fingertip_over_table(here, orn) - (arm.table_top + 0.006)
+            if room > 0.002 and down[2] < -0.1:
+                here = here + down * min(room / -down[2], 0.025)
+                _move(arm, here, orn, 0.05)
+            flat = np.array([rot[0, 2], rot[1, 2], 0.0])
+            flat /= max(float(np.linalg.norm(flat)), 1e-9)
+            for k, dist in enumerate(WITHDRAW_TRIES_M):
+                try:
+                    _move(arm, here - dist * flat, orn, WITHDRAW_SPEED)
+                    break
+                except MotionError:
+                    if k == len(WITHDRAW_TRIES_M) - 1:
+                        raise
         else:
             arm.open_gripper()
         here, _ = arm.fk(arm._q_cmd)
-        arm.move_linear((here[0], here[1], here[2] + RETRACT_M), orn, speed=VERTICAL_SPEED)
+        _move(arm, (here[0], here[1], here[2] + RETRACT_M), orn, VERTICAL_SPEED)
     except MotionError as exc:
         return SkillResult.fail(exc.code, f"opened the gripper but cannot retract: {exc.message}", actions=1)
     if held is None:
