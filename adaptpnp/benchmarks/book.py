@@ -4,7 +4,7 @@ Description
     A 0.16 x 0.058 x 0.22 m book (0.6 kg; depth along its x axis, thickness along y, height along z)
     stands upright in a row of books on a low, open-backed shelf that stands on the table: two
     neighbour books on each side (static fixtures as thick and tall, 1.5 cm shallower, 1.5 mm apart)
-    and a bookend at each end of the row, on a 1 cm shelf board. The book is 5.8 cm thick, but its
+    and a bookend at each end of the row, on a 4 mm shelf board. The book is 5.8 cm thick, but its
     neighbours are flush with it at the back and the top and only 1.5 cm short of its spine, so no
     finger fits beside it: it cannot be grasped where it stands (across its depth or height it is
     wider than the 8 cm aperture). As in the paper ("the robot
@@ -15,7 +15,7 @@ Description
 
 Randomisation (per seed, uniform)
     The whole shelf with the book in its slot: centre (0.56, 0.0) m +- 5 cm in x and y, heading
-    +- 10 degrees. Target: the book resting on its spine face at (0.40, 0.28) m +- 5 cm in x and y,
+    +- 10 degrees. Target: the book resting on its spine face at (0.36, 0.33) m +- 5 cm in x and y,
     heading +- 30 degrees about the vertical. The book's body axes are x along its height, y across
     its thickness and z along its depth, so the target (spine down) is a plain heading about z.
 
@@ -76,10 +76,10 @@ NEIGHBOUR_SIZE = (HEIGHT_M, THICKNESS_M, DEPTH_M - SPINE_PROUD_M)
 BOOKEND_SIZE = (HEIGHT_M, 0.01, DEPTH_M - SPINE_PROUD_M)
 SHELF_CENTER = (0.56, 0.0)
 #: The shelf board under the row: thickness (metres) and friction (a rubbery liner: books do not slide on it).
-BOARD_THICKNESS_M = 0.01
+BOARD_THICKNESS_M = 0.004
 BOARD_FRICTION = 1.0
 SHELF_YAW_NOISE_RAD = math.radians(10.0)
-TARGET_CENTER = (0.40, 0.28)
+TARGET_CENTER = (0.36, 0.33)
 
 
 def shelved_orientation(yaw: float) -> tuple[float, float, float, float]:

@@ -348,7 +348,7 @@ def rotate(
         )
     if arm.holding is not None:
         return SkillResult.fail(
-            ErrorCode.invalid_request,
+            ErrorCode.invalid_plan,
             f"the gripper holds {arm.holding!r}; release it before rotating (the pusher is the closed fingertips)",
         )
     pose = world.get_pose(name)
