@@ -1,4 +1,4 @@
-"""Collision-free joint-space motion planning for the Panda with OMPL's RRT-Connect.
+"""Collision-free joint-space motion planning for the Panda with pybullet-planning's RRT-Connect.
 
 A :class:`MotionPlanner` holds a private pybullet client (a :class:`SceneCollider`) with static copies
 of the table, the fixtures and the objects not in the hand, a kinematic copy of the Panda and, when
@@ -8,12 +8,17 @@ nor the held object comes closer than a margin to anything in the scene (the arm
 rest on the table; the fingers may touch the held object).
 
 :meth:`MotionPlanner.plan` first tries the straight joint-space segment; when that collides it runs
-OMPL's RRT-Connect (``ompl`` 2.x, nanobind bindings) within a time budget, shortcuts the path and
-checks every segment densely again. It raises :class:`MotionError` ``collision`` with the colliding
-bodies when the start or goal is in collision or no path was found in time.
+RRT-Connect (``pybullet_planning.motion_planners.rrt_connect``, pure Python over this module's
+sampler, extension and collision functions, so no pybullet global client is involved) for at most
+``MAX_ITERATIONS`` iterations (and the time budget), shortcuts the path and checks every segment
+densely again. It raises :class:`MotionError` ``collision`` with the colliding bodies when the start
+or goal is in collision or no path was found.
 
-OMPL draws from one process-wide random generator, seeded once (the first planner's ``seed``);
-planning is reproducible per process, not per call.
+Planning is reproducible: the samples come from a numpy generator seeded by the call's ``seed`` and
+the planner stops after a number of iterations, not after a wall-clock time (the time budget only
+guards against a runaway search, which then fails anyway). OMPL's Python bindings were tried first;
+they draw from a process-wide random generator, so two runs of the same episode in different
+processes planned different paths.
 """
 
 from __future__ import annotations
@@ -34,21 +39,10 @@ from services.executor.grasping import SceneCollider
 
 #: Joint-space resolution at which motions are checked for collisions, radians.
 RESOLUTION_RAD = 0.015
+#: RRT-Connect iterations (each one sample and two greedy extensions) before giving up.
+MAX_ITERATIONS = 600
 #: Arm links allowed to touch the table (the base and the first links stand on or beside it).
 BASE_LINKS = (-1, 0, 1)
-
-_SEEDED = False
-
-
-def _seed_ompl(seed: int) -> None:
-    global _SEEDED
-    if _SEEDED:
-        return
-    from ompl import util as ou
-
-    ou.setLogLevel(ou.LOG_ERROR)
-    ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
-    _SEEDED = True
 
 
 class MotionPlanner:
@@ -135,6 +129,27 @@ class MotionPlanner:
 
     # -- planning -----------------------------------------------------------------------------
 
+    def _shortcut(self, path: list[np.ndarray], rng: np.random.Generator, tries: int = 60) -> list[np.ndarray]:
+        """Seeded random shortcutting: replace a stretch by a straight segment wherever that is collision-free."""
+        # the raw tree path has a node every RESOLUTION_RAD: thin it greedily to its corners first
+        thin, i = [path[0]], 0
+        while i < len(path) - 1:
+            j = min(len(path) - 1, i + 64)
+            while j > i + 1 and not self.segment_valid(path[i], path[j], step=RESOLUTION_RAD):
+                j = max(i + 1, j - 8)
+            thin.append(path[j])
+            i = j
+        path = thin
+        for _ in range(tries):
+            if len(path) <= 2:
+                break
+            i, j = sorted(rng.choice(len(path), size=2, replace=False))
+            if j - i < 2:
+                continue
+            if self.segment_valid(path[i], path[j], step=RESOLUTION_RAD):
+                path = path[: i + 1] + path[j:]
+        return path
+
     def plan(
         self, q_start: Sequence[float], q_goal: Sequence[float], *, time_budget_s: float = 2.0, seed: int = 0
     ) -> list[np.ndarray]:
@@ -154,45 +169,35 @@ class MotionPlanner:
                 )
         if self.segment_valid(q_start, q_goal):
             return [q_start, q_goal]
-        from ompl import base as ob
-        from ompl import geometric as og
+        from pybullet_planning.motion_planners.rrt_connect import rrt_connect
 
-        _seed_ompl(seed)
-        dim = len(q_start)
-        space = ob.RealVectorStateSpace(dim)
-        bounds = ob.RealVectorBounds(dim)
-        for i in range(dim):
-            bounds.setLow(i, float(self.arm.lower[i]))
-            bounds.setHigh(i, float(self.arm.upper[i]))
-        space.setBounds(bounds)
-        attempts = 3
-        for _attempt in range(attempts):
-            ss = og.SimpleSetup(space)
-            ss.setStateValidityChecker(lambda s: self.valid([s[i] for i in range(dim)]))
-            start, goal = space.allocState(), space.allocState()
-            for i in range(dim):
-                start[i] = float(q_start[i])
-                goal[i] = float(q_goal[i])
-            ss.setStartAndGoalStates(start, goal)
-            si = ss.getSpaceInformation()
-            # motions are checked every RESOLUTION_RAD (Euclidean in joint space, so per joint too)
-            si.setStateValidityCheckingResolution(RESOLUTION_RAD / space.getMaximumExtent())
-            planner = og.RRTConnect(si)
-            planner.setRange(0.4)
-            ss.setPlanner(planner)
-            solved = ss.solve(float(time_budget_s) / attempts)
-            if not (solved and ss.haveExactSolutionPath()):
-                continue
-            ss.simplifySolution(0.3)
-            path = ss.getSolutionPath()
-            qs = [np.array([path.getState(k)[i] for i in range(dim)]) for k in range(path.getStateCount())]
+        rng = np.random.default_rng([int(seed), 0x5EED])
+        lower, upper = self.arm.lower, self.arm.upper
+
+        def extend(a: Sequence[float], b: Sequence[float]) -> list[np.ndarray]:
+            a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+            n = max(1, math.ceil(float(np.max(np.abs(b - a))) / RESOLUTION_RAD))
+            return [a + (b - a) * (i / n) for i in range(1, n + 1)]
+
+        raw = rrt_connect(
+            tuple(q_start),
+            tuple(q_goal),
+            distance_fn=lambda a, b: float(np.linalg.norm(np.subtract(a, b))),
+            sample_fn=lambda: rng.uniform(lower, upper),
+            extend_fn=extend,
+            collision_fn=lambda q: not self.valid(q),
+            max_iterations=MAX_ITERATIONS,
+            max_time=float(time_budget_s),
+        )
+        if raw is not None:
+            qs = self._shortcut([np.asarray(q, dtype=float) for q in raw], rng)
             qs[0], qs[-1] = q_start, q_goal
             if all(self.segment_valid(a, b, step=RESOLUTION_RAD) for a, b in itertools.pairwise(qs)):
                 return qs
         raise MotionError(
             ErrorCode.collision,
-            f"RRT-Connect found no collision-free path in {time_budget_s:.1f} s ({self.checks} configurations "
-            "checked); the goal may be walled in by fixtures or other objects",
+            f"RRT-Connect found no collision-free path in {MAX_ITERATIONS} iterations or {time_budget_s:.1f} s "
+            f"({self.checks} configurations checked); the goal may be walled in by fixtures or other objects",
         )
 
 

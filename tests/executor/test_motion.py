@@ -103,3 +103,24 @@ def test_moveto_carries_a_box_over_or_around_a_wall_without_touching_it() -> Non
     finally:
         arm.close()
         world.close()
+
+
+def test_planning_is_reproducible_for_a_seed() -> None:
+    spec = walled(narrow_box_scene(0))
+    world, arm = world_and_arm(spec)
+    try:
+        orn = top_down_orientation(0.0)
+        q_start = arm.solve_ik((0.5, -0.12, 0.12), orn, restarts=4)
+        q_goal = arm.solve_ik((0.5, 0.22, 0.12), orn, restarts=4)
+        paths = []
+        for _ in range(2):
+            planner = MotionPlanner(arm, spec, world.object_poses())
+            try:
+                paths.append(planner.plan(q_start, q_goal, seed=7))
+            finally:
+                planner.close()
+        assert len(paths[0]) == len(paths[1])
+        assert all(np.allclose(a, b) for a, b in zip(paths[0], paths[1], strict=True))
+    finally:
+        arm.close()
+        world.close()

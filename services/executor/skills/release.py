@@ -46,6 +46,7 @@ def release(world: World, arm: Arm) -> SkillResult:
     held = arm.holding
     arm.holding = None
     arm.held_in_hand = None
+    note = ""
     try:
         pos, orn = arm.fk(arm._q_cmd)
         rot = quat_to_matrix(orn)
@@ -81,7 +82,10 @@ def release(world: World, arm: Arm) -> SkillResult:
         here, _ = arm.fk(arm._q_cmd)
         _move(arm, (here[0], here[1], here[2] + RETRACT_M), orn, VERTICAL_SPEED)
     except MotionError as exc:
-        return SkillResult.fail(exc.code, f"opened the gripper but cannot retract: {exc.message}", actions=1)
+        # the fingers are open; if they are clear of the object it has been released, just not retracted
+        if held is None or any(arm.finger_contacts(held)):
+            return SkillResult.fail(exc.code, f"opened the gripper but cannot retract: {exc.message}", actions=1)
+        note = f"; the hand could not retract all the way ({exc.message})"
     if held is None:
         return SkillResult.ok("nothing was held; opened the gripper and retracted", actions=1)
     world.settle([held], max_steps=360)
@@ -97,5 +101,5 @@ def release(world: World, arm: Arm) -> SkillResult:
             actions=1,
         )
     return SkillResult.ok(
-        f"released {held!r}; it rests at its lowest point {(low - top) * 1000:.0f} mm above the table", actions=1
+        f"released {held!r}; it rests at its lowest point {(low - top) * 1000:.0f} mm above the table{note}", actions=1
     )
