@@ -453,7 +453,9 @@ def plan_grasps(
             f"joint solution within the limits ({', '.join(f'{k} {v}' for k, v in ik_errors.items())}); "
             f"last: {last_error}"
         )
-        return GraspResult([], reason, ErrorCode.no_grasp_found, counts)
+        # every rejection was reach: the object is out of reach, which is what a reflector must hear
+        only_reach = set(ik_errors) == {ErrorCode.out_of_reach.value}
+        return GraspResult([], reason, ErrorCode.out_of_reach if only_reach else ErrorCode.no_grasp_found, counts)
     grasps.sort(key=lambda g: g.rank_key())
     return GraspResult(grasps, "", None, counts)
 

@@ -9,7 +9,6 @@ centre. The "direct" tests prove each task needs the tool: a direct grasp-and-mo
 from __future__ import annotations
 
 import math
-import re
 import time
 
 import numpy as np
@@ -189,10 +188,6 @@ def test_tool_hook_a_direct_grasp_of_the_object_is_out_of_reach(seed: int) -> No
         fb = _step(manager, episode, 0, PlanStep(primitive=Primitive.grasp, object="block"), pose)
         assert not fb.success
         assert fb.error is not None, fb
-        if fb.error.code is ErrorCode.no_grasp_found and re.search(r"\(out_of_reach \d+\);", fb.error.message):
-            # the grasp planner found grasps and every one failed IK for reach, but names its own code;
-            # services/executor/grasping.py should report out_of_reach when all IK rejections were out_of_reach
-            pytest.xfail("the grasp planner reports a pure reach failure as no_grasp_found")
         assert fb.error.code is ErrorCode.out_of_reach, fb.error
     finally:
         manager.close()

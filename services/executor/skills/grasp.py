@@ -102,7 +102,9 @@ def grasp(
     counts = ", ".join(f"{k} {v}" for k, v in result.counts.items())
     log = [f"grasp planner: {counts}"]
     if not result.found:
-        return SkillResult.fail(ErrorCode.no_grasp_found, f"no grasp of {name!r}: {result.reason}", log=log)
+        return SkillResult.fail(
+            result.code or ErrorCode.no_grasp_found, f"no grasp of {name!r}: {result.reason}", log=log
+        )
     errors: list[str] = []
     for attempt, g in enumerate(result.grasps[:MAX_ATTEMPTS]):
         log.append(
