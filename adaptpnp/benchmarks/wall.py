@@ -1,33 +1,48 @@
-"""Wall: a thin card lying flat is pushed into a wall whose foot carries a chamfer strip, so it rides up and tilts.
+"""Wall: a thin card lying flat is pushed into a low wall with a chamfered face, so it leans up on the wall.
 
 Description
-    A 0.12 x 0.08 x 0.013 m card (50 g) lies flat on the table in front of a 10 cm tall wall that
-    faces the robot (its face at x = 0.66 m). Lying flat, the card is too wide for the 8 cm
-    aperture from above and too thin to pinch off the table, so a direct grasp finds nothing
-    (``no_grasp_found``). A 45-degree chamfer strip 2 cm tall sits at the wall's foot: pushed
-    along its long axis into the wall, the card's front edge rides up the chamfer and the card
-    tilts up against the wall, lifting its front end off the table. Oracle plan:
-    ``push(card, place="wall")``, ``grasp(card)``, ``moveto(card, place="target")``, ``release()``.
+    A 0.12 x 0.08 x 0.013 m card (50 g) lies flat on the table in front of a 5 cm tall, 1.5 cm thick
+    wall that runs along world x (its face toward the robot's side, -y, at y = 0.17 m). Lying flat,
+    the card is too wide for the 8 cm aperture from above and too thin to pinch off the table, so a
+    direct grasp finds nothing (``no_grasp_found``). The wall's face is chamfered over its full height
+    by a slippery plate rising at 60 degrees: pushed along its long axis into the wall, the card's
+    front edge slides up the chamfer and over the wall's top edge, and the card ends leaning on the
+    wall's face at 45-60 degrees, its low edge on the table at the chamfer's foot and its top end
+    about 5 cm above the wall. The grasp planner then finds an angled pinch across the card's
+    thickness, coming down along the card onto its top end. Oracle plan: ``push(card, place="wall")``,
+    ``grasp(card)``, ``moveto(card, place="target")``, ``release()``.
 
 Randomisation (per seed, uniform)
-    Card centre (0.47, 0.00) m +- 5 cm in x and y, heading 0 +- 30 degrees (long axis toward the
-    wall); target centre (0.42, 0.22) m +- 5 cm, heading +- 30 degrees, lying flat on the table.
+    Card centre (0.45, 0.00) m +- 5 cm in x and y, heading 90 +- 30 degrees (long axis toward the
+    wall); target centre (0.42, -0.22) m +- 5 cm, heading +- 30 degrees, lying flat on the table.
 
 Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
     minimised over the card's symmetries.
 
+Measured (oracle sequence through the executor's episodes, push sub-goal :func:`push_subgoal` with a
+0.8 cm / 10 degree tolerance, moveto to the scene target): 10/10 on seeds 0-9, final position error
+1.8-1.9 cm, orientation error under 1 degree, 8-30 s wall time per episode on 2 loaded cores.
+
 Deviation from the paper
     - The paper's Wall scene is an IsaacSim asset; this one is built from static boxes: the wall,
-      and the chamfer as a thin (2 mm) box rotated 45 degrees about the wall's axis, its foot flush
-      with the table (a bare wall jams the card at random; the chamfer makes the ride-up reliable,
-      as a feasibility study in this simulator found).
+      and a thin (2 mm) plate rotated to 60 degrees covering its whole face, its foot flush with the
+      table (a bare wall jams the flat card at random, and a short 45-degree chamfer strip with a
+      10 cm wall stops the card at about 10 degrees of tilt, where no grasp clears the table).
+    - The wall is low (5 cm) so that the leaning card's top end stands well clear of it: the
+      gripper's palm (21 cm along the closing axis) must pass beyond the wall's top edge.
+    - The wall runs along world x and the card is pushed toward +y, so that both the pre-push
+      contact behind the card (about 0.45 m from the base) and the grasp above the card's top end
+      (about 0.5 m) are comfortably within the arm's reach; with the wall across x at x >= 0.58 m the
+      grasp skill's approach point high above the pre-grasp pose has no IK solution, and a card
+      nearer the base puts the push's pre-contact point inside the arm's folded workspace.
+    - The card's friction is 1.2 in this task (1.2 x 0.5 table acts as 0.6): with the table's 0.25
+      the leaning card slides back down to the table (at 60 degrees it needs about 0.5).
     - The card is 1.3 cm thick, not 1 cm: the push skill's pusher (closed fingertips 8 mm above the
       table) slides over a 1 cm card without moving it; 1.3 cm is pushed reliably.
-    - Measured with the current push skill, whose fall check reports ``object_fell`` once a card
-      tilts more than 25 degrees, the ride-up stops at the chamfer (about 10 degrees of tilt, the
-      front end about 3 cm up); the steeper lean a side grasp needs requires that check to allow a
-      tilted sub-goal (see the issue-3 report).
+    - The push sub-goal is the card lying on the chamfer; its tilt comes from the wall, so the push
+      skill controls only the card's centre along the push heading and its heading (see
+      ``services/executor/skills/push.py``, tilted goals).
 """
 
 from __future__ import annotations
@@ -50,7 +65,7 @@ from adaptpnp.contracts.scene import (
     TargetSpec,
     Tolerances,
 )
-from adaptpnp.geometry import box_corners, quat_from_euler, quat_from_yaw
+from adaptpnp.geometry import box_corners, quat_from_euler, quat_from_yaw, quat_multiply
 
 #: The thin card of the extrinsic-dexterity tasks (length, width, thickness), metres.
 CARD_SIZE = (0.12, 0.08, 0.013)
@@ -58,32 +73,36 @@ CARD_MASS_KG = 0.05
 CARD_FRICTION = 0.5
 CARD_COLOR = (0.2, 0.45, 0.85, 1.0)
 
-#: World x of the wall's face (it faces the robot, -x), metres; its height and thickness.
-WALL_FACE_X = 0.66
-WALL_HEIGHT_M = 0.10
-WALL_THICKNESS_M = 0.04
+#: The wall faces the robot's side (-y): world y of its face, world x of its mid-line; height, thickness, length.
+WALL_FACE_Y = 0.17
+WALL_X = 0.45
+WALL_HEIGHT_M = 0.05
+WALL_THICKNESS_M = 0.015
 WALL_LENGTH_M = 0.30
-#: Low wall friction lets the card's front edge slide up instead of sticking.
 WALL_FRICTION = 0.2
-#: Chamfer strip at the wall's foot: height it reaches on the wall, slope and plate thickness.
-CHAMFER_HEIGHT_M = 0.03
-#: The chamfer holds the ridden-up card by friction (it would slide back down a slippery one).
-CHAMFER_FRICTION = 1.2
-CHAMFER_ANGLE_RAD = math.radians(45.0)
+#: The wall's face is chamfered over its full height: a plate rising at 60 degrees from its foot to its top edge.
+#: It is slippery, so the card's front edge slides up it and over the top edge.
+CHAMFER_HEIGHT_M = WALL_HEIGHT_M
+CHAMFER_FRICTION = 0.2
+CHAMFER_ANGLE_RAD = math.radians(60.0)
 PLATE_THICKNESS_M = 0.002
+#: The card's friction in this task: 1.2 on the 0.5 table acts as 0.6, enough to hold it leaning at 60 degrees.
+WALL_CARD_FRICTION = 1.2
+#: Heading of the push (and of the wall's normal): toward +y.
+WALL_HEADING_RAD = math.pi / 2
 
-INITIAL_CENTER = (0.47, 0.0)
-TARGET_CENTER = (0.42, 0.22)
+INITIAL_CENTER = (0.45, 0.0)
+TARGET_CENTER = (0.42, -0.22)
 
 
-def card(x: float, y: float, yaw: float, *, name: str = "card") -> ObjectSpec:
+def card(x: float, y: float, yaw: float, *, name: str = "card", friction: float = CARD_FRICTION) -> ObjectSpec:
     """The thin card lying flat at (x, y) with heading ``yaw``."""
     return ObjectSpec(
         name=name,
         shape=Shape.box,
         size=CARD_SIZE,
         mass=CARD_MASS_KG,
-        friction=CARD_FRICTION,
+        friction=friction,
         color=CARD_COLOR,
         pose=Pose(position=(x, y, CARD_SIZE[2] / 2), orientation=quat_from_yaw(yaw)),
     )
@@ -111,11 +130,14 @@ def sloped_plate(
     friction: float = 0.5,
     color: tuple[float, float, float, float] = (0.55, 0.55, 0.6, 1.0),
     table_top: float = 0.0,
+    heading: float = 0.0,
 ) -> FixtureSpec:
     """A thin box rotated about world y whose top face rises toward +x at ``angle`` from ``foot_x``.
 
     The plate is lowered until its lowest corner is just inside the scene validator's tolerance
     below the table top, so its upper face starts flush with the table (no step for the card to jam on).
+    With ``heading`` the whole plate is turned about world z through the origin: ``foot_x`` and ``y`` are
+    then coordinates along and across the rising direction (``heading=0``: world x and y).
     """
     length = rise_m / math.sin(angle)
     run = rise_m / math.tan(angle)
@@ -124,6 +146,10 @@ def sloped_plate(
     q = quat_from_euler(0.0, -angle, 0.0)
     corners = box_corners(tuple(mid), q, (length, width_m, thickness))
     mid[2] += table_top - 0.75 * PENETRATION_TOLERANCE_M - float(corners[:, 2].min())
+    if heading:
+        c, s_ = math.cos(heading), math.sin(heading)
+        mid = np.array([c * mid[0] - s_ * mid[1], s_ * mid[0] + c * mid[1], mid[2]])
+        q = quat_multiply(quat_from_yaw(heading), q)
     return FixtureSpec(
         name=name,
         shape=Shape.box,
@@ -149,41 +175,63 @@ def leaning_pose(foot_x: float, contact_x: float, contact_z: float, y: float) ->
     return Pose(position=(cx, y, cz), orientation=quat_from_euler(0.0, -tilt, 0.0))
 
 
-def make_scene(seed: int) -> SceneSpec:
-    """The Wall scene for a seed."""
-    rng = np.random.default_rng([seed, 0x3A11])
-    x, y, yaw = jitter(rng, INITIAL_CENTER)
+def wall_fixtures() -> list[FixtureSpec]:
+    """The low wall along world x (face toward -y) and the 60-degree plate chamfering its face."""
     wall = FixtureSpec(
         name="wall",
         shape=Shape.box,
-        size=(WALL_THICKNESS_M, WALL_LENGTH_M, WALL_HEIGHT_M),
+        size=(WALL_LENGTH_M, WALL_THICKNESS_M, WALL_HEIGHT_M),
         friction=WALL_FRICTION,
         color=(0.5, 0.5, 0.55, 1.0),
-        pose=Pose(position=(WALL_FACE_X + WALL_THICKNESS_M / 2, 0.0, WALL_HEIGHT_M / 2)),
+        pose=Pose(position=(WALL_X, WALL_FACE_Y + WALL_THICKNESS_M / 2, WALL_HEIGHT_M / 2)),
     )
+    # in the plate's frame (heading +90 degrees) "x" runs along world +y and "y" along world -x
     chamfer = sloped_plate(
         "chamfer",
-        foot_x=WALL_FACE_X - CHAMFER_HEIGHT_M / math.tan(CHAMFER_ANGLE_RAD),
+        foot_x=WALL_FACE_Y - CHAMFER_HEIGHT_M / math.tan(CHAMFER_ANGLE_RAD),
         rise_m=CHAMFER_HEIGHT_M,
         angle=CHAMFER_ANGLE_RAD,
         width_m=WALL_LENGTH_M,
+        y=-WALL_X,
         friction=CHAMFER_FRICTION,
+        heading=WALL_HEADING_RAD,
     )
+    return [wall, chamfer]
+
+
+def make_scene(seed: int) -> SceneSpec:
+    """The Wall scene for a seed."""
+    rng = np.random.default_rng([seed, 0x3A11])
+    x, y, yaw = jitter(rng, INITIAL_CENTER, WALL_HEADING_RAD)
     return SceneSpec(
         name=f"wall-{seed}",
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=default_table(),
-        fixtures=[wall, chamfer],
-        objects=[card(x, y, yaw)],
+        fixtures=wall_fixtures(),
+        objects=[card(x, y, yaw, friction=WALL_CARD_FRICTION)],
         camera=default_camera(),
         target=flat_target(rng, TARGET_CENTER),
     )
 
 
-def push_subgoal(y: float) -> Pose:
-    """The configuration the push aims at: the card ridden up the chamfer, its front edge at the wall's foot."""
-    return leaning_pose(WALL_FACE_X - 0.02, WALL_FACE_X - 0.002, CHAMFER_HEIGHT_M, y)
+def push_subgoal(x: float) -> Pose:
+    """The configuration the push aims at: the card lying on the wall's 60-degree face, its low edge at the foot.
+
+    ``x`` is the card's own position along the wall (the wall spans it), so the push goes straight at the wall.
+    The pose is the card leaning on the wall's top edge at the chamfer's angle, long axis along +y.
+    """
+    local = leaning_pose(0.0, WALL_FACE_Y, WALL_HEIGHT_M, 0.0)
+    lx, _, lz = local.position
+    length, _, thick = CARD_SIZE
+    # leaning_pose puts the card's low edge where its length spans the rise; the chamfer fixes the angle instead
+    t = CHAMFER_ANGLE_RAD
+    foot = WALL_FACE_Y - WALL_HEIGHT_M / math.tan(t)
+    cy = foot + (length / 2) * math.cos(t) - (thick / 2) * math.sin(t)
+    cz = (length / 2) * math.sin(t) + (thick / 2) * math.cos(t)
+    del lx, lz
+    q = quat_multiply(quat_from_yaw(WALL_HEADING_RAD), quat_from_euler(0.0, -t, 0.0))
+    return Pose(position=(x, cy, cz), orientation=q)
 
 
 def oracle_plan(description: SceneDescription) -> PlanSkeleton:
@@ -223,4 +271,5 @@ __all__ = [
     "oracle_plan",
     "push_subgoal",
     "sloped_plate",
+    "wall_fixtures",
 ]

@@ -1,21 +1,23 @@
-"""Wall task: a direct grasp of the flat card fails, and pushing it into the chamfered wall tilts it up."""
+"""Wall task: a direct grasp of the flat card fails; pushed onto the low wall's 60-degree face it is picked, placed."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 
 from adaptpnp.benchmarks import get
-from adaptpnp.benchmarks.wall import CARD_SIZE, CHAMFER_HEIGHT_M, WALL_FACE_X, oracle_plan, push_subgoal
+from adaptpnp.benchmarks.wall import CARD_SIZE, CHAMFER_HEIGHT_M, WALL_FACE_Y, oracle_plan, push_subgoal
 from adaptpnp.contracts.common import ErrorCode
-from adaptpnp.contracts.plan import Primitive
-from adaptpnp.geometry import box_corners, quat_to_matrix
+from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
+from adaptpnp.contracts.plan import PlanStep, Primitive
+from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
+from adaptpnp.geometry import box_corners
 from adaptpnp.sim.render import describe
 from adaptpnp.sim.world import World
 from services.executor.arm import Arm
-from services.executor.skills import grasp, push
+from services.executor.episodes import EpisodeManager
+from services.executor.skills import grasp
 from services.executor.skills.base import tilt
 
 SEEDS = range(10)
@@ -36,7 +38,7 @@ def test_scene_is_seeded_and_has_the_wall_and_its_chamfer() -> None:
     chamfer = next(f for f in a.fixtures if f.name == "chamfer")
     corners = box_corners(chamfer.pose.position, chamfer.pose.orientation, chamfer.size)
     assert corners[:, 2].max() == pytest.approx(CHAMFER_HEIGHT_M, abs=0.003)
-    assert corners[:, 0].max() <= WALL_FACE_X + 0.003
+    assert corners[:, 1].max() <= WALL_FACE_Y + 0.003
 
 
 def test_oracle_plan_pushes_to_the_wall_then_picks_and_places() -> None:
@@ -63,52 +65,42 @@ def test_direct_grasp_of_the_flat_card_finds_no_grasp(seed: int) -> None:
         world.close()
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("seed", SEEDS)
-def test_push_into_the_wall_rides_the_card_up_the_chamfer(seed: int) -> None:
-    world, arm = _world(seed)
-    try:
-        subgoal = push_subgoal(float(world.get_pose("card").position[1]))
-        result = push(
-            world, arm, "card", subgoal, position_tolerance_m=0.015, orientation_tolerance_deg=30.0, seed=seed
-        )
-        assert result.success, result.message
-        world.settle(max_steps=240)
-        pose = world.get_pose("card")
-        corners = box_corners(pose.position, pose.orientation, CARD_SIZE)
-        long_axis = quat_to_matrix(pose.orientation)[:, 0]
-        # tilted up (front end raised at least 2.5 cm), within 15 degrees of square to the wall,
-        # the front edge at the wall's foot
-        assert math.radians(6.0) < tilt(pose) < math.radians(20.0)
-        assert corners[:, 2].max() > 0.028
-        assert abs(long_axis[1]) < math.sin(math.radians(15.0))
-        assert WALL_FACE_X - 0.03 < corners[:, 0].max() <= WALL_FACE_X + 0.002
-        assert corners[:, 2].min() > -0.002
-        assert np.linalg.norm(np.asarray(pose.position[:2]) - np.asarray(subgoal.position[:2])) < 0.02
-    finally:
-        arm.close()
-        world.close()
+#: Seeds of the full oracle sequence (10/10 when measured).
+ORACLE_SEEDS = list(SEEDS)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_without_the_chamfer_the_card_jams_flat_against_the_bare_wall(seed: int) -> None:
+@pytest.mark.parametrize("seed", ORACLE_SEEDS)
+def test_push_onto_the_wall_then_grasp_carry_release_reaches_the_target(seed: int) -> None:
     spec = get("wall").make_scene(seed)
-    bare = spec.model_copy(update={"fixtures": [f for f in spec.fixtures if f.name != "chamfer"]})
-    world = World(bare)
-    arm = Arm(world, seed=seed)
+    manager = EpisodeManager(max_episodes=1)
+    eid = f"wall-oracle-{seed}"
+    manager.create(EpisodeCreate(episode_id=eid, scene=spec, seed=seed))
     try:
-        world.settle(max_steps=240)
-        subgoal = push_subgoal(float(world.get_pose("card").position[1]))
-        result = push(
-            world, arm, "card", subgoal, position_tolerance_m=0.015, orientation_tolerance_deg=30.0, seed=seed
+        goal = push_subgoal(float(spec.object("card").pose.position[0]))
+        steps = [
+            (Primitive.push, goal, {"position_tolerance_m": 0.008, "orientation_tolerance_deg": 10.0}),
+            (Primitive.grasp, None, {}),
+            (Primitive.moveto, spec.target.pose, {}),
+            (Primitive.release, None, {}),
+        ]
+        for i, (primitive, subgoal, kw) in enumerate(steps):
+            obj = None if primitive is Primitive.release else "card"
+            fb = manager.execute(
+                eid, StepRequest(step_id=f"s{i}", step=PlanStep(primitive=primitive, object=obj), subgoal=subgoal, **kw)
+            )
+            assert fb.success, (primitive, fb.error)
+            if primitive is Primitive.push:
+                pose = manager.observation(eid, depth=False).object_poses["card"]
+                assert math.radians(40.0) < tilt(pose) < math.radians(65.0)
+                corners = box_corners(pose.position, pose.orientation, CARD_SIZE)
+                assert corners[:, 2].max() > CHAMFER_HEIGHT_M + 0.04  # the top end well clear of the wall
+        final = manager.observation(eid, depth=False).object_poses["card"]
+        target = spec.target.pose
+        assert position_error_m(final.position, target.position) <= spec.target.tolerances.position_m
+        assert (
+            orientation_error_deg(spec.object("card"), final.orientation, target.orientation)
+            <= spec.target.tolerances.orientation_deg
         )
-        world.settle(max_steps=240)
-        pose = world.get_pose("card")
-        # the push may even report its planar sub-goal reached, but the card stays flat: nothing to take
-        assert tilt(pose) < math.radians(3.0), result.message
-        corners = box_corners(pose.position, pose.orientation, CARD_SIZE)
-        assert corners[:, 0].max() > WALL_FACE_X - 0.01  # it reached the wall and stopped there, flat
     finally:
-        arm.close()
-        world.close()
+        manager.delete(eid)

@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
-from adaptpnp.geometry import farthest_point_sampling
+from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.geometry import farthest_point_sampling, quat_from_yaw, yaw_of
 from adaptpnp.sim.world import World
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
@@ -46,14 +47,25 @@ from services.executor.arm import (
 from services.executor.skills.base import (
     SkillResult,
     fell_message,
+    lowest_point_z,
     orientation_error,
     position_error,
     signed_yaw_error,
+    tilt,
+    up_axis_change,
 )
 from services.executor.skills.planar import contact_samples, footprint, polygon_distance, ray_exit, rectangle
 
 #: The push speed limit the feasibility study found safe, m/s.
 MAX_PUSH_SPEED = 0.15
+#: Tilt from the start pose the fall check always allows, and the margin it allows beyond a tilted goal's own tilt.
+BASE_TILT_ALLOWANCE_RAD = math.radians(25.0)
+GOAL_TILT_MARGIN_RAD = math.radians(15.0)
+#: A goal tilted more than this is pushed by its heading only (its tilt comes from the fixture it rests on).
+TILTED_GOAL_RAD = math.radians(5.0)
+#: Sideways offset (across its heading) a tilted goal tolerates: the push then drives the object straight at the
+#: fixture instead of diagonally (which turns a leaning card broadside), metres.
+TILTED_GOAL_LATERAL_SLACK_M = 0.05
 
 
 @dataclass(frozen=True)
@@ -202,13 +214,14 @@ def push_heights(world: World, name: str) -> tuple[float, float]:
     spec = world.object_spec(name)
     top = world.spec.table.height
     pose = world.get_pose(name)
-    from services.executor.skills.base import lowest_point_z
-
     low = lowest_point_z(spec, pose)
     high = 2 * float(pose.position[2]) - low  # the object's top
     h = max(high - top, 0.005)
     # fingertips near mid-height, but the hand's lower face must clear the object's top by 8 mm
     tip = max(TABLE_CLEARANCE_M + 0.005, min(h / 2, h + 0.008 - HAND_ABOVE_FINGERTIP_M))
+    if tilt(pose) > TILTED_GOAL_RAD and low - top < 0.005:
+        # a tilted object resting on an edge (leaning on a wall, up a ramp): push its low end, on the table
+        tip = TABLE_CLEARANCE_M + 0.005
     tallest = max(2 * float(world.get_pose(o).position[2]) - top for o in world.object_names)
     safe_tip = max(tallest, h) + 0.05
     return top + tip + FINGERTIP_BELOW_TCP_M, top + safe_tip + FINGERTIP_BELOW_TCP_M
@@ -257,6 +270,52 @@ def execute_push(arm: Arm, plan: PushPlan, name: str, z_push: float, z_safe: flo
     return "blocked" if stroke.aborted else "pushed"
 
 
+def tilt_allowance(start: Pose, subgoal: Pose) -> float:
+    """Largest change of the up-facing side (radians) the fall check accepts while pushing toward ``subgoal``.
+
+    A flat goal allows 25 degrees. A tilted goal (a card to lean on a wall, ride up a ramp or tip into a
+    slot) allows its own tilt from the start plus 15 degrees, never less than 25.
+    """
+    return max(BASE_TILT_ALLOWANCE_RAD, up_axis_change(subgoal, start) + GOAL_TILT_MARGIN_RAD)
+
+
+def depth_allowance(world: World, spec: ObjectSpec, subgoal: Pose) -> float:
+    """Lowest world z the object's lowest corner may reach: 2 cm below the table, or below a goal lower than it."""
+    return min(world.spec.table.height, lowest_point_z(spec, subgoal)) - 0.02
+
+
+def push_fell_message(world: World, name: str, start: Pose, subgoal: Pose) -> str | None:
+    """Why the object counts as fallen, judged against what the (possibly tilted or sunken) sub-goal needs."""
+    spec = world.object_spec(name)
+    pose = world.get_pose(name)
+    goal_low = lowest_point_z(spec, subgoal)
+    goal_tilt = up_axis_change(subgoal, start)
+    if goal_low >= world.spec.table.height - 0.02 and goal_tilt <= BASE_TILT_ALLOWANCE_RAD - GOAL_TILT_MARGIN_RAD:
+        return fell_message(world, name, start)  # a flat goal on the table: the common check
+    low = lowest_point_z(spec, pose)
+    floor = depth_allowance(world, spec, subgoal)
+    if low < floor:
+        x, y, z = pose.position
+        return (
+            f"{name!r} fell off the table: it is at ({x:.3f}, {y:.3f}, {z:.3f}), its lowest point {low:.3f} m, "
+            f"more than 2 cm below the lower of the table top and the sub-goal's lowest point ({floor + 0.02:.3f} m)"
+        )
+    turned = up_axis_change(pose, start)
+    allowed = tilt_allowance(start, subgoal)
+    if turned > allowed:
+        return (
+            f"{name!r} tipped over while being pushed: its up-facing side turned {math.degrees(turned):.0f} degrees, "
+            f"more than the {math.degrees(allowed):.0f} the sub-goal's own tilt ({math.degrees(goal_tilt):.0f}) "
+            "plus a margin allows; push lower or more slowly, or grasp it instead"
+        )
+    return None
+
+
+def heading_pose(pose: Pose) -> Pose:
+    """``pose`` with its orientation replaced by the pure heading (yaw of the body x axis): tilt dropped."""
+    return Pose(position=pose.position, orientation=quat_from_yaw(yaw_of(pose.orientation)))
+
+
 def push(
     world: World,
     arm: Arm,
@@ -276,6 +335,8 @@ def push(
     start_time = world.sim_time
     start_pose = world.get_pose(name)
     target_xy = np.asarray(subgoal.position[:2], dtype=float)
+    # a tilted sub-goal gets its tilt from a fixture: the push controls the centre and the heading only
+    heading_only = tilt(subgoal) > TILTED_GOAL_RAD
     log: list[str] = []
     trans_pid = _PID(cfg.trans_kp, cfg.trans_ki, cfg.trans_kd)
     yaw_pid = _PID(cfg.yaw_kp, cfg.yaw_ki)
@@ -306,9 +367,22 @@ def push(
 
     while True:
         pose = world.get_pose(name)
-        d = position_error(pose, subgoal, planar=True)
-        dyaw = signed_yaw_error(spec, pose, subgoal)
-        err_yaw = orientation_error(spec, pose, subgoal)
+        if heading_only:
+            # the fixture sets where along it the object comes to rest: drive it straight at the fixture
+            goal_xy = np.asarray(subgoal.position[:2], dtype=float)
+            along = np.array([math.cos(yaw_of(subgoal.orientation)), math.sin(yaw_of(subgoal.orientation))])
+            off = np.asarray(pose.position[:2], dtype=float) - goal_xy
+            side = off - along * float(off @ along)
+            slack = float(np.linalg.norm(side))
+            if slack > 1e-9:
+                side *= min(1.0, TILTED_GOAL_LATERAL_SLACK_M / slack)
+            target_xy = goal_xy + side
+            d = float(np.linalg.norm(np.asarray(pose.position[:2], dtype=float) - target_xy))
+        else:
+            d = position_error(pose, subgoal, planar=True)
+        judged, goal = (heading_pose(pose), heading_pose(subgoal)) if heading_only else (pose, subgoal)
+        dyaw = signed_yaw_error(spec, judged, goal)
+        err_yaw = orientation_error(spec, judged, goal)
         status = f"push {pushes}: position error {d * 100:.1f} cm, orientation error {math.degrees(err_yaw):.1f} deg"
         if d <= position_tolerance_m and err_yaw <= tol_yaw:
             log.append(status + " -> aligned")
@@ -318,7 +392,7 @@ def push(
                 actions=pushes,
                 log=log,
             )
-        fell = fell_message(world, name, start_pose)
+        fell = push_fell_message(world, name, start_pose, subgoal)
         if fell:
             return SkillResult.fail(ErrorCode.object_fell, fell, actions=pushes, log=log)
         if world.sim_time - start_time > time_budget_s:
