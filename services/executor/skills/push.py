@@ -26,7 +26,7 @@ object stays done.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -66,6 +66,8 @@ TILTED_GOAL_RAD = math.radians(5.0)
 #: Sideways offset (across its heading) a tilted goal tolerates: the push then drives the object straight at the
 #: fixture instead of diagonally (which turns a leaning card broadside), metres.
 TILTED_GOAL_LATERAL_SLACK_M = 0.05
+#: Pusher force (N) that counts as jammed while pushing an object up an incline.
+CLIMB_BLOCKING_FORCE_N = 45.0
 
 
 @dataclass(frozen=True)
@@ -219,9 +221,9 @@ def push_heights(world: World, name: str) -> tuple[float, float]:
     h = max(high - top, 0.005)
     # fingertips near mid-height, but the hand's lower face must clear the object's top by 8 mm
     tip = max(TABLE_CLEARANCE_M + 0.005, min(h / 2, h + 0.008 - HAND_ABOVE_FINGERTIP_M))
-    if tilt(pose) > TILTED_GOAL_RAD and low - top < 0.005:
-        # a tilted object resting on an edge (leaning on a wall, up a ramp): push its low end, on the table
-        tip = TABLE_CLEARANCE_M + 0.005
+    if tilt(pose) > TILTED_GOAL_RAD:
+        # a tilted object (leaning on a wall, lying on a ramp): push its low end, just above its lowest point
+        tip = max(TABLE_CLEARANCE_M + 0.005, low - top + 0.008)
     tallest = max(2 * float(world.get_pose(o).position[2]) - top for o in world.object_names)
     safe_tip = max(tallest, h) + 0.05
     return top + tip + FINGERTIP_BELOW_TCP_M, top + safe_tip + FINGERTIP_BELOW_TCP_M
@@ -234,14 +236,26 @@ def blocking_force(world: World, name: str, cfg: PushConfig) -> float:
     return max(cfg.min_blocking_force_n, cfg.blocking_force_factor * mu * spec.mass * 9.81)
 
 
-def execute_push(arm: Arm, plan: PushPlan, name: str, z_push: float, z_safe: float, cfg: PushConfig) -> str:
+def execute_push(
+    arm: Arm,
+    plan: PushPlan,
+    name: str,
+    z_push: float,
+    z_safe: float,
+    cfg: PushConfig,
+    z_end: float | None = None,
+    level_m: float = 0.0,
+) -> str:
     """Carry out one push: lift, transit above the pre-contact point, descend, push, retract up.
 
     Returns ``"pushed"``; ``"landed"`` (having touched nothing more) when the descent met the object,
     i.e. the pre-contact point was not clear; ``"blocked"`` when the pusher met a sustained force
     far above what sliding the object takes (it is jammed against something), which ends the stroke
-    early. Raises :class:`MotionError` when the arm cannot make the motion.
+    early. With ``z_end`` the stroke rises from ``z_push`` to it (an object pushed up an incline), after
+    running level to ``level_m`` beyond the planned touch point (where the pusher meets the object's low edge).
+    Raises :class:`MotionError` when the arm cannot make the motion.
     """
+    z_end = z_push if z_end is None else z_end
     limit = blocking_force(arm.world, name, cfg)
     over = 0
 
@@ -261,10 +275,17 @@ def execute_push(arm: Arm, plan: PushPlan, name: str, z_push: float, z_safe: flo
     if arm.contacts(name):
         arm.move_linear((plan.start[0], plan.start[1], z_safe), orn, speed=VERTICAL_SPEED)
         return "landed"
-    stroke = arm.move_linear((plan.end[0], plan.end[1], z_push), orn, speed=cfg.speed, abort_if=jammed)
+    if z_end != z_push:
+        # level up to the contact, then up the incline
+        touch = plan.end - plan.direction * (plan.length - min(level_m, plan.length))
+        stroke = arm.move_linear((touch[0], touch[1], z_push), orn, speed=cfg.speed, abort_if=jammed)
+        if not stroke.aborted:
+            stroke = arm.move_linear((plan.end[0], plan.end[1], z_end), orn, speed=cfg.speed, abort_if=jammed)
+    else:
+        stroke = arm.move_linear((plan.end[0], plan.end[1], z_end), orn, speed=cfg.speed, abort_if=jammed)
     here = np.asarray(stroke.position[:2], dtype=float)
     back = here - plan.direction * 0.005
-    arm.move_linear((back[0], back[1], z_push), orn, speed=cfg.speed)
+    arm.move_linear((back[0], back[1], float(stroke.position[2])), orn, speed=cfg.speed)
     arm.wait(cfg.settle_s)
     arm.move_linear((back[0], back[1], z_safe), orn, speed=VERTICAL_SPEED)
     return "blocked" if stroke.aborted else "pushed"
@@ -311,6 +332,11 @@ def push_fell_message(world: World, name: str, start: Pose, subgoal: Pose) -> st
     return None
 
 
+def plan_rise(pose: Pose, length: float) -> float:
+    """How much a push of ``length`` (horizontal, beyond contact) must rise to follow an object up its incline."""
+    return length * math.tan(min(tilt(pose), math.radians(60.0)))
+
+
 def heading_pose(pose: Pose) -> Pose:
     """``pose`` with its orientation replaced by the pure heading (yaw of the body x axis): tilt dropped."""
     return Pose(position=pose.position, orientation=quat_from_yaw(yaw_of(pose.orientation)))
@@ -337,6 +363,8 @@ def push(
     target_xy = np.asarray(subgoal.position[:2], dtype=float)
     # a tilted sub-goal gets its tilt from a fixture: the push controls the centre and the heading only
     heading_only = tilt(subgoal) > TILTED_GOAL_RAD
+    # a goal raised off the table (a card up a ramp) is reached by pushing the object up its incline
+    climb = heading_only and lowest_point_z(spec, subgoal) > world.spec.table.height + 0.005
     log: list[str] = []
     trans_pid = _PID(cfg.trans_kp, cfg.trans_ki, cfg.trans_kd)
     yaw_pid = _PID(cfg.yaw_kp, cfg.yaw_ki)
@@ -454,9 +482,19 @@ def push(
                 )
         error: MotionError | None = None
         done = False
+        z_end, level, stroke_cfg = z_push, 0.0, cfg
+        if climb and abs(tilt(pose) - tilt(subgoal)) < math.radians(5.0):
+            # the object lies on the incline the goal is on and slides up it: push its low end face low down
+            # and follow it up the incline instead of running into the support
+            low = lowest_point_z(spec, pose) - world.spec.table.height
+            z_push += max(TABLE_CLEARANCE_M + 0.002, low + 0.003) - max(TABLE_CLEARANCE_M + 0.005, low + 0.008)
+            level = min(spec.size) * math.sin(tilt(pose))  # the low end face lies this far beyond the outline
+            z_end = z_push + plan_rise(pose, max(0.0, plans[0].length - level))
+            # getting the low edge over the incline's foot takes a harder shove than sliding on the table
+            stroke_cfg = replace(cfg, min_blocking_force_n=max(cfg.min_blocking_force_n, CLIMB_BLOCKING_FORCE_N))
         for plan in plans[:4]:
             try:
-                outcome = execute_push(arm, plan, name, z_push, z_safe, cfg)
+                outcome = execute_push(arm, plan, name, z_push, z_safe, stroke_cfg, z_end=z_end, level_m=level)
             except MotionError as exc:
                 error = exc
                 continue
