@@ -23,6 +23,16 @@ and a score that is their weighted sum (:data:`WEIGHTS`):
     horizontal extent fits the gripper, else how far the object overhangs the table edge (the
     paper's push-to-edge-then-grasp), full marks at 4 cm. Without a next step, or for other
     primitives, a neutral 1.
+
+``fixture`` (only for a step whose ``params["place"]`` names a fixture)
+    1 when the settled object touches that fixture (or a fixture joined to it, like a wall's
+    chamfer or a slot's floor) with its lowest point at most 5 mm above the table top and tilted
+    more than 10 degrees from its face before the step (it rests against the fixture at table
+    level, where a push along the table can bring it: leaning on a chamfer, partly up a ramp,
+    dropped into a slot); 0.75 when it touches the fixture at table level untilted (a corner
+    against it); 0.5 when it touches the fixture but lies up on it (dropped onto a wall's top);
+    0 otherwise. It is not weighted into the score: candidates are
+    sorted by it first, then by score.
 """
 
 from __future__ import annotations
@@ -159,19 +169,72 @@ def score_terms(
     }
 
 
+#: The settled object's lowest point at most this far above the table top counts as at table level.
+TABLE_LEVEL_M = 0.005
+
+
+def fixture_group(spec: SceneSpec, name: str) -> set[str]:
+    """The fixture ``name`` and every fixture joined to it (bounding boxes within 1 mm), transitively."""
+    boxes = {}
+    for f in spec.fixtures:
+        c = box_corners(f.pose.position, f.pose.orientation, f.size)
+        boxes[f.name] = (c.min(axis=0) - 0.001, c.max(axis=0) + 0.001)
+    group, frontier = {name}, [name]
+    while frontier:
+        lo, hi = boxes[frontier.pop()]
+        for other, (olo, ohi) in boxes.items():
+            if other not in group and bool(np.all(lo <= ohi)) and bool(np.all(olo <= hi)):
+                group.add(other)
+                frontier.append(other)
+    return group
+
+
+def place_fixture(request: SampleRequest) -> str | None:
+    """The fixture the step's ``params["place"]`` names, if it names one."""
+    place = request.step.params.get("place")
+    names = {f.name for f in request.scene.fixtures}
+    return place if isinstance(place, str) and place in names else None
+
+
+#: Tilted more than this from its resting face before the step, the object rests *against* the fixture.
+FIXTURE_TILT_DEG = 10.0
+
+
+def fixture_score(spec: SceneSpec, obj: ObjectSpec, current: Pose, outcome: Outcome, group: set[str]) -> float:
+    """Rests against the place fixture at table level, tilted by it: 1; touches it at table level but lies as
+    before (a corner against it): 0.75; touches it up on top: 0.5; else 0."""
+    assert outcome.pose is not None
+    if not group.intersection(outcome.contacts):
+        return 0.0
+    lowest = float(box_corners(outcome.pose.position, outcome.pose.orientation, obj.size)[:, 2].min())
+    if lowest > spec.table.height + TABLE_LEVEL_M:
+        return 0.5
+    up_before = quat_to_matrix(current.orientation)[2, :]
+    up_after = quat_to_matrix(outcome.pose.orientation)[2, :]
+    tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(np.dot(up_before, up_after))))))
+    return 1.0 if tilt > FIXTURE_TILT_DEG else 0.75
+
+
 def rank(request: SampleRequest, feasible: list[Outcome]) -> list[Ranked]:
-    """Feasible outcomes scored and sorted best first (ties: lower sample id first)."""
+    """Feasible outcomes scored and sorted best first (ties: lower sample id first).
+
+    For a step whose place is a fixture, candidates resting against it come first (the ``fixture`` term).
+    """
     assert request.step.object is not None
     obj = request.scene.object(request.step.object)
     current = current_poses(request)[obj.name]
     symmetries = obj.symmetries()
+    fixture = place_fixture(request)
+    group = fixture_group(request.scene, fixture) if fixture is not None else set()
     out = []
     for o in feasible:
         assert o.pose is not None
         terms = score_terms(request, obj, current, o.pose, symmetries)
         score = sum(WEIGHTS[k] * v for k, v in terms.items())
+        if fixture is not None:
+            terms["fixture"] = fixture_score(request.scene, obj, current, o, group)
         out.append(Ranked(sample_id=o.sample_id, pose=o.pose, score=score, scores=terms))
-    out.sort(key=lambda r: (-r.score, r.sample_id))
+    out.sort(key=lambda r: (-r.scores.get("fixture", 0.0), -r.score, r.sample_id))
     return out
 
 
@@ -195,5 +258,5 @@ def select_top(request: SampleRequest, ranked: list[Ranked], k: int) -> list[Ran
         )
         (skipped if duplicate else chosen).append(cand)
     chosen.extend(skipped[: max(0, k - len(chosen))])
-    chosen.sort(key=lambda r: (-r.score, r.sample_id))
+    chosen.sort(key=lambda r: (-r.scores.get("fixture", 0.0), -r.score, r.sample_id))
     return chosen

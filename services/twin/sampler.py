@@ -111,6 +111,9 @@ class SettleParams:
     disturb_m: float = 0.01  #: another object moved more than this ...
     disturb_deg: float = 5.0  #: ... or turned more than this: ``disturbed``
     fall_check_every: int = 24  #: steps between checks for a candidate falling off the table
+    lift_step_m: float = 0.005  #: a candidate overlapping a fixture is lifted along +z in steps of this ...
+    lift_max_m: float = 0.10  #: ... up to this; still overlapping then: ``interpenetrating``
+    contact_m: float = 0.002  #: a settled object this close to a fixture rests on/against it
 
 
 DEFAULT_SETTLE = SettleParams()
@@ -132,6 +135,14 @@ class Outcome(BaseModel):
     reason: str | None = Field(default=None, description="Rejection reason; none when feasible.")
     pose: Pose | None = Field(default=None, description="Settled object pose, for feasible candidates.")
     steps: int = Field(default=0, ge=0, description="Physics steps simulated.")
+    contacts: list[str] = Field(
+        default_factory=list,
+        description="Static fixtures (not the table) the settled object touches, sorted by name; empty when it "
+        "rests on the table alone or was rejected.",
+    )
+    lift_m: float = Field(
+        default=0.0, ge=0.0, description="How far the candidate was lifted along +z to clear a fixture before settling."
+    )
 
     @property
     def feasible(self) -> bool:
@@ -169,9 +180,51 @@ def _table_bounds(spec: SceneSpec) -> tuple[float, float, float, float]:
     )
 
 
-#: An anchor this far below the table top is rejected (it is not on a surface).
+@dataclass(frozen=True)
+class Footprint:
+    """The world-axis-aligned footprint (x, y bounds) and top height of a static fixture."""
+
+    name: str
+    x0: float
+    x1: float
+    y0: float
+    y1: float
+    top: float
+
+    def covers(self, x: float, y: float, margin: float = 0.0) -> bool:
+        """Whether the point lies over the footprint (grown by ``margin``)."""
+        return self.x0 - margin < x < self.x1 + margin and self.y0 - margin < y < self.y1 + margin
+
+
+def fixture_footprints(spec: SceneSpec) -> list[Footprint]:
+    """Footprints of the scene's fixtures: the bounds of their oriented bounding boxes' corners."""
+    out = []
+    for f in spec.fixtures:
+        c = box_corners(f.pose.position, f.pose.orientation, f.size)
+        out.append(
+            Footprint(
+                f.name,
+                float(c[:, 0].min()),
+                float(c[:, 0].max()),
+                float(c[:, 1].min()),
+                float(c[:, 1].max()),
+                float(c[:, 2].max()),
+            )
+        )
+    return out
+
+
+def supports_under(spec: SceneSpec, x: float, y: float) -> list[tuple[str, float]]:
+    """``(name, top z)`` of every support surface above whose footprint ``(x, y)`` lies: the table, fixtures."""
+    x0, x1, y0, y1 = _table_bounds(spec)
+    out = [("table", spec.table.height)] if (x0 < x < x1 and y0 < y < y1) else []
+    out.extend((f.name, f.top) for f in fixture_footprints(spec) if f.covers(x, y))
+    return out
+
+
+#: An anchor this far below the lowest support under it is rejected (it is not on a surface).
 ANCHOR_BELOW_TOP_M = 0.02
-#: An anchor this far above the table top is rejected (no support surface near the point).
+#: An anchor this far above the highest support under it is rejected (no support surface near the point).
 ANCHOR_ABOVE_TOP_M = 0.5
 
 
@@ -204,25 +257,36 @@ def validate_request(request: SampleRequest) -> ObjectSpec:
             f"object_poses names {', '.join(map(repr, unknown))}, which are not movable objects of the scene "
             f"({', '.join(names)})",
         )
-    x0, x1, y0, y1 = _table_bounds(spec)
     ax, ay, az = request.anchor
-    if not (x0 < ax < x1 and y0 < ay < y1):
+    supports = supports_under(spec, ax, ay)
+    if not supports:
+        x0, x1, y0, y1 = _table_bounds(spec)
+        fixtures = "".join(
+            f"; fixture {f.name!r} spans x {f.x0:.3f} to {f.x1:.3f} m and y {f.y0:.3f} to {f.y1:.3f} m"
+            for f in fixture_footprints(spec)
+        )
         raise TwinError(
             ErrorCode.invalid_request,
             f"anchor ({ax:.3f}, {ay:.3f}) is not above the support surface: the table top spans x {x0:.3f} to "
-            f"{x1:.3f} m and y {y0:.3f} to {y1:.3f} m; ground the anchor on the table",
+            f"{x1:.3f} m and y {y0:.3f} to {y1:.3f} m{fixtures}; ground the anchor on the table or a fixture",
         )
-    top = spec.table.height
-    if az < top - ANCHOR_BELOW_TOP_M:
+    low_name, lowest = min(supports, key=lambda s: s[1])
+    high_name, highest = max(supports, key=lambda s: s[1])
+
+    def surface(name: str) -> str:
+        return "table top" if name == "table" else f"top of fixture {name!r}"
+
+    if az < lowest - ANCHOR_BELOW_TOP_M:
         raise TwinError(
             ErrorCode.invalid_request,
-            f"anchor z={az:.3f} m is {1000 * (top - az):.0f} mm below the table top (z={top:.3f} m); "
-            "the anchor must lie on a surface",
+            f"anchor z={az:.3f} m is {1000 * (lowest - az):.0f} mm below the {surface(low_name)} "
+            f"(z={lowest:.3f} m); the anchor must lie on a surface",
         )
-    if az > top + ANCHOR_ABOVE_TOP_M:
+    if az > highest + ANCHOR_ABOVE_TOP_M:
         raise TwinError(
             ErrorCode.invalid_request,
-            f"anchor z={az:.3f} m is {az - top:.2f} m above the table top: no support surface near the point",
+            f"anchor z={az:.3f} m is {az - highest:.2f} m above the {surface(high_name)} (z={highest:.3f} m): "
+            "no support surface near the point",
         )
     return spec.object(step.object)
 
@@ -404,8 +468,13 @@ class TwinWorld:
         self.object_ids = {name: self.world.body_id(name) for name in self.world.object_names}
         others = ["table", *(f.name for f in spec.fixtures)]
         self.static_ids = [self.world.body_id(n) for n in others]
+        self.table_id = self.world.body_id("table")
+        self.fixture_ids = {f.name: self.world.body_id(f.name) for f in spec.fixtures}
+        self.footprints = {f.name: f for f in fixture_footprints(spec)}
         self.bounds = _table_bounds(spec)
         self.top = spec.table.height
+        #: The lowest top of any support: below it an object has fallen off everything.
+        self.lowest_top = min([self.top, *(f.top for f in self.footprints.values())])
 
     @property
     def client(self) -> int:
@@ -435,14 +504,63 @@ class TwinWorld:
 
     def penetration(self, name: str) -> float:
         """Deepest overlap (metres, positive) of a movable object with anything else, at the current poses."""
+        return max(self.penetrations(name))
+
+    def penetrations(self, name: str) -> tuple[float, float]:
+        """Deepest overlap (metres, positive) of a movable object with (the table or another movable object,
+        a fixture), at the current poses."""
         cid = self.client
         bid = self.object_ids[name]
-        deepest = 0.0
+        hard, fixture = 0.0, 0.0
+        fixture_ids = set(self.fixture_ids.values())
         others = self.static_ids + [b for n, b in self.object_ids.items() if n != name]
         for other in others:
             for pt in p.getClosestPoints(bid, other, distance=0.0, physicsClientId=cid):
-                deepest = max(deepest, -float(pt[8]))
-        return deepest
+                depth = -float(pt[8])
+                if other in fixture_ids:
+                    fixture = max(fixture, depth)
+                else:
+                    hard = max(hard, depth)
+        return hard, fixture
+
+    def lift_clear(self, name: str, placement: Placement, params: SettleParams) -> float | None:
+        """Lift an object that overlaps a fixture along +z in steps until clear of everything.
+
+        Returns the lift (0 when it was clear where placed), or ``None`` when it overlaps the table or
+        another movable object, or is still in a fixture after ``lift_max_m``.
+        """
+        cid = self.client
+        bid = self.object_ids[name]
+        x, y, z = placement.position
+        n_steps = round(params.lift_max_m / params.lift_step_m)
+        for i in range(n_steps + 1):
+            lift = i * params.lift_step_m
+            if i:
+                p.resetBasePositionAndOrientation(bid, (x, y, z + lift), placement.orientation, physicsClientId=cid)
+            hard, fixture = self.penetrations(name)
+            if hard > params.penetration_m:
+                return None
+            if fixture <= params.penetration_m:
+                return lift
+        return None
+
+    def fixture_contacts(self, name: str, params: SettleParams) -> list[str]:
+        """Fixtures (not the table) within ``contact_m`` of a movable object, sorted by name."""
+        cid = self.client
+        bid = self.object_ids[name]
+        return sorted(
+            fname
+            for fname, fid in self.fixture_ids.items()
+            if p.getClosestPoints(bid, fid, distance=params.contact_m, physicsClientId=cid)
+        )
+
+    def touches_table(self, name: str, params: SettleParams) -> bool:
+        """Whether a movable object is within ``contact_m`` of the table."""
+        return bool(
+            p.getClosestPoints(
+                self.object_ids[name], self.table_id, distance=params.contact_m, physicsClientId=self.client
+            )
+        )
 
     def evaluate(
         self,
@@ -457,13 +575,14 @@ class TwinWorld:
         poses[name] = (placement.position, placement.orientation)
         self.place_all(poses)
         sid = placement.sample_id
-        if self.penetration(name) > params.penetration_m:
+        lift = self.lift_clear(name, placement, params)
+        if lift is None:
             return Outcome(sample_id=sid, reason="interpenetrating")
 
         bid = self.object_ids[name]
         ids = list(self.object_ids.values())
         lin2, ang2 = params.lin_tol**2, params.ang_tol**2
-        fall_z = self.top - 0.05
+        fall_z = self.lowest_top - 0.05
         calm, steps, settled, fell = 0, 0, False, False
         while steps < params.max_steps:
             p.stepSimulation(physicsClientId=cid)
@@ -491,15 +610,19 @@ class TwinWorld:
                         break
         pos, orn = p.getBasePositionAndOrientation(bid, physicsClientId=cid)
         x0, x1, y0, y1 = self.bounds
-        if fell or pos[2] < self.top:
-            return Outcome(sample_id=sid, reason="fell_off", steps=steps)
+        contacts = self.fixture_contacts(name, params)
+        below_table = pos[2] < self.top
+        if fell or pos[2] < self.lowest_top or (below_table and not contacts):
+            return Outcome(sample_id=sid, reason="fell_off", steps=steps, lift_m=lift)
         if not settled:
-            return Outcome(sample_id=sid, reason="unsettled", steps=steps)
-        if not (x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1):
-            return Outcome(sample_id=sid, reason="outside_workspace", steps=steps)
+            return Outcome(sample_id=sid, reason="unsettled", steps=steps, lift_m=lift)
+        on_table = x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1
+        over_fixture = any(self.footprints[f].covers(pos[0], pos[1], params.contact_m) for f in contacts)
+        if not (on_table or over_fixture):
+            return Outcome(sample_id=sid, reason="outside_workspace", steps=steps, lift_m=lift)
         tilt = _angle_between(_up_in_body(orn), _up_in_body(placement.orientation))
-        if math.degrees(tilt) > params.topple_deg:
-            return Outcome(sample_id=sid, reason="toppled", steps=steps)
+        if math.degrees(tilt) > params.topple_deg and not contacts:
+            return Outcome(sample_id=sid, reason="toppled", steps=steps, lift_m=lift)
         for other, other_bid in self.object_ids.items():
             if other == name:
                 continue
@@ -508,8 +631,10 @@ class TwinWorld:
             moved = math.dist(opos, ref_pos)
             turned = math.degrees(_quat_angle(oorn, ref_orn))
             if moved > params.disturb_m or turned > params.disturb_deg:
-                return Outcome(sample_id=sid, reason="disturbed", steps=steps)
-        return Outcome(sample_id=sid, pose=Pose(position=pos, orientation=orn), steps=steps)
+                return Outcome(sample_id=sid, reason="disturbed", steps=steps, lift_m=lift)
+        return Outcome(
+            sample_id=sid, pose=Pose(position=pos, orientation=orn), steps=steps, contacts=contacts, lift_m=lift
+        )
 
 
 def scene_key(spec: SceneSpec) -> str:

@@ -78,8 +78,9 @@ def test_bad_requests_get_a_problem(client: TestClient, overrides: dict, code: s
 
 
 def test_no_feasible_subgoal_is_a_problem_with_counts(client: TestClient) -> None:
-    # the anchor on top of a fixture block: every candidate placed on the table there overlaps it
-    body = _body(spec=edge_scene(), anchor=(0.60, 0.30, 0.08), position_radius_m=0.01, n_candidates=4)
+    # the anchor at the movable pole: every candidate placed there overlaps it (an overlapped fixture is
+    # climbed instead: candidates are lifted clear of it and settle on it)
+    body = _body(spec=edge_scene(), anchor=(0.30, 0.40, 0.0), position_radius_m=0.01, n_candidates=4)
     r = client.post("/v1/sample", json=body)
     assert r.status_code == 422
     problem = Problem.model_validate(r.json())

@@ -180,15 +180,19 @@ def test_candidate_off_the_table_edge_falls_off_and_inside_it_stays() -> None:
     assert all(o.pose is not None and o.pose.position[0] < x_edge for o in evaluation.feasible)
 
 
-def test_candidate_overlapping_a_fixture_is_interpenetrating() -> None:
+def test_candidate_overlapping_an_object_is_interpenetrating_and_one_overlapping_a_fixture_is_lifted() -> None:
     spec = edge_scene()
     world = TwinWorld(spec)
     try:
         current = {o.name: o.pose for o in spec.objects}
-        hit = world.evaluate("box", Placement(0, (0.60, 0.22, 0.03), quat_from_yaw(0.0)), current)
-        assert hit.reason == "interpenetrating"
+        hit = world.evaluate("box", Placement(0, (0.30, 0.40, 0.03), quat_from_yaw(0.0)), current)
+        assert hit.reason == "interpenetrating"  # into the movable pole
+        climbed = world.evaluate("box", Placement(0, (0.60, 0.30, 0.03), quat_from_yaw(0.0)), current)
+        assert climbed.lift_m == pytest.approx(0.08, abs=0.006)  # lifted clear of the 8 cm block ...
+        assert climbed.reason is None and climbed.contacts == ["block"]  # ... and settled on it
         near = world.evaluate("box", Placement(1, (0.60, 0.18, 0.03), quat_from_yaw(0.0)), current)
-        assert near.reason is None  # 1 cm clear of the block
+        assert near.reason is None and near.lift_m == 0.0  # 1 cm clear of the block
+        assert near.contacts == []
         tilted = quat_from_axis_angle((1, 0, 0), math.radians(25))
         pole = world.evaluate("pole", Placement(2, (0.30, 0.40, 0.10), tilted), current)
         assert pole.reason == "toppled"
@@ -198,7 +202,7 @@ def test_candidate_overlapping_a_fixture_is_interpenetrating() -> None:
 
 def test_no_feasible_candidate_is_an_error_with_the_rejection_counts() -> None:
     spec = edge_scene()
-    req = push_request(spec, anchor=(0.60, 0.30, 0.08), position_radius_m=0.01, n_candidates=16)
+    req = push_request(spec, anchor=(0.30, 0.40, 0.0), position_radius_m=0.01, n_candidates=16)  # into the pole
     with pytest.raises(TwinError) as err:
         sample(req)
     assert err.value.code is ErrorCode.no_feasible_subgoal
