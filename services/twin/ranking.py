@@ -12,7 +12,8 @@ and a score that is their weighted sum (:data:`WEIGHTS`):
 ``anchor``
     Closeness to the anchor point and heading: ``exp(-((d / r)^2 + (e / y)^2) / 2)`` with ``d`` the
     horizontal distance, ``e`` the symmetry-aware orientation error (a box turned 180 degrees
-    matches; 0 for ``rotate``, whose face changes by design), ``r`` the sampling radius (at least
+    matches; 0 for ``rotate``, whose face changes by design; the heading error alone when the place
+    is a fixture, whose contact decides the tilt), ``r`` the sampling radius (at least
     1 cm) and ``y`` the yaw range (at least 5 degrees).
 ``current``
     Closeness to the object's current pose (less motion for the skill):
@@ -45,11 +46,11 @@ import numpy as np
 
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.plan import PlanStep, Primitive
-from adaptpnp.contracts.scene import ObjectSpec, SceneSpec
+from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import Candidate, SampleRequest
-from adaptpnp.geometry import Quat, box_corners, quat_to_matrix, symmetric_orientation_error
+from adaptpnp.geometry import Quat, box_corners, quat_to_matrix, symmetric_orientation_error, wrap_angle
 from adaptpnp.sim.render import PANDA_MAX_APERTURE_M
-from services.twin.sampler import Outcome, anchor_heading, current_poses, with_heading
+from services.twin.sampler import Outcome, anchor_heading, current_poses, heading_of, with_heading
 
 #: Weights of the score terms (they sum to 1).
 WEIGHTS: dict[str, float] = {"reach": 0.35, "anchor": 0.35, "current": 0.10, "next_skill": 0.20}
@@ -95,12 +96,22 @@ def anchor_score(
     d = math.hypot(pose.position[0] - request.anchor[0], pose.position[1] - request.anchor[1])
     if request.step.primitive is Primitive.rotate:
         e = 0.0  # the face changes by design; the anchor constrains where it lands
+    elif place_fixture(request) is not None:
+        e = heading_error(obj, heading_of(pose.orientation), anchor_heading(request, current))  # the fixture tilts it
     else:
         anchor_q = with_heading(current.orientation, anchor_heading(request, current))
         e = symmetric_orientation_error(pose.orientation, anchor_q, symmetries or obj.symmetries())
     r = max(request.position_radius_m, 0.01)
     y = max(request.yaw_range_rad, math.radians(5.0))
     return math.exp(-0.5 * ((d / r) ** 2 + (e / y) ** 2))
+
+
+def heading_error(obj: ObjectSpec, heading: float, reference: float) -> float:
+    """Heading difference (radians), a half turn counting as none for a plain box and any turn for a cylinder."""
+    if obj.parts is None and obj.shape is Shape.cylinder:
+        return 0.0
+    e = abs(wrap_angle(heading - reference))
+    return min(e, math.pi - e) if obj.parts is None else e
 
 
 def current_score(obj: ObjectSpec, current: Pose, pose: Pose, symmetries: Sequence[Quat] | None = None) -> float:

@@ -71,14 +71,13 @@ def test_grounded_push_yields_candidates_resting_against_the_fixture(task_name: 
         tilt = math.degrees(_angle_between(_up_in_body(c.pose.orientation), _up_in_body(flat)))
         lowest = float(box_corners(c.pose.position, c.pose.orientation, card.size)[:, 2].min())
         assert lowest <= 0.005  # at table level (or below it, in the slot), not on top of the fixture
-        if task_name == "slot":
-            continue  # checked below: on seed 1 the best one leans over the table edge on the backstop
         if c.index > 0:
             continue  # the best one has the shape the push aims at
+        if task_name == "slot":
+            assert c.pose.position[0] > 0.62 and c.pose.position[2] < 0.0  # dropped into the slot ...
+            assert tilt > 60.0  # ... standing in it
         else:
             assert 8.0 < tilt < 70.0  # leaning on the chamfer / lying partly up the ramp
-    if task_name == "slot":  # one of the returned candidates dropped into the slot, standing (or leaning back)
-        assert any(c.pose.position[2] < 0.0 and c.pose.position[0] > 0.6 for c in result.candidates)
     assert group  # the named fixture exists
 
 
