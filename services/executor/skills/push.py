@@ -32,7 +32,7 @@ import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import ObjectSpec
-from adaptpnp.geometry import farthest_point_sampling, quat_from_yaw, yaw_of
+from adaptpnp.geometry import farthest_point_sampling, quat_from_yaw, quat_to_matrix, yaw_of
 from adaptpnp.sim.world import World
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
@@ -337,6 +337,20 @@ def plan_rise(pose: Pose, length: float) -> float:
     return length * math.tan(min(tilt(pose), math.radians(60.0)))
 
 
+def tilt_axis(pose: Pose) -> np.ndarray:
+    """Unit horizontal direction in which a tilted pose leans (its up-facing side's normal, projected): the push axis.
+
+    A card leaning on a wall or lying on a ramp leans along its long axis, a card standing in a slot across its
+    width; the push drives the object along this axis, and the fixture sets where across it the object rests.
+    """
+    up = quat_to_matrix(pose.orientation)[:2, 2]
+    norm = float(np.linalg.norm(up))
+    if norm < 1e-6:
+        yaw = yaw_of(pose.orientation)
+        return np.array([math.cos(yaw), math.sin(yaw)])
+    return up / norm
+
+
 def heading_pose(pose: Pose) -> Pose:
     """``pose`` with its orientation replaced by the pure heading (yaw of the body x axis): tilt dropped."""
     return Pose(position=pose.position, orientation=quat_from_yaw(yaw_of(pose.orientation)))
@@ -398,7 +412,7 @@ def push(
         if heading_only:
             # the fixture sets where along it the object comes to rest: drive it straight at the fixture
             goal_xy = np.asarray(subgoal.position[:2], dtype=float)
-            along = np.array([math.cos(yaw_of(subgoal.orientation)), math.sin(yaw_of(subgoal.orientation))])
+            along = tilt_axis(subgoal)
             off = np.asarray(pose.position[:2], dtype=float) - goal_xy
             side = off - along * float(off @ along)
             slack = float(np.linalg.norm(side))
