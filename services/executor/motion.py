@@ -4,8 +4,9 @@ A :class:`MotionPlanner` holds a private pybullet client (a :class:`SceneCollide
 of the table, the fixtures and the objects not in the hand, a kinematic copy of the Panda and, when
 the hand holds an object, a copy of that object attached to the tool centre point by the grasp
 transform. A joint configuration is valid when it is inside the joint limits and neither the arm
-nor the held object comes closer than a margin to anything in the scene (the arm's base links may
-rest on the table; the fingers may touch the held object).
+nor the held object comes closer than a margin to anything in the scene or to the arm's own links
+up to the wrist (the arm's base links may rest on the table; the wrist, hand and fingers may touch the
+held object).
 
 :meth:`MotionPlanner.plan` first tries the straight joint-space segment; when that collides it runs
 RRT-Connect (``pybullet_planning.motion_planners.rrt_connect``, pure Python over this module's
@@ -43,6 +44,12 @@ RESOLUTION_RAD = 0.015
 MAX_ITERATIONS = 600
 #: Arm links allowed to touch the table (the base and the first links stand on or beside it).
 BASE_LINKS = (-1, 0, 1)
+#: Arm links the held object must keep clear of (``panda_link0`` .. ``panda_link6``; the wrist, hand and
+#: fingers next to the grasp are excluded). Without this check a detour over the base swept a carried
+#: book into the shoulder, which pried it out of the fingers and blew up the contact solver.
+SELF_LINKS = (-1, 0, 1, 2, 3, 4, 5)
+#: Name reported when the held object would touch the arm itself.
+SELF_NAME = "the arm itself"
 
 
 class MotionPlanner:
@@ -112,6 +119,13 @@ class MotionPlanner:
                 hit = bool(p.getClosestPoints(self.held_body, bid, distance=self.held_margin, physicsClientId=cid))
             if hit:
                 out.append(name)
+        if self.held_body is not None:
+            for link in SELF_LINKS:
+                if p.getClosestPoints(
+                    self.held_body, self.robot, distance=self.held_margin, linkIndexB=link, physicsClientId=cid
+                ):
+                    out.append(SELF_NAME)
+                    break
         return out
 
     def valid(self, q: Sequence[float]) -> bool:

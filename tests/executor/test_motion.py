@@ -124,3 +124,40 @@ def test_planning_is_reproducible_for_a_seed() -> None:
     finally:
         arm.close()
         world.close()
+
+
+def test_a_held_object_touching_the_arm_itself_is_a_collision_but_one_in_the_fingers_is_not() -> None:
+    """Regression (Book task): a detour swept the carried book into the shoulder, which pried it loose."""
+    import pybullet as p
+
+    from adaptpnp.geometry import pose_invert, pose_multiply
+    from services.executor.motion import SELF_NAME
+
+    spec = narrow_box_scene(0)
+    world, arm = world_and_arm(spec)
+    try:
+        q = arm.solve_ik((0.5, 0.0, 0.2), top_down_orientation(0.0), restarts=4)
+        tcp = arm.fk(q)
+        probe = MotionPlanner(arm, spec, world.object_poses())
+        try:
+            probe._set(q)
+            cid = probe.collider.client
+            shoulder = p.getLinkState(probe.robot, 2, computeForwardKinematics=True, physicsClientId=cid)
+        finally:
+            probe.close()
+        cases = {
+            "in the fingers": ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)),
+            "at the shoulder": pose_multiply(pose_invert(tcp), (shoulder[4], (0.0, 0.0, 0.0, 1.0))),
+        }
+        hits = {}
+        for label, in_hand in cases.items():
+            planner = MotionPlanner(arm, spec, world.object_poses(), held="box", held_in_hand=in_hand)
+            try:
+                hits[label] = planner.collisions(q)
+            finally:
+                planner.close()
+        assert SELF_NAME not in hits["in the fingers"], hits
+        assert SELF_NAME in hits["at the shoulder"], hits
+    finally:
+        arm.close()
+        world.close()
