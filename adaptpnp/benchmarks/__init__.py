@@ -7,6 +7,7 @@ success condition, and a seeded ``make_scene(seed)`` that returns a plain :class
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -48,11 +49,8 @@ def names() -> list[str]:
     return sorted(REGISTRY)
 
 
-from adaptpnp.benchmarks import box as _box  # noqa: E402,F401  (registers itself)
-from adaptpnp.benchmarks import tool_hook as _tool_hook  # noqa: E402,F401  (registers itself)
-from adaptpnp.benchmarks import tool_pusher as _tool_pusher  # noqa: E402,F401  (registers itself)
-from adaptpnp.benchmarks import book as _book  # noqa: E402,F401  (registers itself)
-from adaptpnp.benchmarks import wall as _wall  # noqa: E402,F401  (registers itself)
-from adaptpnp.benchmarks import slope as _slope  # noqa: E402,F401  (registers itself)
-from adaptpnp.benchmarks import slot as _slot  # noqa: E402,F401  (registers itself)
-from adaptpnp.benchmarks import edge as _edge  # noqa: E402,F401  (registers itself)
+#: The paper's Table I order; each module registers its task on import.
+TASK_MODULES = ("box", "book", "edge", "wall", "slope", "slot", "tool_hook", "tool_pusher")
+
+for _module in TASK_MODULES:
+    importlib.import_module(f"adaptpnp.benchmarks.{_module}")
