@@ -94,6 +94,18 @@ def hook_parts(length: float, blade: float, section: float) -> tuple[tuple[float
 def make_hook(name: str = "hook", pose: tuple[float, float, float] = HOOK_POSE) -> ObjectSpec:
     """The L-shaped hook lying flat on the table."""
     size, parts = hook_parts(HOOK_SHAFT_LENGTH_M, HOOK_BLADE_LENGTH_M, HOOK_SECTION_M)
+    return tool_object(name, size, parts, pose, color=(0.25, 0.35, 0.8, 1.0))
+
+
+def tool_object(
+    name: str,
+    size: tuple[float, float, float],
+    parts: list[BoxPart],
+    pose: tuple[float, float, float],
+    *,
+    color: tuple[float, float, float, float],
+) -> ObjectSpec:
+    """A compound tool (0.1 kg, friction 0.8) lying flat on the table at (x, y, yaw)."""
     x, y, yaw = pose
     return ObjectSpec(
         name=name,
@@ -102,17 +114,26 @@ def make_hook(name: str = "hook", pose: tuple[float, float, float] = HOOK_POSE) 
         parts=parts,
         mass=0.1,
         friction=0.8,
-        color=(0.25, 0.35, 0.8, 1.0),
+        color=color,
         pose=Pose(position=(x, y, size[2] / 2), orientation=quat_from_yaw(yaw)),
     )
 
 
-def make_scene(seed: int) -> SceneSpec:
-    """The Tool Hook scene for a seed."""
-    rng = np.random.default_rng([seed, 0x700C])
-    x, y, yaw = jitter(rng, BLOCK_CENTER)
-    rx = REGION_CENTER[0] + rng.uniform(-REGION_NOISE_M[0], REGION_NOISE_M[0])
-    ry = REGION_CENTER[1] + rng.uniform(-REGION_NOISE_M[1], REGION_NOISE_M[1])
+def tool_scene(
+    seed: int,
+    *,
+    task: str,
+    salt: int,
+    block_center: tuple[float, float],
+    region_center: tuple[float, float],
+    region_noise_m: tuple[float, float],
+    tool: ObjectSpec,
+) -> SceneSpec:
+    """A tool-use scene: the 5 cm block jittered as in the paper, a region target randomised in x and y, the tool."""
+    rng = np.random.default_rng([seed, salt])
+    x, y, yaw = jitter(rng, block_center)
+    rx = region_center[0] + rng.uniform(-region_noise_m[0], region_noise_m[0])
+    ry = region_center[1] + rng.uniform(-region_noise_m[1], region_noise_m[1])
     z = BLOCK_SIZE[2] / 2
     block = ObjectSpec(
         name="block",
@@ -124,16 +145,29 @@ def make_scene(seed: int) -> SceneSpec:
         pose=Pose(position=(x, y, z), orientation=quat_from_yaw(yaw)),
     )
     return SceneSpec(
-        name=f"tool_hook-{seed}",
+        name=f"{task}-{seed}",
         kind="tool_use",
         robot=default_robot(),
         table=tool_table(),
-        objects=[block, make_hook()],
+        objects=[block, tool],
         camera=tool_camera(),
         target=TargetSpec(
             object="block",
             region=Region(center=(float(rx), float(ry), z), half_extents=REGION_HALF_EXTENTS),
         ),
+    )
+
+
+def make_scene(seed: int) -> SceneSpec:
+    """The Tool Hook scene for a seed."""
+    return tool_scene(
+        seed,
+        task="tool_hook",
+        salt=0x700C,
+        block_center=BLOCK_CENTER,
+        region_center=REGION_CENTER,
+        region_noise_m=REGION_NOISE_M,
+        tool=make_hook(),
     )
 
 

@@ -35,16 +35,12 @@ Deviation from the paper
 
 from __future__ import annotations
 
-import numpy as np
-
 from adaptpnp.benchmarks import BenchmarkTask, register
-from adaptpnp.benchmarks.common import default_robot, jitter
-from adaptpnp.benchmarks.tool_hook import tool_camera, tool_table
+from adaptpnp.benchmarks.tool_hook import tool_object, tool_scene
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
 from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
-from adaptpnp.contracts.scene import BoxPart, ObjectSpec, Region, SceneSpec, Shape, TargetSpec
-from adaptpnp.geometry import quat_from_yaw
+from adaptpnp.contracts.scene import BoxPart, ObjectSpec, SceneSpec
 
 BLOCK_SIZE = (0.05, 0.05, 0.05)
 BLOCK_CENTER = (0.66, 0.00)
@@ -72,46 +68,19 @@ def pusher_parts(
 def make_pusher(name: str = "pusher", pose: tuple[float, float, float] = PUSHER_POSE) -> ObjectSpec:
     """The T-shaped pusher stick lying flat on the table."""
     size, parts = pusher_parts(PUSHER_SHAFT_LENGTH_M, PUSHER_PAD_WIDTH_M, PUSHER_PAD_THICKNESS_M, PUSHER_SECTION_M)
-    x, y, yaw = pose
-    return ObjectSpec(
-        name=name,
-        shape=Shape.box,
-        size=size,
-        parts=parts,
-        mass=0.1,
-        friction=0.8,
-        color=(0.3, 0.7, 0.35, 1.0),
-        pose=Pose(position=(x, y, size[2] / 2), orientation=quat_from_yaw(yaw)),
-    )
+    return tool_object(name, size, parts, pose, color=(0.3, 0.7, 0.35, 1.0))
 
 
 def make_scene(seed: int) -> SceneSpec:
     """The Tool Pusher scene for a seed."""
-    rng = np.random.default_rng([seed, 0x9054])
-    x, y, yaw = jitter(rng, BLOCK_CENTER)
-    rx = REGION_CENTER[0] + rng.uniform(-REGION_NOISE_M[0], REGION_NOISE_M[0])
-    ry = REGION_CENTER[1] + rng.uniform(-REGION_NOISE_M[1], REGION_NOISE_M[1])
-    z = BLOCK_SIZE[2] / 2
-    block = ObjectSpec(
-        name="block",
-        shape=Shape.box,
-        size=BLOCK_SIZE,
-        mass=0.2,
-        friction=0.5,
-        color=(0.85, 0.35, 0.2, 1.0),
-        pose=Pose(position=(x, y, z), orientation=quat_from_yaw(yaw)),
-    )
-    return SceneSpec(
-        name=f"tool_pusher-{seed}",
-        kind="tool_use",
-        robot=default_robot(),
-        table=tool_table(),
-        objects=[block, make_pusher()],
-        camera=tool_camera(),
-        target=TargetSpec(
-            object="block",
-            region=Region(center=(float(rx), float(ry), z), half_extents=REGION_HALF_EXTENTS),
-        ),
+    return tool_scene(
+        seed,
+        task="tool_pusher",
+        salt=0x9054,
+        block_center=BLOCK_CENTER,
+        region_center=REGION_CENTER,
+        region_noise_m=REGION_NOISE_M,
+        tool=make_pusher(),
     )
 
 
