@@ -30,6 +30,7 @@ import pybullet_data
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.geometry import quat_angle, quat_conjugate, quat_from_euler, quat_multiply, quat_to_matrix, rotate
+from adaptpnp.panda import FINGER_CENTER_Z_M, FINGER_HALF_EXTENTS_M, MAX_APERTURE_M, MotionError
 from adaptpnp.sim.world import World
 
 PANDA_URDF = "franka_panda/panda.urdf"
@@ -37,8 +38,6 @@ ARM_JOINT_NAMES = tuple(f"panda_joint{i}" for i in range(1, 8))
 FINGER_JOINT_NAMES = ("panda_finger_joint1", "panda_finger_joint2")
 TCP_LINK_NAME = "panda_grasptarget"
 
-#: Widest total opening of the gripper, metres (each finger travels 4 cm).
-MAX_APERTURE_M = 0.08
 #: Fingertip bottoms lie this far below the tool centre point (the grasp target frame), metres.
 FINGERTIP_BELOW_TCP_M = 0.0115
 #: The hand's lower face lies this far above the fingertip bottoms, metres.
@@ -50,10 +49,6 @@ FINGERTIP_HALF_EXTENTS_M = (0.026, 0.011)
 DEFAULT_GRIP_FORCE_N = 30.0
 #: Never command the fingertips closer than this to the table top, metres.
 TABLE_CLEARANCE_M = 0.003
-#: Half extents of one finger as a box in the tool-centre-point frame (x across, y along closing, z along
-#: the approach), and the z of its centre: the pads run from 4.3 cm behind the TCP to the tips 1.15 cm ahead.
-FINGER_HALF_EXTENTS_M = (0.011, 0.009, 0.02725)
-FINGER_CENTER_Z_M = -0.01575
 
 #: Joint angles that fold the arm above its base, out of the top-down camera's view of the table.
 HOME_JOINTS = (0.0, -1.76, 0.0, -2.8, 0.0, 1.1, 0.785)
@@ -66,15 +61,6 @@ TRANSIT_SPEED = 0.25
 VERTICAL_SPEED = 0.2
 #: Simulation steps between two Cartesian waypoints (1/60 s at 240 Hz).
 STEPS_PER_WAYPOINT = 4
-
-
-class MotionError(Exception):
-    """A motion could not be planned or executed; carries a closed-set code and a human message."""
-
-    def __init__(self, code: ErrorCode, message: str) -> None:
-        super().__init__(message)
-        self.code = code
-        self.message = message
 
 
 @dataclass(frozen=True)

@@ -35,8 +35,8 @@ import pybullet_data
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import SceneSpec
 from adaptpnp.geometry import pose_multiply
+from adaptpnp.grasping import SceneCollider
 from services.executor.arm import PANDA_URDF, Arm, MotionError
-from services.executor.grasping import SceneCollider
 
 #: Joint-space resolution at which motions are checked for collisions, radians.
 RESOLUTION_RAD = 0.015

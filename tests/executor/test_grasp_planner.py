@@ -12,9 +12,9 @@ from adaptpnp.benchmarks.edge import EDGE_Y, edge_table
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import FixtureSpec, ObjectSpec, SceneSpec, TargetSpec
 from adaptpnp.geometry import quat_from_yaw
+from adaptpnp.grasping import antipodal_pairs, object_mesh, plan_grasps
 from adaptpnp.sim.world import World
 from services.executor.arm import MAX_APERTURE_M, Arm
-from services.executor.grasping import antipodal_pairs, object_mesh, plan_grasps
 
 
 def one_object_scene(size: tuple[float, float, float], xy: tuple[float, float], yaw: float, **extra) -> SceneSpec:

@@ -1,4 +1,4 @@
-"""Grasp: execute the best grasp of the antipodal grasp planner (:mod:`services.executor.grasping`).
+"""Grasp: execute the best grasp of the antipodal grasp planner (:mod:`adaptpnp.grasping`).
 
 The planner returns ranked grasps (tool-centre-point pose, opening, approach direction) that are
 antipodal, fit the 8 cm aperture, keep a gripper proxy clear of the table, the fixtures and the other
@@ -22,9 +22,9 @@ import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.geometry import pose_invert, pose_multiply
+from adaptpnp.grasping import Grasp, GraspConfig, plan_grasps
 from adaptpnp.sim.world import World
 from services.executor.arm import READY_JOINTS, VERTICAL_SPEED, Arm, MotionError
-from services.executor.grasping import Grasp, GraspConfig, plan_grasps
 from services.executor.motion import MotionPlanner
 from services.executor.skills.base import SkillResult, lowest_point_z
 

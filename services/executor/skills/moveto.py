@@ -35,9 +35,9 @@ from adaptpnp.geometry import (
     quat_multiply,
     quat_to_matrix,
 )
+from adaptpnp.grasping import gripper_boxes
 from adaptpnp.sim.world import World
 from services.executor.arm import TABLE_CLEARANCE_M, VERTICAL_SPEED, Arm, MotionError
-from services.executor.grasping import gripper_boxes
 from services.executor.motion import MotionPlanner
 from services.executor.skills.base import SkillResult, lowest_point_z
 

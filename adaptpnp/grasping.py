@@ -38,12 +38,7 @@ import trimesh
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import BodySpec, SceneSpec, Shape
 from adaptpnp.geometry import farthest_point_sampling, matrix_to_quat, quat_to_matrix
-from services.executor.arm import (
-    FINGER_CENTER_Z_M,
-    FINGER_HALF_EXTENTS_M,
-    MAX_APERTURE_M,
-    MotionError,
-)
+from adaptpnp.panda import FINGER_CENTER_Z_M, FINGER_HALF_EXTENTS_M, MAX_APERTURE_M, MotionError
 
 #: Gripper proxy boxes in the tool-centre-point frame (x across the fingers, y along closing, z approach):
 #: name -> (centre, half extents). The fingers are added per grasp at the opening width.
