@@ -111,8 +111,21 @@ def test_out_of_reach_pushes_toward_the_target_first() -> None:
     d = box_description(hook=True)
     history = [failed(first, 1, ErrorCode.out_of_reach), failed(replan, 0, ErrorCode.out_of_reach, attempt=1)]
     tool = backend.plan(plan_request(history, d)).plan
-    assert labels(tool) == ["grasp(hook)", "push(box, place=target, tool=hook)", "release()"]
+    # the tool skill grasps the tool itself: a separate grasp(hook) would leave it hanging in the twin's world
+    assert labels(tool) == ["push(box, place=target, tool=hook)", "release()"]
     assert "could serve as a tool" in tool.reasoning
+
+
+def test_a_target_beyond_reach_with_a_tool_in_view_uses_the_tool_at_once() -> None:
+    d = box_description(hook=True)
+    first = backend.plan(plan_request(description=d)).plan
+    for step in (0, 1):  # the grasp (the object is beyond reach) or the carry (the target is)
+        replan = backend.plan(plan_request([failed(first, step, ErrorCode.out_of_reach)], d)).plan
+        assert labels(replan) == ["push(box, place=target, tool=hook)", "release()"]
+    # without a tool the push comes first, as before
+    assert labels(backend.plan(plan_request([failed(first, 0, ErrorCode.out_of_reach)])).plan) == [
+        "push(box, place=target)"
+    ]
 
 
 @pytest.mark.parametrize("code", [c for c in ErrorCode])
@@ -272,3 +285,64 @@ def test_selection_rejects_repeated_candidate_numbers() -> None:
     with pytest.raises(PlannerError) as info:
         select(PlanStep(primitive=Primitive.push, object="box", params={"place": "target"}), cands)
     assert info.value.code is ErrorCode.invalid_request
+
+
+# ---------------------------------------------------------------------- resting on another face than the target's
+
+
+def on_its_side(size: tuple[float, float, float]):  # type: ignore[no-untyped-def]
+    """The box scene with the object resting on another face (not upright) and of another size; target lying."""
+    d = box_description()
+    bodies = [
+        b.model_copy(update={"size_m": size, "upright": False, "position": (0.45, 0.10, size[0] / 2)})
+        if b.name == "box"
+        else b
+        for b in d.bodies
+    ]
+    return d.model_copy(update={"bodies": bodies})
+
+
+def test_a_box_on_another_face_too_wide_on_the_target_face_is_tipped_then_pushed() -> None:
+    d = on_its_side((0.18, 0.12, 0.09))  # standing on end; lying (the target's face) it is 12 cm across
+    first = backend.plan(plan_request(description=d)).plan
+    replan = backend.plan(plan_request([failed(first, 0, ErrorCode.no_grasp_found)], d)).plan
+    assert labels(replan) == ["rotate(box, place=target)", "push(box, place=target)"]
+    assert "tip it about a support edge onto the face the target rests on" in replan.reasoning
+
+
+def test_an_object_that_fits_the_gripper_on_the_target_face_is_tipped_then_carried() -> None:
+    d = on_its_side((0.16, 0.058, 0.22))  # a book standing in a row: on the target's face 5.8 cm across
+    first = backend.plan(plan_request(description=d)).plan
+    replan = backend.plan(plan_request([failed(first, 0, ErrorCode.no_grasp_found)], d)).plan
+    assert labels(replan) == ["rotate(box, place=target)", "grasp(box)", "moveto(box, place=target)", "release()"]
+    reflection = backend.reflect(
+        ReflectRequest(
+            instruction="Move the box to the target pose.",
+            plan=first,
+            failed_step=0,
+            error=ErrorInfo(code=ErrorCode.no_grasp_found, message="blocked by neighbours"),
+            observation=observation(d),
+        )
+    ).reflection
+    assert "tip it about a support edge onto the target's face first" in reflection.advice
+    assert "0.058 m across" in reflection.advice and "grasp it and carry it" in reflection.advice
+
+
+def test_selection_for_a_rotate_step_prefers_the_target_face() -> None:
+    from adaptpnp.geometry import quat_from_axis_angle, quat_multiply
+
+    tx, ty, tz = TARGET_POSITION
+    target_q = quat_from_yaw(TARGET_YAW)
+    on_side = quat_multiply(target_q, quat_from_axis_angle((1.0, 0.0, 0.0), math.pi / 2))  # another face down
+    upside_down = quat_multiply(target_q, quat_from_axis_angle((1.0, 0.0, 0.0), math.pi))  # the same face, by symmetry
+    cands = [
+        CandidateView(index=0, pose=Pose(position=(tx, ty, tz), orientation=on_side)),  # exactly there, wrong face
+        CandidateView(index=1, pose=Pose(position=(tx + 0.03, ty, tz), orientation=upside_down)),
+        CandidateView(index=2, pose=Pose(position=(tx + 0.01, ty, tz), orientation=quat_from_yaw(TARGET_YAW + 0.3))),
+    ]
+    answer = select(PlanStep(primitive=Primitive.rotate, object="box", params={"place": "target"}), cands)
+    # both 1 and 2 rest on the target's face; 2 is 1 cm and 17 deg off (score ~6 cm), 1 is 3 cm and 0 deg
+    assert answer.index == 1
+    assert "2 of 3 candidates rest on the target pose's face" in answer.reasoning
+    # a push step compares headings only: the wrong-face candidate at the exact spot wins there
+    assert select(PlanStep(primitive=Primitive.push, object="box", params={"place": "target"}), cands).index == 0

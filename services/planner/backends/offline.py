@@ -12,6 +12,14 @@ with the latest error code (the same way), or failed twice, is never proposed ag
 the whole history also apply: once a direct grasp of an object found no grasp, plans that grasp it
 where it lies are skipped. When nothing is left, ``PlannerError(planner_error)`` says so.
 
+What the rules read from the scene: whether a push can reach the target (target on the table, the object on
+the same face as the target: the description's ``upright`` flag against the target orientation); when it is
+on another face, its extents on the target's face against the gripper's opening decide between tipping it
+then pushing it (too wide) and tipping it then carrying it (fits); an elongated movable object is a tool,
+taken first when the object or the target is beyond reach (the tool skill grasps the tool itself). For a
+``rotate`` step the selector takes the candidate on the target's face (which face ends down is what a tip
+decides), for other target steps the nearest in position and heading.
+
 The ``seed`` of a request is not used: the rules have no randomness.
 
 Place words the plans use (the gateway resolves them to anchor points; see :data:`PLACES`):
@@ -27,8 +35,11 @@ import re
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 from adaptpnp.contracts import (
     AttemptRecord,
+    CandidateView,
     ErrorCode,
     ObjectDescription,
     PlanRequest,
@@ -45,7 +56,15 @@ from adaptpnp.contracts import (
     check_plan,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
-from adaptpnp.geometry import quat_to_matrix, wrap_angle, yaw_of
+from adaptpnp.geometry import (
+    box_symmetries,
+    cylinder_symmetries,
+    quat_multiply,
+    quat_to_matrix,
+    symmetric_orientation_error,
+    wrap_angle,
+    yaw_of,
+)
 from services.planner.backends.base import (
     PlannerError,
     check_candidates,
@@ -131,6 +150,28 @@ class Scene:
     def planar_target(self) -> bool:
         """Whether a push (SE(2): x, y, yaw on the table) can in principle reach the target."""
         return self.target_on_surface() and self.obj.upright == self.target_upright()
+
+    def needs_tip(self) -> bool:
+        """Whether the object rests on another face than the target pose's (upright now but not there, or the reverse).
+
+        Only a pose target on the table counts: the description's ``upright`` flag and the target's orientation
+        are all the planner sees of the faces.
+        """
+        return self.d.target_pose is not None and self.target_on_surface() and self.obj.upright != self.target_upright()
+
+    def extents_at_target(self) -> tuple[float, float] | None:
+        """The object's horizontal extents (smaller, larger) once it rests as the target pose has it, metres."""
+        if self.d.target_pose is None:
+            return None
+        m = quat_to_matrix(self.d.target_pose.orientation)
+        up = int(np.argmax(np.abs(m[2, :])))  # the body axis that points (most nearly) up at the target
+        lo, hi = sorted(float(v) for i, v in enumerate(self.obj.size_m) if i != up)
+        return lo, hi
+
+    def fits_gripper_at_target(self) -> bool:
+        """Whether, resting as at the target, the object is narrower than the gripper's opening (graspable)."""
+        ext = self.extents_at_target()
+        return ext is not None and ext[0] < self.d.gripper_max_aperture_m
 
     def horizontal_extents(self) -> tuple[float, float]:
         sx, sy, _ = self.obj.size_m
@@ -224,6 +265,25 @@ def _rotate_to_target(s: Scene) -> list[PlanStep] | None:
     return [_step(Primitive.rotate, s.name, place="target")]
 
 
+def _tip_then_push(s: Scene) -> list[PlanStep] | None:
+    """On another face than the target's and too wide for the gripper on the target's face: tip it, then push it."""
+    if not s.needs_tip() or s.fits_gripper_at_target():
+        return None
+    return [_step(Primitive.rotate, s.name, place="target"), _step(Primitive.push, s.name, place="target")]
+
+
+def _tip_then_pick(s: Scene) -> list[PlanStep] | None:
+    """On another face than the target's and narrow enough to grasp on the target's face: tip it, then carry it."""
+    if not s.needs_tip() or not s.fits_gripper_at_target():
+        return None
+    return [
+        _step(Primitive.rotate, s.name, place="target"),
+        _step(Primitive.grasp, s.name),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
 def _rotate_then_pick(s: Scene) -> list[PlanStep] | None:
     if not s.fixtures:
         return None
@@ -239,8 +299,9 @@ def _use_tool(s: Scene) -> list[PlanStep] | None:
     tool = s.tool()
     if tool is None or s.target_point() is None:
         return None
+    # no separate grasp of the tool: the tool skill grasps it itself (a tool held in the air would fall in the twin,
+    # which has no arm, and every sub-goal would be rejected as disturbing it)
     return [
-        _step(Primitive.grasp, tool.name),
         _step(Primitive.push, s.name, place="target", tool=tool.name),
         _step(Primitive.release),
     ]
@@ -261,9 +322,23 @@ STRATEGIES: dict[str, Strategy] = {
         Strategy("push_closer_then_pick", "push it toward the target into reach, then pick it", _push_closer_then_pick),
         Strategy("rotate_to_target", "rotate it about a support edge into the target orientation", _rotate_to_target),
         Strategy(
+            "tip_then_push",
+            "tip it about a support edge onto the face the target rests on, then push it to the target (it is too "
+            "wide for the gripper on that face too)",
+            _tip_then_push,
+        ),
+        Strategy(
+            "tip_then_pick",
+            "tip it about a support edge onto the face the target rests on, where it fits the gripper, then grasp it "
+            "and carry it to the target",
+            _tip_then_pick,
+        ),
+        Strategy(
             "rotate_then_pick", "tilt it against the nearest fixture to expose an edge, then pick", _rotate_then_pick
         ),
-        Strategy("use_tool", "grasp the elongated object as a tool and push the target object with it", _use_tool),
+        Strategy(
+            "use_tool", "take the elongated object as a tool and push or pull the target object with it", _use_tool
+        ),
     )
 }
 
@@ -271,12 +346,24 @@ STRATEGIES: dict[str, Strategy] = {
 #: The first that applies to the scene and has not failed the same way wins; DEFAULT_ORDER follows.
 REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] = {
     # too wide / too thin to grasp where it lies: push it (pose on the table), or make it graspable first
-    (ErrorCode.no_grasp_found, None): ("push_to_target", "edge_then_grasp", "rotate_then_pick", "rotate_to_target"),
+    # (on another face than the target's, a push cannot turn it over: tip it first, then push or carry it)
+    (ErrorCode.no_grasp_found, None): (
+        "push_to_target",
+        "tip_then_push",
+        "tip_then_pick",
+        "edge_then_grasp",
+        "rotate_then_pick",
+        "rotate_to_target",
+    ),
     # fingers closed on nothing, or the object slid out while carried: grasp differently, or stop grasping
     (ErrorCode.not_grasped, None): ("regrasp", "push_to_target", "edge_then_grasp"),
     (ErrorCode.slipped, None): ("push_to_target", "regrasp", "edge_then_grasp"),
     # the arm cannot reach the object or the target: push toward the target first, or extend reach with a tool
     (ErrorCode.out_of_reach, None): ("push_to_target", "push_closer_then_pick", "use_tool"),
+    # the object itself is beyond reach (its grasp failed so): extend the reach with a tool, else try a push
+    (ErrorCode.out_of_reach, Primitive.grasp): ("use_tool", "push_to_target", "push_closer_then_pick"),
+    # it was held but the target is beyond reach: a tool, else a push (a pick after a push nearer gets no closer)
+    (ErrorCode.out_of_reach, Primitive.moveto): ("use_tool", "push_to_target", "push_closer_then_pick"),
     (ErrorCode.out_of_reach, Primitive.push): ("use_tool", "push_closer_then_pick", "pick_and_place"),
     # the object stopped following the pusher: push again from another face, or carry it instead
     (ErrorCode.push_stalled, None): ("push_retry", "pick_and_place", "edge_then_grasp"),
@@ -300,6 +387,8 @@ DEFAULT_ORDER: tuple[str, ...] = (
     "push_to_target",
     "edge_then_grasp",
     "push_closer_then_pick",
+    "tip_then_push",
+    "tip_then_pick",
     "rotate_to_target",
     "rotate_then_pick",
     "use_tool",
@@ -340,6 +429,33 @@ def _yaw_error(yaw: float, target: float, period_deg: float) -> float:
         return 0.0
     order = 360.0 / period_deg
     return abs(wrap_angle((yaw - target) * order)) / order
+
+
+def _symmetries(obj: ObjectDescription | None) -> list[tuple[float, float, float, float]]:
+    """Body-frame rotations that leave the described shape unchanged (a box's half turns, a cylinder's spin)."""
+    if obj is None:
+        return [(0.0, 0.0, 0.0, 1.0)]
+    if obj.shape == "cylinder":
+        return cylinder_symmetries()
+    return box_symmetries(obj.size_m)
+
+
+def face_error(obj: ObjectDescription | None, q: tuple[float, ...], q_goal: tuple[float, ...]) -> float:
+    """Angle (radians) between the body-frame up directions of two orientations, minimised over the symmetries.
+
+    0 when both rest on the same face (or a symmetric one), whatever their headings: which face ends down is
+    what a rotation about a support edge decides.
+    """
+    goal_up = quat_to_matrix(q_goal)[2, :]
+    best = math.pi
+    for g in _symmetries(obj):
+        up = quat_to_matrix(quat_multiply(q, g))[2, :]
+        best = min(best, math.acos(float(np.clip(up @ goal_up, -1.0, 1.0))))
+    return best
+
+
+#: A rotate candidate whose up face is within this angle of the target's rests on the target's face.
+SAME_FACE_RAD = math.radians(10.0)
 
 
 class OfflineBackend:
@@ -520,13 +636,28 @@ class OfflineBackend:
                     f"'{obj.name}' ({lo:.3f} m across) would fit the {aperture:.3f} m opening, so the approach must be "
                     "blocked: fixtures or neighbours leave no collision-free grasp."
                 )
-            advice = (
-                "Do not grasp it where it lies. Push it to the target pose on the table "
-                "with a single non-prehensile push."
-                if planar
-                else "Make it graspable first: push it to overhang the nearest table edge "
-                "(or tilt it against a fixture), then grasp the exposed part."
-            )
+            if planar:
+                advice = (
+                    "Do not grasp it where it lies. Push it to the target pose on the table "
+                    "with a single non-prehensile push."
+                )
+            elif scene.needs_tip() and obj.name == scene.name:
+                ext = scene.extents_at_target()
+                fits = scene.fits_gripper_at_target()
+                advice = (
+                    f"It rests on another face than the target pose's, and a push cannot turn it over: tip it about "
+                    f"a support edge onto the target's face first. On that face it is {ext[0]:.3f} m across"  # type: ignore[index]
+                    + (
+                        f", narrower than the {aperture:.3f} m opening: then grasp it and carry it to the target."
+                        if fits
+                        else f", still wider than the {aperture:.3f} m opening: then push it to the target."
+                    )
+                )
+            else:
+                advice = (
+                    "Make it graspable first: push it to overhang the nearest table edge "
+                    "(or tilt it against a fixture), then grasp the exposed part."
+                )
         elif code is ErrorCode.out_of_reach:
             tp = scene.target_point()
             cause = (
@@ -535,9 +666,16 @@ class OfflineBackend:
                 + " lies outside its workspace."
             )
             tool = scene.tool()
-            advice = "Push the object toward the target first, into the arm's reach" + (
-                f", or grasp '{tool.name}' and use it as a tool." if tool is not None else "."
-            )
+            held_or_reached = step.primitive in (Primitive.grasp, Primitive.moveto)
+            if tool is not None and held_or_reached:
+                advice = (
+                    f"The {'object' if step.primitive is Primitive.grasp else 'target'} is beyond the arm's reach, so "
+                    f"a hand push will not get there either: use '{tool.name}' as a tool to extend the reach."
+                )
+            else:
+                advice = "Push the object toward the target first, into the arm's reach" + (
+                    f", or grasp '{tool.name}' and use it as a tool." if tool is not None else "."
+                )
         elif code is ErrorCode.ik_failure:
             cause = (
                 f"No joint configuration realises the end-effector pose of {step.label()}: the wrist orientation it "
@@ -599,6 +737,8 @@ class OfflineBackend:
         step = request.step
         about_target = step.params.get("place") == "target" and step.object in (None, d.target_object)
         best_ranked = min(request.candidates, key=lambda c: c.index)
+        if about_target and d.target_pose is not None and step.primitive is Primitive.rotate:
+            return self._select_face(request)
         if about_target and d.target_pose is not None:
             obj = next((b for b in d.bodies if b.name == d.target_object), None)
             period = _yaw_sym_deg(obj) if obj is not None else 180.0
@@ -632,6 +772,43 @@ class OfflineBackend:
             f"{best_ranked.index}.",
             backend=self.name,
         )
+
+    def _select_face(self, request: SelectRequest) -> SelectResponse:
+        """A rotate step toward the target: the candidate on the target's face first, then the nearest in pose.
+
+        A rotation about a support edge decides which face ends down; where it lands is for the next step. So
+        candidates on the target's resting face (:func:`face_error` under :data:`SAME_FACE_RAD`) come first, and
+        among them the nearest by position error + :data:`YAW_WEIGHT_M_PER_RAD` x symmetry-aware geodesic error.
+        """
+        d = request.description
+        step = request.step
+        target = d.target_pose
+        assert target is not None
+        obj = next((b for b in d.bodies if b.name == d.target_object), None)
+        syms = _symmetries(obj)
+
+        def key(c: CandidateView) -> tuple[bool, float, int]:
+            face = face_error(obj, c.pose.orientation, target.orientation)
+            pos = math.dist(c.pose.position, target.position)
+            rot = symmetric_orientation_error(c.pose.orientation, target.orientation, syms)
+            return face > SAME_FACE_RAD, pos + YAW_WEIGHT_M_PER_RAD * rot, c.index
+
+        best = min(request.candidates, key=key)
+        wrong_face, total, _ = key(best)
+        n_same = sum(1 for c in request.candidates if not key(c)[0])
+        face_deg = math.degrees(face_error(obj, best.pose.orientation, target.orientation))
+        reasoning = (
+            f"Step {step.label()} tips '{d.target_object}' onto another face: what matters is which face ends down. "
+            f"{n_same} of {len(request.candidates)} candidates rest on the target pose's face"
+            + (
+                f"; of those, candidate {best.index} is nearest the target pose (score {total:.4f} = position error + "
+                f"{YAW_WEIGHT_M_PER_RAD:.3f} m/rad x orientation error)."
+                if not wrong_face
+                else f"; none does, so I take candidate {best.index}, whose up face is nearest the target's "
+                f"({face_deg:.0f} deg off)."
+            )
+        )
+        return SelectResponse(index=best.index, reasoning=reasoning, backend=self.name)
 
 
 # ---------------------------------------------------------------------- grounding
