@@ -23,7 +23,10 @@ One attempt ``a`` of a task runs these jobs, each created and enqueued by the on
   it). Grasp and release skip sampling: grasp's sub-goal is the object's current pose, release
   has none. After the last step the task is evaluated against the scene target (symmetry-aware
   for poses, containment for regions); a miss is a failure of the last step (``target_not_met``).
-* ``reflect``: asks the reflector why the attempt failed; then replans or ends the task failed.
+* ``reflect``: when a replan follows and the attempt's executed steps may have left something in the
+  hand (a grasp or a tool push without a release after it), first sends the executor a ``release``
+  (open, withdraw, lift; ``step_id`` = the reflect job id + ``-release``) so the replan starts with
+  a free hand; then asks the reflector why the attempt failed; then replans or ends the task failed.
 
 Successor ids are deterministic (uuid5 of parent id, kind, attempt and step) and the store
 creates them at most once, so a redelivered job never duplicates a job or a replan. A job whose
@@ -743,12 +746,53 @@ class JobRunner:
             progress=[message],
         )
 
+    def _held_after(self, task_id: str, attempt: int, plan: PlanSkeleton) -> str | None:
+        """What the hand may still hold after an attempt's executed steps (None: nothing).
+
+        A grasp that succeeded takes its object, a tool push that ran (even one that failed: the tool skill grasps
+        the tool first) takes its tool, a release (even a failed one: it opens the fingers first) lets go.
+        """
+        held: str | None = None
+        jobs = sorted(self._jobs(task_id, JobKind.execute, attempt), key=lambda j: j.step_index or 0)
+        for j in jobs:
+            if j.status not in (Status.succeeded, Status.failed) or j.step_index is None:
+                continue
+            step = plan.steps[j.step_index]
+            if step.primitive is Primitive.release:
+                held = None
+            elif step.primitive is Primitive.grasp and j.status is Status.succeeded:
+                held = step.object
+            elif step.primitive is Primitive.push and step.params.get("tool"):
+                held = str(step.params["tool"])
+        return held
+
+    def _release_held(self, job: Job, task: Task, plan: PlanSkeleton) -> dict[str, Any] | None:
+        """Before a replan: open the hand if the failed attempt left something in it, so the next plan starts free.
+
+        The executor's release opens the fingers where the hand is, withdraws and lifts it, then checks the object
+        rests on the table. Its ``step_id`` derives from the reflect job's id, so a redelivered reflect job releases
+        once. The outcome is recorded, never fatal: the reflection and the replan see the state it leaves.
+        """
+        held = self._held_after(task.id, job.attempt, plan)
+        if held is None:
+            return None
+        step = PlanStep(primitive=Primitive.release)
+        try:
+            feedback = self.clients.executor.step(task.id, StepRequest(step_id=f"{job.id}-release", step=step))
+        except ServiceCallError as exc:
+            return {"held": held, "success": False, "error": exc.error.model_dump(mode="json")}
+        out: dict[str, Any] = {"held": held, "success": feedback.success}
+        if feedback.error is not None:
+            out["error"] = feedback.error.model_dump(mode="json")
+        return out
+
     def _reflect(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
         failed = self.store.get_job(job.parent_id or "")
         if failed is None or failed.error is None:
             raise RuntimeError(f"reflect job {job.id} finds no failed job {job.parent_id} with an error")
         plan = self._require_plan(job)
         failed_step = failed.step_index if failed.step_index is not None else 0
+        released = self._release_held(job, task, plan) if job.attempt < task.options.max_replans else None
         obs = self._observe(task.id)
         image = self._save_png(task.id, f"attempt{job.attempt}-reflect-observation.png", obs.rgb)
         history = self._history(task.id, job.attempt)
@@ -776,19 +820,23 @@ class JobRunner:
             "advice": _short(response.reflection.advice),
             "backend": response.backend,
             "observation": image,
+            **({"released": released} if released is not None else {}),
         }
         output = {"record": record.model_dump(mode="json")}
         max_replans = task.options.max_replans
         if job.attempt < max_replans:
+            progress = [
+                f"attempt {job.attempt} failed: {response.reflection.cause}; "
+                f"replanning ({job.attempt + 1} of {max_replans})"
+            ]
+            if released is not None:
+                progress.insert(0, f"attempt {job.attempt}: released {released['held']!r} before replanning")
             return Outcome(
                 Status.succeeded,
                 summary=summary,
                 output=output,
                 successors=[new_job(task.id, JobKind.plan, job.attempt + 1, parent_id=job.id)],
-                progress=[
-                    f"attempt {job.attempt} failed: {response.reflection.cause}; "
-                    f"replanning ({job.attempt + 1} of {max_replans})"
-                ],
+                progress=progress,
             )
         verdict = evaluate_target(scene, obs.object_poses)
         errors = [

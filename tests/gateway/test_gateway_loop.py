@@ -247,6 +247,68 @@ def test_grasp_and_release_skip_sampling(harness_factory) -> None:
     assert h.store.require_task(task_id).status is Status.succeeded
 
 
+PICK_PLAN = PlanSkeleton(
+    steps=[
+        PlanStep(primitive="grasp", object="box"),
+        PlanStep(primitive="moveto", object="box", params={"place": "target"}),
+        PlanStep(primitive="release"),
+    ]
+)
+
+
+def test_a_failed_carry_releases_the_object_before_the_replan(harness_factory) -> None:
+    # grasp succeeds, the carry fails out of reach with the box in the hand; the replan is a push
+    h = harness_factory(
+        planner=ScriptedPlannerClient(plans=[PICK_PLAN, PUSH_PLAN]), outcomes=[None, ErrorCode.out_of_reach]
+    )
+    task_id = h.run()
+    assert h.store.require_task(task_id).status is Status.succeeded
+    labels = [c.step.label() for c in h.executor.step_calls]
+    assert labels == ["grasp(box)", "moveto(box, place=target)", "release()", "push(box, place=target)"]
+    reflect = next(j for j in h.store.list_jobs(task_id) if j.kind is JobKind.reflect)
+    assert h.executor.step_calls[2].step_id == f"{reflect.id}-release"
+    assert reflect.summary["released"] == {"held": "box", "success": True}
+    # the reflector saw the state after the release (its observation comes after the release step)
+    assert h.planner.reflect_requests[0].error.code is ErrorCode.out_of_reach
+    # a redelivered reflect job releases nothing twice (same step id: the executor dedupes)
+    h.runner.run(reflect.id)
+    assert len(h.executor.step_calls) == 4
+
+
+def test_no_release_when_nothing_is_held_or_no_replan_follows(harness_factory) -> None:
+    # the grasp itself failed: the hand holds nothing, no extra step
+    h = harness_factory(
+        planner=ScriptedPlannerClient(plans=[PICK_PLAN, PUSH_PLAN]), outcomes=[ErrorCode.no_grasp_found]
+    )
+    task_id = h.run()
+    assert [c.step.label() for c in h.executor.step_calls] == ["grasp(box)", "push(box, place=target)"]
+    reflect = next(j for j in h.store.list_jobs(task_id) if j.kind is JobKind.reflect)
+    assert "released" not in reflect.summary
+    # the carry failed but no replan is left: the attempt's state is final, nothing is sent
+    h = harness_factory(planner=ScriptedPlannerClient(plans=[PICK_PLAN]), outcomes=[None, ErrorCode.out_of_reach])
+    task_id = h.run(max_replans=0)
+    assert h.store.require_task(task_id).status is Status.failed
+    assert [c.step.label() for c in h.executor.step_calls] == ["grasp(box)", "moveto(box, place=target)"]
+
+
+def test_a_failed_tool_push_releases_the_tool(harness_factory) -> None:
+    tool_plan = PlanSkeleton(
+        steps=[
+            PlanStep(primitive="push", object="box", params={"place": "target", "tool": "hook"}),
+            PlanStep(primitive="release"),
+        ]
+    )
+    h = harness_factory(planner=ScriptedPlannerClient(plans=[tool_plan, PUSH_PLAN]), outcomes=[ErrorCode.push_stalled])
+    task_id = h.run()
+    assert [c.step.label() for c in h.executor.step_calls] == [
+        "push(box, place=target, tool=hook)",
+        "release()",
+        "push(box, place=target)",
+    ]
+    reflect = next(j for j in h.store.list_jobs(task_id) if j.kind is JobKind.reflect)
+    assert reflect.summary["released"]["held"] == "hook"
+
+
 def test_planner_outage_ends_the_task_with_a_clear_error_and_no_reflection(harness_factory) -> None:
     down = ErrorInfo(code=ErrorCode.service_unavailable, message="cannot reach the planner service at http://x")
     h = harness_factory(planner=ScriptedPlannerClient(plan_error=down))
