@@ -175,11 +175,27 @@ def build_parser() -> argparse.ArgumentParser:
     run_bench = sub.add_parser("bench", help="run benchmark trials in parallel and compare with the paper's table")
     add_bench_arguments(run_bench)
     run_bench.set_defaults(func=cmd_bench)
+
+    from services.twin.bench import add_arguments as add_bench_twin_arguments
+
+    bench_twin = sub.add_parser(
+        "bench-twin",
+        help="measure the twin's throughput through Celery workers (candidates/s per worker, 2-worker speedup, "
+        "one job with renders)",
+    )
+    add_bench_twin_arguments(bench_twin)
+    bench_twin.set_defaults(func=cmd_bench_twin)
     return parser
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
     from adaptpnp.bench import run_command
+
+    return run_command(args)
+
+
+def cmd_bench_twin(args: argparse.Namespace) -> int:
+    from services.twin.bench import run_command
 
     return run_command(args)
 

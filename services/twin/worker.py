@@ -43,6 +43,9 @@ log = logging.getLogger("adaptpnp.twin.worker")
 #: Name of the chunk task: ``twin.evaluate_chunk(request_json: dict, sample_ids: list[int]) -> dict``.
 TASK_NAME = "twin.evaluate_chunk"
 
+#: Seconds between checks for finished chunks while gathering (50 ms added ~30 ms to every job, measured).
+POLL_INTERVAL_S = 0.01
+
 
 def running_key(key_prefix: str, task_id: str) -> str:
     """Redis key of the running-task record of a chunk task."""
@@ -179,7 +182,7 @@ class CeleryRunner:
                 ErrorCode.service_unavailable, f"cannot queue twin chunk tasks on {self.broker}: {exc}"
             ) from exc
         try:
-            raw = pending.get(timeout=self.gather_timeout_s, propagate=True, interval=0.05)
+            raw = pending.get(timeout=self.gather_timeout_s, propagate=True, interval=POLL_INTERVAL_S)
         except CeleryTimeoutError as exc:
             done = pending.completed_count()
             pending.revoke()
