@@ -15,7 +15,14 @@ AdaptPNP row, and ``DIR/results.json`` (per task ``successes`` and ``trials``; e
 The paper's rows are data here (:data:`PAPER_TABLE_II`, :data:`PAPER_TABLE_IV`) so other rows
 (baselines, ablations) can be printed beside ours. An ablation name travels with every trial
 (:attr:`TrialSpec.ablation`) into :func:`task_body`, the one place that turns a trial into a task
-request; :data:`ABLATIONS` lists the ablations this version knows (none yet).
+request; :data:`ABLATIONS` lists the ablations this version knows: ``no-reflection`` (max replans 0:
+the first plan's outcome is final) and ``no-pose`` (task option ``subgoals="keypoint"``: 2D keypoint
+plus depth sub-goals with a fixed orientation, no twin sampling or selection), the paper's Table IV rows.
+Every trial records its seed, success, errors, replans, wall time and its artefacts (the images of
+its plan, grounding, candidate and reflection steps under ``DIR/artifacts/<task id>/``).
+
+``python -m adaptpnp.bench --combine R1/results.json R2/results.json ...`` prints one markdown table
+with the paper's Table II and Table IV rows and a row for each run (e.g. the full loop and its ablations).
 
 ``python -m adaptpnp.bench --refresh-docs`` rewrites the task section of ``docs/benchmarks.md``
 from the registry's docstrings (:func:`tasks_markdown`); a test checks the doc is current.
@@ -77,8 +84,21 @@ PAPER_TABLE_IV: dict[str, dict[str, int]] = {
 #: Trials per task in the paper.
 PAPER_TRIALS = 10
 
-#: Ablations this version can run, name -> what it changes (issue 5 adds no-reflection and no-pose).
-ABLATIONS: dict[str, str] = {}
+#: Ablations this version can run, name -> what it changes.
+ABLATIONS: dict[str, str] = {
+    "no-reflection": "plan once, never replan (max replans 0): the first plan's outcome is final",
+    "no-pose": "2D keypoint plus depth sub-goals with a fixed orientation (the current one; a 90-degree tip toward "
+    "the keypoint for rotate), no sampling in the twin and no selection (task option subgoals='keypoint')",
+}
+
+#: The paper's Table IV row each ablation corresponds to.
+ABLATION_PAPER_ROWS: dict[str, str] = {
+    "no-reflection": "AdaptPNP w/o reflection",
+    "no-pose": "AdaptPNP w/o pose",
+}
+
+#: Paper rows every results table shows: Table II, then Table IV's ablation rows.
+PAPER_ROWS: tuple[str, ...] = (*PAPER_TABLE_II, "AdaptPNP w/o pose", "AdaptPNP w/o reflection")
 
 #: Planner backends the benchmark can use.
 PLANNERS: tuple[str, ...] = ("oracle", "offline", "openai")
@@ -207,11 +227,12 @@ def task_body(spec: TrialSpec, instruction: str) -> dict[str, Any]:
         scene = {"spec": get(spec.task).make_scene(spec.seed).model_dump(mode="json")}
     else:
         raise BenchError(f"unknown scene form {spec.scene_form!r}; use 'benchmark' or 'custom'")
-    return {
-        "instruction": instruction,
-        "scene": scene,
-        "options": {"max_replans": spec.max_replans, "seed": spec.seed},
-    }
+    options: dict[str, Any] = {"max_replans": spec.max_replans, "seed": spec.seed}
+    if spec.ablation == "no-reflection":
+        options["max_replans"] = 0
+    elif spec.ablation == "no-pose":
+        options["subgoals"] = "keypoint"
+    return {"instruction": instruction, "scene": scene, "options": options}
 
 
 def _init_worker(planner: str, artifact_dir: str) -> None:
@@ -261,14 +282,18 @@ def run_trial_on(stack: Any, spec: TrialSpec) -> dict[str, Any]:
     from adaptpnp.embedded import INFRASTRUCTURE_ERRORS
 
     started = time.monotonic()
-    task_id = stack.submit(task_body(spec, get(spec.task).instruction))
+    body = task_body(spec, get(spec.task).instruction)
+    task_id = stack.submit(body)
     task = stack.run(task_id)
     result = task.result
     infra = bool(task.error and task.error.code in INFRASTRUCTURE_ERRORS) or not task.status.terminal
+    folder = Path(stack.artifact_dir) / task.id
     return {
         "task": spec.task,
         "seed": spec.seed,
         "scene_form": spec.scene_form,
+        "ablation": spec.ablation,
+        "max_replans": body["options"]["max_replans"],
         "success": bool(result and result.success),
         "position_error_m": result.position_error_m if result else None,
         "orientation_error_deg": result.orientation_error_deg if result else None,
@@ -279,6 +304,8 @@ def run_trial_on(stack: Any, spec: TrialSpec) -> dict[str, Any]:
         "message": result.message if result else (task.error.message if task.error else ""),
         "infrastructure_error": infra,
         "task_id": task.id,
+        "artifact_dir": str(folder),
+        "artifacts": sorted(f.name for f in folder.iterdir()) if folder.is_dir() else [],
         "worker_pid": os.getpid(),
         "wall_s": round(time.monotonic() - started, 3),
     }
@@ -301,6 +328,8 @@ def crashed_trial(spec: TrialSpec, message: str, wall_s: float, detail: str = ""
         "task": spec.task,
         "seed": spec.seed,
         "scene_form": spec.scene_form,
+        "ablation": spec.ablation,
+        "max_replans": spec.max_replans,
         "success": False,
         "position_error_m": None,
         "orientation_error_deg": None,
@@ -311,6 +340,8 @@ def crashed_trial(spec: TrialSpec, message: str, wall_s: float, detail: str = ""
         "message": message,
         "infrastructure_error": True,
         "task_id": None,
+        "artifact_dir": None,
+        "artifacts": [],
         "worker_pid": os.getpid(),
         "wall_s": round(wall_s, 3),
         "traceback": detail,
@@ -374,6 +405,7 @@ class BenchRun:
             "all_trials_ran": self.ok(),
             "tasks": self.per_task(),
             "paper_table_ii": PAPER_TABLE_II,
+            "paper_table_iv": PAPER_TABLE_IV,
             "trials": trials,
         }
 
@@ -470,19 +502,43 @@ def _label(task: str) -> str:
     return TASK_LABELS.get(task, task)
 
 
+def _ours_name(results: dict[str, Any]) -> str:
+    return f"ours: {results['planner']} planner" + (f", {results['ablation']}" if results.get("ablation") else "")
+
+
+def _ours_cells(results: dict[str, Any], tasks: Sequence[str]) -> list[str]:
+    per = results["tasks"]
+    return [f"**{per[t]['successes']}/{per[t]['trials']}**" if t in per else "-" for t in tasks]
+
+
+def _paper_line(row: str, tasks: Sequence[str]) -> str:
+    paper = PAPER_TABLE_II.get(row) or PAPER_TABLE_IV.get(row) or {}
+    cells = [f"{paper[t]}/{PAPER_TRIALS}" if t in paper else "-" for t in tasks]
+    return f"| {row} (paper) | " + " | ".join(cells) + " |"
+
+
 def results_table_markdown(results: dict[str, Any], rows: Sequence[str] = ("AdaptPNP",)) -> str:
     """Markdown table in the paper's layout: tasks as columns, the paper's ``rows`` then ours (measured)."""
     tasks = results["tasks_run"]
-    per = results["tasks"]
     head = "| | " + " | ".join(_label(t) for t in tasks) + " |"
     sep = "| --- |" + " --- |" * len(tasks)
-    lines = [head, sep]
-    for row in rows:
-        paper = PAPER_TABLE_II.get(row) or PAPER_TABLE_IV.get(row) or {}
-        cells = [f"{paper[t]}/{PAPER_TRIALS}" if t in paper else "-" for t in tasks]
-        lines.append(f"| {row} (paper) | " + " | ".join(cells) + " |")
-    name = f"ours: {results['planner']} planner" + (f", {results['ablation']}" if results.get("ablation") else "")
-    lines.append(f"| **{name}** | " + " | ".join(f"**{per[t]['successes']}/{per[t]['trials']}**" for t in tasks) + " |")
+    lines = [head, sep, *(_paper_line(row, tasks) for row in rows)]
+    lines.append(f"| **{_ours_name(results)}** | " + " | ".join(_ours_cells(results, tasks)) + " |")
+    return "\n".join(lines)
+
+
+def combined_table_markdown(runs: Sequence[dict[str, Any]], rows: Sequence[str] = PAPER_ROWS) -> str:
+    """One table for several runs (``results.json`` documents): the paper's ``rows``, then a row per run.
+
+    The columns are every task any run ran, in the paper's order; a task a run did not run is ``-``.
+    """
+    order = {t: i for i, t in enumerate(TASK_ORDER)}
+    tasks = sorted({t for r in runs for t in r["tasks_run"]}, key=lambda t: (order.get(t, len(order)), t))
+    head = "| | " + " | ".join(_label(t) for t in tasks) + " |"
+    sep = "| --- |" + " --- |" * len(tasks)
+    lines = [head, sep, *(_paper_line(row, tasks) for row in rows)]
+    for r in runs:
+        lines.append(f"| **{_ours_name(r)}** | " + " | ".join(_ours_cells(r, tasks)) + " |")
     return "\n".join(lines)
 
 
@@ -504,12 +560,14 @@ def results_text_table(results: dict[str, Any]) -> str:
 def results_markdown(results: dict[str, Any]) -> str:
     """``results.md``: the table, the command and the timing."""
     med = results["median_episode_wall_s"]
+    ablation = results.get("ablation")
     return "\n".join(
         [
-            f"# Benchmark results: {results['planner']} planner",
+            f"# Benchmark results: {results['planner']} planner" + (f", ablation {ablation}" if ablation else ""),
             "",
-            results_table_markdown(results),
+            results_table_markdown(results, rows=PAPER_ROWS),
             "",
+            *([f"Ablation `{ablation}`: {ABLATIONS.get(ablation, '?')}.", ""] if ablation else []),
             f"Command: `{results['command']}`",
             "",
             f"Machine: {results['machine']['cpu_count']} CPUs ({results['machine']['platform']}); "
@@ -648,6 +706,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=int, default=2, help="worker processes (each runs whole episodes)")
     p.add_argument("--out", required=True, help="directory for results.json, results.md and the artifacts")
     p.add_argument("--max-replans", type=int, default=3, help="replans allowed per episode (the paper: 3)")
+    p.add_argument(
+        "--ablation",
+        choices=list(ABLATIONS),
+        default=None,
+        help="run an ablation of the paper's Table IV: "
+        + "; ".join(f"'{k}': {v}" for k, v in ABLATIONS.items())
+        + " (no-reflection sets --max-replans 0)",
+    )
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -669,12 +735,14 @@ def run_command(args: argparse.Namespace) -> int:
         seed_base=args.seed_base,
         workers=args.workers,
         out=Path(args.out),
-        max_replans=args.max_replans,
+        max_replans=0 if ablation == "no-reflection" else args.max_replans,
         ablation=ablation,
         tasks_arg=args.tasks,
     )
     print(
-        f"AdaptPNP bench: {len(tasks)} task(s) x {args.trials} trials, planner {args.planner}, "
+        f"AdaptPNP bench: {len(tasks)} task(s) x {args.trials} trials, planner {args.planner}"
+        + (f", ablation {ablation}" if ablation else "")
+        + ", "
         f"seeds {args.seed_base}..{args.seed_base + args.trials - 1}, {args.workers} workers -> {config.out}",
         flush=True,
     )
@@ -714,6 +782,9 @@ def main(argv: list[str] | None = None) -> int:
     if len(argv) == 2 and argv[0] == "--embed-results":
         embed_results(Path(argv[1]))
         print(f"{DOCS_PATH}: measured results from {argv[1]}")
+        return 0
+    if len(argv) >= 2 and argv[0] == "--combine":
+        print(combined_table_markdown([json.loads(Path(a).read_text()) for a in argv[1:]]))
         return 0
     p = argparse.ArgumentParser(prog="adaptpnp bench", description=__doc__.split("\n\n")[0])
     add_arguments(p)

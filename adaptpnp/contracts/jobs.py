@@ -60,6 +60,15 @@ class TaskOptions(Contract):
     seed: Annotated[int, Field(ge=0, le=2**31 - 1)] | None = Field(
         default=None, description="Seed of sampling and skills; default: the scene seed."
     )
+    subgoals: Literal["pose", "keypoint"] = Field(
+        default="pose",
+        description="How a push, rotate or moveto step gets its sub-goal. 'pose' (the method): 6D object poses "
+        "sampled and checked in the digital twin around the step's place, rendered, and one chosen by the planner. "
+        "'keypoint' (the paper's 'w/o pose' ablation, Table IV): the planner grounds the place (the target too) to "
+        "a 2D keypoint, the gateway back-projects it through the depth image to a 3D point and puts the object's "
+        "centre at its resting height above it; the orientation is fixed: the current one for push and moveto, "
+        "a 90-degree tip toward the keypoint for rotate. No twin sampling, no selection.",
+    )
 
 
 class TaskCreate(Contract):

@@ -19,6 +19,10 @@ One attempt ``a`` of a task runs these jobs, each created and enqueued by the on
   ``invalid_plan``. The seed derives from the task seed, attempt and step, so a rerun samples
   the same candidates.
 * ``select``: shows the rendered candidates to the planner's selector; the choice is the sub-goal.
+* With the task option ``subgoals="keypoint"`` (the paper's 'w/o pose' ablation) the ``sample`` job
+  samples nothing: the planner grounds the step's place (the target too) to a pixel, the pixel is
+  back-projected through the depth image, and the sub-goal is the object at its resting height above
+  that point with a fixed orientation (:func:`keypoint_subgoal`); ``execute`` follows, no ``select``.
 * ``execute``: the executor runs the step with ``step_id`` = the job id (the executor dedupes by
   it). Grasp and release skip sampling: grasp's sub-goal is the object's current pose, release
   has none. After the last step the task is evaluated against the scene target (symmetry-aware
@@ -83,8 +87,8 @@ from adaptpnp.contracts import (
     check_plan,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
-from adaptpnp.contracts.scene import CameraSpec, orientation_error_deg, position_error_m
-from adaptpnp.geometry import yaw_of
+from adaptpnp.contracts.scene import CameraSpec, ObjectSpec, orientation_error_deg, position_error_m
+from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, yaw_of
 from services.gateway.queue import JobQueue
 from services.gateway.store import Store, TaskUpdate, utcnow
 
@@ -217,6 +221,29 @@ def mark_pixel(image: EncodedImage, pixel: tuple[float, float], radius: int = 6)
     rgb[max(0, v - 1) : v + 2, max(0, u - radius) : u + radius + 1] = color
     rgb[max(0, v - radius) : v + radius + 1, max(0, u - 1) : u + 2] = color
     return encode_png(rgb[:h, :w])
+
+
+#: Below this horizontal distance (metres) from the object, a keypoint gives no direction to tip toward.
+KEYPOINT_MIN_DIRECTION_M = 0.005
+
+
+def keypoint_subgoal(obj: ObjectSpec, current: Pose, point: tuple[float, float, float], primitive: Primitive) -> Pose:
+    """A sub-goal from a 3D keypoint with a fixed orientation (the paper's 'w/o pose' ablation).
+
+    Orientation: for ``rotate`` a fixed 90-degree tip of the current orientation toward the keypoint (about the
+    horizontal axis across the direction from the object's centre to the keypoint; +x when they coincide); for
+    ``push`` and ``moveto`` the current orientation (a 2D keypoint carries no rotation). Position: the keypoint's
+    x, y, and its z plus the object's resting height in that orientation (centre above its lowest point).
+    """
+    orientation = tuple(current.orientation)
+    if primitive is Primitive.rotate:
+        dx, dy = point[0] - current.position[0], point[1] - current.position[1]
+        norm = math.hypot(dx, dy)
+        ux, uy = (dx / norm, dy / norm) if norm > KEYPOINT_MIN_DIRECTION_M else (1.0, 0.0)
+        tip = quat_from_axis_angle((-uy, ux, 0.0), math.pi / 2)  # z x u: the top moves toward the keypoint
+        orientation = quat_multiply(tip, orientation)
+    offset = -float(box_corners((0.0, 0.0, 0.0), orientation, obj.size)[:, 2].min())
+    return Pose(position=(float(point[0]), float(point[1]), float(point[2]) + offset), orientation=orientation)
 
 
 @dataclass
@@ -577,6 +604,8 @@ class JobRunner:
         return anchor, summary
 
     def _sample(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        if task.options.subgoals == "keypoint":
+            return self._keypoint(job, task, scene)
         plan = self._require_plan(job)
         index = job.step_index or 0
         step = plan.steps[index]
@@ -639,6 +668,49 @@ class JobRunner:
             progress=[
                 f"attempt {job.attempt} step {index}: {result.n_feasible} of {result.n_sampled} sampled sub-goals "
                 f"feasible, {len(result.candidates)} rendered"
+            ],
+        )
+
+    def _keypoint(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        """The 'w/o pose' ablation's sub-goal (``subgoals="keypoint"``): a grounded 2D keypoint plus depth.
+
+        The planner grounds the step's place (``"target"`` too) to a pixel; it is back-projected through the depth
+        image to a world point, and the sub-goal puts the object's centre at its resting height above that point
+        (:func:`keypoint_subgoal`). No twin sampling and no selection: the execute job follows directly.
+        """
+        plan = self._require_plan(job)
+        index = job.step_index or 0
+        step = plan.steps[index]
+        has_place = step.params.get("place") is not None
+        obs = self._observe(task.id, depth=has_place)
+        prefix = f"attempt{job.attempt}-step{index}"
+        name = step.object or scene.target.object
+        current = obs.object_poses.get(name)
+        if current is None:
+            raise RuntimeError(f"the observation has no pose of {name!r}; observed: {sorted(obs.object_poses)}")
+        grounding: dict[str, Any] | None = None
+        if has_place:
+            try:
+                point, grounding = self._ground(task, step, obs, prefix)
+            except GroundingError as exc:
+                return self._failure(job, task, exc.error, summary={"step": step.label(), "grounding": exc.summary})
+        else:
+            point = tuple(current.position)  # type: ignore[assignment]
+        pose = keypoint_subgoal(scene.object(name), current, point, step.primitive)
+        summary: dict[str, Any] = {
+            "step": step.label(),
+            "subgoals": "keypoint",
+            "keypoint": [round(c, 4) for c in point],
+            **({"grounding": grounding} if grounding is not None else {}),
+            "pose": _pose_brief(pose),
+        }
+        return Outcome(
+            Status.succeeded,
+            summary=summary,
+            output={"pose": pose.model_dump(mode="json")},
+            successors=[new_job(task.id, JobKind.execute, job.attempt, step_index=index, parent_id=job.id)],
+            progress=[
+                f"attempt {job.attempt} step {index}: keypoint sub-goal at {summary['keypoint']} (no pose sampling)"
             ],
         )
 

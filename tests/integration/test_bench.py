@@ -41,6 +41,9 @@ def test_tiny_real_bench_writes_results_that_match_its_trials(tmp_path: Path) ->
         if t["success"]:  # success means the target condition was measured and met
             assert t["position_error_m"] < 0.03 and t["orientation_error_deg"] < 10
         assert (out / "artifacts" / t["task_id"]).is_dir()  # its images are kept
+        assert Path(t["artifact_dir"]) == out / "artifacts" / t["task_id"]
+        assert t["artifacts"] and all((Path(t["artifact_dir"]) / name).is_file() for name in t["artifacts"])
+        assert t["ablation"] is None and t["max_replans"] == 3
     box = results["tasks"]["box"]
     assert box["trials"] == 2 and box["successes"] == sum(t["success"] for t in trials)
     assert box["paper_adaptpnp"] == 9
@@ -201,3 +204,98 @@ def test_measured_results_are_embedded_unedited(tmp_path: Path) -> None:
     assert "| **ours: oracle planner** | **1/2** |" in text
     assert "Total wall time 25.0 s; median episode wall time 12.0 s" in text
     assert (tmp_path / "results.md").read_text().split("\n", 2)[2].strip() in text
+
+
+def test_ablations_change_the_task_request_and_nothing_else() -> None:
+    plain = bench.task_body(bench.TrialSpec(task="box", seed=7), "Move it.")
+    one_shot = bench.task_body(bench.TrialSpec(task="box", seed=7, ablation="no-reflection"), "Move it.")
+    no_pose = bench.task_body(bench.TrialSpec(task="box", seed=7, ablation="no-pose"), "Move it.")
+    assert one_shot["options"] == {"max_replans": 0, "seed": 7}
+    assert no_pose["options"] == {"max_replans": 3, "seed": 7, "subgoals": "keypoint"}
+    assert plain["scene"] == one_shot["scene"] == no_pose["scene"]
+    from adaptpnp.contracts import TaskCreate
+
+    assert TaskCreate.model_validate(no_pose).options.subgoals == "keypoint"  # the gateway accepts the option
+    assert set(bench.ABLATION_PAPER_ROWS) == set(bench.ABLATIONS)
+    assert all(row in bench.PAPER_TABLE_IV for row in bench.ABLATION_PAPER_ROWS.values())
+
+
+def test_no_reflection_runs_with_zero_replans_and_says_so_in_the_command() -> None:
+    import argparse
+
+    p = argparse.ArgumentParser()
+    bench.add_arguments(p)
+    args = p.parse_args(["--out", "out/x", "--tasks", "box", "--ablation", "no-reflection"])
+    assert args.ablation == "no-reflection"
+    config = bench.BenchConfig(
+        planner="offline",
+        tasks=("box",),
+        trials=1,
+        seed_base=3,
+        workers=1,
+        out=Path("out/x"),
+        max_replans=0,
+        ablation="no-reflection",
+    )
+    assert config.command().endswith("--max-replans 0 --ablation no-reflection")
+    assert [s.ablation for s in config.trial_specs()] == ["no-reflection"]
+    with pytest.raises(SystemExit):
+        p.parse_args(["--out", "out/x", "--ablation", "no-such"])
+
+
+def test_paper_rows_are_table_iv() -> None:
+    assert bench.PAPER_TABLE_IV == {
+        "AdaptPNP w/o pose": {"book": 3, "wall": 2, "slot": 4, "tool_hook": 1},
+        "AdaptPNP w/o reflection": {"book": 0, "wall": 1, "slot": 0, "tool_hook": 0},
+        "AdaptPNP": {"book": 7, "wall": 8, "slot": 9, "tool_hook": 6},
+    }
+    assert bench.PAPER_ROWS == (
+        "MPC",
+        "RL",
+        "MOKA",
+        "MolmoAct",
+        "OpenVLA",
+        "AdaptPNP",
+        "AdaptPNP w/o pose",
+        "AdaptPNP w/o reflection",
+    )
+
+
+def test_combined_table_puts_every_run_beside_the_paper_rows() -> None:
+    def run(ablation, counts):  # type: ignore[no-untyped-def]
+        return {
+            "planner": "offline",
+            "ablation": ablation,
+            "tasks_run": list(counts),
+            "tasks": {t: {"successes": n, "trials": 10, "errored": 0} for t, n in counts.items()},
+        }
+
+    md = bench.combined_table_markdown(
+        [
+            run(None, {"book": 9, "tool_hook": 10}),
+            run("no-reflection", {"tool_hook": 0, "book": 0}),
+            run("no-pose", {"book": 2}),
+        ]
+    )
+    lines = md.splitlines()
+    assert lines[0] == "| | Book | Tool Hook |"
+    assert "| MOKA (paper) | 0/10 | 1/10 |" in lines
+    assert "| AdaptPNP w/o pose (paper) | 3/10 | 1/10 |" in lines
+    assert "| AdaptPNP w/o reflection (paper) | 0/10 | 0/10 |" in lines
+    assert lines[-3:] == [
+        "| **ours: offline planner** | **9/10** | **10/10** |",
+        "| **ours: offline planner, no-reflection** | **0/10** | **0/10** |",
+        "| **ours: offline planner, no-pose** | **2/10** | - |",
+    ]
+    results = {
+        **run("no-pose", {"book": 2}),
+        "command": "c",
+        "machine": {"cpu_count": 2, "platform": "p"},
+        "workers": 1,
+        "started_at": "s",
+        "total_wall_s": 1.0,
+        "median_episode_wall_s": 1.0,
+    }
+    single = bench.results_markdown(results)
+    assert "ablation no-pose" in single.splitlines()[0] and "| MPC (paper) | 1/10 |" in single
+    assert "Ablation `no-pose`: 2D keypoint plus depth" in single
