@@ -6,6 +6,8 @@
   world it settles to the same pose (within the stated 1e-6 m / 1e-6 rad).
 - A seeded job returns the same outcomes run after run and whatever the chunking, also where sleeping
   bystanders are involved; sleeping changes no outcome, even for candidates that strike the bystanders.
+- A bad request fails with ``invalid_request`` naming the problem before any chunk is queued. (A pixel
+  outside the image never reaches the twin: the gateway refuses it, tests/gateway/test_grounding_loop.py.)
 """
 
 from __future__ import annotations
@@ -18,19 +20,21 @@ import pytest
 from test_fixture_subgoals import grounded_request
 from twin_factories import box_scene, clutter_scene, push_request
 
-from adaptpnp.contracts import PlanStep, SampleRequest
+from adaptpnp.contracts import ErrorCode, PlanStep, SampleRequest
 from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply
 from adaptpnp.sim.world import World
 from services.twin.sampler import (
     InlineRunner,
     Outcome,
     Placement,
+    TwinError,
     TwinWorld,
     WorldCache,
     _quat_angle,
     current_poses,
     evaluate_all,
     generate,
+    sample,
 )
 
 #: Re-simulated for this many steps (one second at 240 Hz).
@@ -203,3 +207,34 @@ def test_a_sleeping_bystander_stays_asleep_until_touched() -> None:
         assert not single.sleeping  # one movable object: nothing to put to sleep
     finally:
         single.close()
+
+
+class _RecordingRunner(InlineRunner):
+    """An inline runner that records the chunks it was handed (a bad request must not reach the workers)."""
+
+    def __init__(self) -> None:
+        super().__init__(WorldCache(1))
+        self.calls = 0
+
+    def run(self, request: SampleRequest, chunks: list[list[int]]) -> list:  # type: ignore[override]
+        self.calls += 1
+        return super().run(request, chunks)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "needle"),
+    [
+        ({"anchor": (0.5, 0.0, 1.2)}, "no support surface near the point"),
+        ({"anchor": (1.6, 0.9, 0.0)}, "is not above the support surface"),
+        ({"step": PlanStep(primitive="push", object="sofa")}, "unknown object 'sofa'"),
+        ({"step": PlanStep(primitive="moveto", object="block9")}, "the scene's movable objects are box, block0"),
+    ],
+)
+def test_bad_requests_fail_before_any_chunk_is_queued(overrides: dict, needle: str) -> None:
+    runner = _RecordingRunner()
+    request = push_request(clutter_scene(), n_candidates=8, **overrides)
+    with pytest.raises(TwinError) as err:
+        sample(request, runner)
+    assert err.value.code is ErrorCode.invalid_request and err.value.status == 422
+    assert needle in err.value.message
+    assert runner.calls == 0  # refused up front, not an empty success after simulating nothing
