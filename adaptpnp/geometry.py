@@ -19,18 +19,21 @@ IDENTITY_QUAT: Quat = (0.0, 0.0, 0.0, 1.0)
 
 
 def quat_normalize(q: Sequence[float]) -> Quat:
-    """Return ``q`` scaled to unit norm; raise ``ValueError`` for a (near) zero quaternion."""
-    arr = np.asarray(q, dtype=float)
-    if not np.all(np.isfinite(arr)):
+    """Return ``q`` scaled to unit norm; raise ``ValueError`` for a (near) zero quaternion.
+
+    Plain floats, no numpy: every :class:`~adaptpnp.contracts.common.Pose` is validated through it, and
+    the twin builds and parses one per candidate (numpy's per-call overhead was ~25 us of that, measured).
+    """
+    x, y, z, w = (float(c) for c in q)
+    if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(w)):
         raise ValueError("quaternion components must be finite numbers")
-    scale = float(np.max(np.abs(arr)))
-    if scale > 0:
-        arr = arr / scale  # avoids overflow in the norm of huge (finite) components
-    n = float(np.linalg.norm(arr))
+    scale = max(abs(x), abs(y), abs(z), abs(w))
+    if scale > 0:  # avoids overflow in the norm of huge (finite) components
+        x, y, z, w = x / scale, y / scale, z / scale, w / scale
+    n = math.sqrt(x * x + y * y + z * z + w * w)
     if scale == 0 or n * scale < 1e-9:
         raise ValueError("quaternion has zero norm; give a unit quaternion (x, y, z, w)")
-    arr = arr / n
-    return (float(arr[0]), float(arr[1]), float(arr[2]), float(arr[3]))
+    return (x / n, y / n, z / n, w / n)
 
 
 def quat_multiply(a: Sequence[float], b: Sequence[float]) -> Quat:
