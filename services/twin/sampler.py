@@ -33,9 +33,13 @@ Between candidates the world is reset by teleporting: every movable body is park
 one collision pass drops their contact manifolds, then all are placed again. (``restoreState``
 alone keeps the manifolds: a candidate's settled pose then depended on the candidate before it by
 about 6e-7 m, measured.) That erases the
-solver's warm-start history, so a candidate's outcome is bit-for-bit the same in a fresh world,
-after any other candidates, in any process running the same pybullet build. The stated
-tolerance of determinism across chunkings (and machines) is 1e-6 m and 1e-6 rad.
+solver's warm-start history, and the contact pairs are sorted (``deterministicOverlappingPairs``:
+the broadphase's own order depends on what was simulated before), so a candidate's outcome is
+bit-for-bit the same in a fresh world, after any other candidates, in any process running the same
+pybullet build. In a scene with several movable objects the others sleep while a candidate settles
+(:meth:`TwinWorld.place_all`); a candidate that wakes one is simulated again with all awake, so
+sleeping changes no outcome. The stated tolerance of determinism across chunkings (and machines) is
+1e-6 m and 1e-6 rad.
 """
 
 from __future__ import annotations
