@@ -88,7 +88,7 @@ from adaptpnp.contracts import (
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec, ObjectSpec, orientation_error_deg, position_error_m
-from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, yaw_of
+from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, quat_to_matrix, yaw_of
 from services.gateway.queue import JobQueue
 from services.gateway.store import Store, TaskUpdate, utcnow
 
@@ -230,8 +230,9 @@ KEYPOINT_MIN_DIRECTION_M = 0.005
 def keypoint_subgoal(obj: ObjectSpec, current: Pose, point: tuple[float, float, float], primitive: Primitive) -> Pose:
     """A sub-goal from a 3D keypoint with a fixed orientation (the paper's 'w/o pose' ablation).
 
-    Orientation: for ``rotate`` a fixed 90-degree tip of the current orientation toward the keypoint (about the
-    horizontal axis across the direction from the object's centre to the keypoint; +x when they coincide); for
+    Orientation: for ``rotate`` a fixed 90-degree tip of the current orientation toward the keypoint, over the
+    support edge that faces it (the horizontal body axis nearest the direction from the object's centre to the
+    keypoint; world +x when they coincide), so it lands on a neighbouring face; for
     ``push`` and ``moveto`` the current orientation (a 2D keypoint carries no rotation). Position: the keypoint's
     x, y, and its z plus the object's resting height in that orientation (centre above its lowest point).
     """
@@ -239,8 +240,12 @@ def keypoint_subgoal(obj: ObjectSpec, current: Pose, point: tuple[float, float, 
     if primitive is Primitive.rotate:
         dx, dy = point[0] - current.position[0], point[1] - current.position[1]
         norm = math.hypot(dx, dy)
-        ux, uy = (dx / norm, dy / norm) if norm > KEYPOINT_MIN_DIRECTION_M else (1.0, 0.0)
-        tip = quat_from_axis_angle((-uy, ux, 0.0), math.pi / 2)  # z x u: the top moves toward the keypoint
+        want = np.array([dx / norm, dy / norm]) if norm > KEYPOINT_MIN_DIRECTION_M else np.array([1.0, 0.0])
+        # tip over the support edge facing the keypoint: the horizontal body axis (either sign) nearest its direction
+        m = quat_to_matrix(orientation)
+        axes = [sign * m[:2, a] / np.linalg.norm(m[:2, a]) for a in range(3) if abs(m[2, a]) < 0.5 for sign in (1, -1)]
+        ux, uy = max(axes, key=lambda u: float(u @ want)) if axes else want
+        tip = quat_from_axis_angle((-float(uy), float(ux), 0.0), math.pi / 2)  # z x u: the top moves along u
         orientation = quat_multiply(tip, orientation)
     offset = -float(box_corners((0.0, 0.0, 0.0), orientation, obj.size)[:, 2].min())
     return Pose(position=(float(point[0]), float(point[1]), float(point[2]) + offset), orientation=orientation)

@@ -293,6 +293,9 @@ def test_keypoint_rotate_is_a_fixed_tip_toward_the_keypoint() -> None:
     # tipped 90 degrees toward +y: the body z axis (up before) now points along +y, body y points down
     assert np.allclose(m[:, 2], [0.0, 1.0, 0.0], atol=1e-9) and np.allclose(m[:, 1], [0.0, 0.0, -1.0], atol=1e-9)
     assert pose.position == pytest.approx((0.5, 0.3, 0.06))  # resting on its 0.2 x 0.06 face: centre 6 cm up
+    # a keypoint 30 degrees off +y: still over the +y support edge (a 90-degree tip lands on a face)
+    slanted = keypoint_subgoal(box, current, (0.5 + 0.3 * math.sin(0.52), 0.3 * math.cos(0.52), 0.0), Primitive.rotate)
+    assert np.allclose(quat_to_matrix(slanted.orientation), m, atol=1e-9)
     push = keypoint_subgoal(box, current, (0.6, 0.1, 0.0), Primitive.push)
     assert push.orientation == current.orientation and push.position == pytest.approx((0.6, 0.1, 0.03))
     # an unreachable option value is refused at the API
