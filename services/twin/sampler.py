@@ -667,7 +667,9 @@ class TwinWorld:
         placed = [p.getBasePositionAndOrientation(b, physicsClientId=cid) for b in bystanders] if sleep else []
 
         bid = self.object_ids[name]
-        ids = [bid, *(b for b in self.object_ids.values() if b != bid)]  # the candidate moves most: test it first
+        # the candidate moves most: test it first; sleeping bystanders do not move (one that woke up and
+        # did, had the candidate simulated again with all awake, below)
+        ids = [bid] if sleep else [bid, *bystanders]
         lin2, ang2 = params.lin_tol**2, params.ang_tol**2
         fall_z = self.lowest_top - 0.05
         calm, steps, settled, fell = 0, 0, False, False
