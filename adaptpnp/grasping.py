@@ -65,6 +65,9 @@ class GraspConfig:
     ik_checks: int = 30  # IK attempts at most
     wanted: int = 4  # stop after this many feasible grasps
     ik_restarts: int = 2
+    #: stop the collision filter once this many grasps are collision-free (None: check every pose); a
+    #: feasibility check (the twin's next-skill ranking) needs a few, not the best of all
+    enough_free: int | None = None
 
 
 @dataclass(frozen=True)
@@ -377,6 +380,10 @@ def plan_grasps(
                     }
                     pre_key = (APPROACH_RANK[kind], round(info["com"] / 0.005), -depth, -min(clear, 0.02))
                     free.append((pre_key, info))
+                if cfg.enough_free is not None and len(free) >= cfg.enough_free:
+                    break
+            if cfg.enough_free is not None and len(free) >= cfg.enough_free:
+                break
     finally:
         collider.close()
     counts["gripper_poses"] = poses_tried

@@ -49,7 +49,9 @@ from adaptpnp.contracts.plan import PlanStep, Primitive
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import Candidate, SampleRequest
 from adaptpnp.geometry import Quat, box_corners, quat_to_matrix, symmetric_orientation_error, wrap_angle
+from adaptpnp.grasping import GraspConfig, plan_grasps
 from adaptpnp.sim.render import PANDA_MAX_APERTURE_M
+from services.twin.fixtures import fixture_group, place_fixture
 from services.twin.sampler import Outcome, anchor_heading, current_poses, heading_of, with_heading
 
 #: Weights of the score terms (they sum to 1).
@@ -62,6 +64,12 @@ PANDA_SHOULDER_HEIGHT_M = 0.333
 APPROACH_CLEARANCE_M = 0.10
 APPROACH_REACH_M = 0.80
 APPROACH_FALLOFF_M = 0.10
+#: The next skill's grasp check: the grasp planner, lighter, stopping at a few collision-free grasps.
+TWIN_GRASP_CONFIG = GraspConfig(samples=300, max_pairs=40, approaches=8, enough_free=30)
+#: How many of the best candidates get the grasp check before a grasp (the rest keep the estimate).
+GRASP_CHECKS = 8
+#: Checking stops once this many candidates have full marks (enough for the four rendered prompts).
+GRASPS_WANTED = 4
 #: Overhang past the table edge that earns full marks before a grasp.
 GRASP_OVERHANG_M = 0.04
 
@@ -184,46 +192,23 @@ def score_terms(
 TABLE_LEVEL_M = 0.005
 
 
-def fixture_group(spec: SceneSpec, name: str) -> set[str]:
-    """The fixture ``name`` and every fixture joined to it (bounding boxes within 1 mm), transitively."""
-    boxes = {}
-    for f in spec.fixtures:
-        c = box_corners(f.pose.position, f.pose.orientation, f.size)
-        boxes[f.name] = (c.min(axis=0) - 0.001, c.max(axis=0) + 0.001)
-    group, frontier = {name}, [name]
-    while frontier:
-        lo, hi = boxes[frontier.pop()]
-        for other, (olo, ohi) in boxes.items():
-            if other not in group and bool(np.all(lo <= ohi)) and bool(np.all(olo <= hi)):
-                group.add(other)
-                frontier.append(other)
-    return group
-
-
-def place_fixture(request: SampleRequest) -> str | None:
-    """The fixture the step's ``params["place"]`` names, if it names one."""
-    place = request.step.params.get("place")
-    names = {f.name for f in request.scene.fixtures}
-    return place if isinstance(place, str) and place in names else None
-
-
 #: Tilted more than this from its resting face before the step, the object rests *against* the fixture.
 FIXTURE_TILT_DEG = 10.0
 
 
 def fixture_score(spec: SceneSpec, obj: ObjectSpec, current: Pose, outcome: Outcome, group: set[str]) -> float:
-    """Rests against the place fixture at table level, tilted by it: 1; touches it at table level but lies as
-    before (a corner against it): 0.75; touches it up on top: 0.5; else 0."""
+    """Rests against the place fixture, tilted by it: 1; touches it at table level but lies as before (a corner
+    against it): 0.75; touches it lying as before up on top of it: 0.5; else 0."""
     assert outcome.pose is not None
     if not group.intersection(outcome.contacts):
         return 0.0
-    lowest = float(box_corners(outcome.pose.position, outcome.pose.orientation, obj.size)[:, 2].min())
-    if lowest > spec.table.height + TABLE_LEVEL_M:
-        return 0.5
     up_before = quat_to_matrix(current.orientation)[2, :]
     up_after = quat_to_matrix(outcome.pose.orientation)[2, :]
     tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(np.dot(up_before, up_after))))))
-    return 1.0 if tilt > FIXTURE_TILT_DEG else 0.75
+    if tilt > FIXTURE_TILT_DEG:
+        return 1.0
+    lowest = float(box_corners(outcome.pose.position, outcome.pose.orientation, obj.size)[:, 2].min())
+    return 0.5 if lowest > spec.table.height + TABLE_LEVEL_M else 0.75
 
 
 def rank(request: SampleRequest, feasible: list[Outcome]) -> list[Ranked]:
@@ -245,8 +230,59 @@ def rank(request: SampleRequest, feasible: list[Outcome]) -> list[Ranked]:
         if fixture is not None:
             terms["fixture"] = fixture_score(request.scene, obj, current, o, group)
         out.append(Ranked(sample_id=o.sample_id, pose=o.pose, score=score, scores=terms))
-    out.sort(key=lambda r: (-r.scores.get("fixture", 0.0), -r.score, r.sample_id))
+    nxt = request.next_step
+    if nxt is not None and nxt.primitive is Primitive.grasp and nxt.object in (None, obj.name):
+        check_grasps(request, obj, out)
+    out.sort(key=order_key)
     return out
+
+
+def order_key(r: Ranked) -> tuple[float, float, float, int]:
+    """Sort key of ranked candidates: the fixture term, then the grasp check (unchecked: 0), then the score."""
+    return (-r.scores.get("fixture", 0.0), -r.scores.get("grasp", 0.0), -r.score, r.sample_id)
+
+
+def check_grasps(request: SampleRequest, obj: ObjectSpec, ranked: list[Ranked]) -> None:
+    """Give the most promising candidates before a grasp the ``grasp`` term (:func:`grasp_check`), in place.
+
+    The order of checking: the fixture term, then how high the object's top stands (a push that leans a card
+    up a wall, slides it up a ramp or stands it in a slot makes it graspable by lifting part of it off the
+    supports), then the score; near-duplicates (1 cm and 5 degrees) are skipped. At most
+    :data:`GRASP_CHECKS` are checked, fewer once :data:`GRASPS_WANTED` have full marks.
+    """
+
+    def top(r: Ranked) -> float:
+        return float(box_corners(r.pose.position, r.pose.orientation, obj.size)[:, 2].max())
+
+    order = sorted(ranked, key=lambda r: (-r.scores.get("fixture", 0.0), -round(top(r) / 0.005), -r.score))
+    symmetries = obj.symmetries()
+    checked: list[Ranked] = []
+    full = 0
+    for r in order:
+        if len(checked) >= GRASP_CHECKS or full >= GRASPS_WANTED:
+            break
+        if any(
+            math.dist(r.pose.position, c.pose.position) < 0.01
+            and symmetric_orientation_error(r.pose.orientation, c.pose.orientation, symmetries) < math.radians(5.0)
+            for c in checked
+        ):
+            continue
+        r.scores["grasp"] = grasp_check(request, obj, r.pose)
+        full += r.scores["grasp"] >= 1.0
+        checked.append(r)
+
+
+def grasp_check(request: SampleRequest, obj: ObjectSpec, pose: Pose) -> float:
+    """How freely the grasp planner can take the object at ``pose`` (others where they are now): the number of
+    collision-free gripper poses it finds, up to ``TWIN_GRASP_CONFIG.enough_free``, as a fraction of that; 0
+    when none. Geometric only (no IK: the twin holds no arm). A barely graspable pose (a card whose end just
+    clears a ramp's top edge) has a few grasps and ranks below one with room for many: the skill's own grasp
+    of it tends to slip."""
+    poses = dict(current_poses(request))
+    poses[obj.name] = pose
+    result = plan_grasps(request.scene, obj.name, poses, config=TWIN_GRASP_CONFIG, seed=request.seed)
+    wanted = TWIN_GRASP_CONFIG.enough_free or 1
+    return min(1.0, result.counts.get("collision_free", 0) / wanted)
 
 
 def select_top(request: SampleRequest, ranked: list[Ranked], k: int) -> list[Ranked]:
@@ -269,5 +305,5 @@ def select_top(request: SampleRequest, ranked: list[Ranked], k: int) -> list[Ran
         )
         (skipped if duplicate else chosen).append(cand)
     chosen.extend(skipped[: max(0, k - len(chosen))])
-    chosen.sort(key=lambda r: (-r.scores.get("fixture", 0.0), -r.score, r.sample_id))
+    chosen.sort(key=order_key)
     return chosen

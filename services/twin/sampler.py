@@ -434,8 +434,21 @@ def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
 
 
 #: Candidate generators by primitive. Issue 4 adds a full 6D ``moveto`` (other faces, held-object placements).
+def generate_push(request: SampleRequest, sample_ids: Sequence[int]) -> list[Placement]:
+    """Push candidates: resting on the faces of the fixture the step's place names
+    (:func:`services.twin.fixtures.generate_against`), else (x, y, yaw) on the table (:func:`generate_se2`)."""
+    from services.twin.fixtures import generate_against, place_fixture
+
+    fixture = place_fixture(request)
+    if fixture is not None:
+        placed = generate_against(request, sample_ids, fixture)
+        if placed is not None:
+            return placed
+    return generate_se2(request, sample_ids)
+
+
 GENERATORS: dict[Primitive, Callable[[SampleRequest, Sequence[int]], list[Placement]]] = {
-    Primitive.push: generate_se2,
+    Primitive.push: generate_push,
     Primitive.rotate: generate_rotate,
     Primitive.moveto: generate_se2,
 }

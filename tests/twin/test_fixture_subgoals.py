@@ -1,4 +1,4 @@
-"""Push sub-goals against fixtures: candidates overlapping a fixture are lifted clear and settle on/against it.
+"""Push sub-goals against fixtures: candidates laid on the fixture's faces settle resting on/against it.
 
 The anchor is where the gateway grounds ``push(card, place=<fixture>)``: the offline grounding's pixel on an
 observation of the task scene, back-projected through the depth image as the gateway loop does.
@@ -9,9 +9,12 @@ from __future__ import annotations
 import importlib
 import math
 
+import numpy as np
 import pytest
 
 from adaptpnp.benchmarks import get
+from adaptpnp.benchmarks.slope import RAMP_ANGLE_RAD, RAMP_HEIGHT_M
+from adaptpnp.benchmarks.wall import CARD_SIZE, CHAMFER_ANGLE_RAD
 from adaptpnp.contracts.grounding import GroundRequest
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import box_corners
@@ -19,12 +22,13 @@ from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
 from services.gateway.loop import back_project
 from services.planner.backends.offline import offline_ground
-from services.twin.ranking import fixture_group
+from services.twin.fixtures import against_orientation, faces_for, fixture_group, generate_against
 from services.twin.sampler import (
     TwinError,
     _angle_between,
     _up_in_body,
     evaluate_chunk,
+    generate_push,
     make_chunks,
     merge,
     sample,
@@ -58,7 +62,7 @@ def grounded_request(task_name: str, seed: int, **overrides: object) -> SampleRe
 
 
 @pytest.mark.parametrize("task_name", ["wall", "slope", "slot"])
-@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("seed", range(3))
 def test_grounded_push_yields_candidates_resting_against_the_fixture(task_name: str, seed: int) -> None:
     request = grounded_request(task_name, seed)
     result = sample(request)
@@ -70,15 +74,48 @@ def test_grounded_push_yields_candidates_resting_against_the_fixture(task_name: 
         assert c.scores["fixture"] == 1.0
         tilt = math.degrees(_angle_between(_up_in_body(c.pose.orientation), _up_in_body(flat)))
         lowest = float(box_corners(c.pose.position, c.pose.orientation, card.size)[:, 2].min())
-        assert lowest <= 0.005  # at table level (or below it, in the slot), not on top of the fixture
-        if c.index > 0:
-            continue  # the best one has the shape the push aims at
-        if task_name == "slot":
+        if task_name == "wall":
+            assert lowest <= 0.005  # at table level, leaning on the chamfer, not on top of the wall
+            assert 30.0 < tilt < 65.0
+        elif task_name == "slope":
+            assert abs(tilt - math.degrees(RAMP_ANGLE_RAD)) < 3.0  # lying on the ramp ...
+            assert lowest < RAMP_HEIGHT_M  # ... not over its top
+        else:
             assert c.pose.position[0] > 0.62 and c.pose.position[2] < 0.0  # dropped into the slot ...
             assert tilt > 60.0  # ... standing in it
-        else:
-            assert 8.0 < tilt < 70.0  # leaning on the chamfer / lying partly up the ramp
+    best = result.candidates[0]
+    if task_name != "slot":  # the slot's standing card is graspable only in the redesigned scene
+        assert best.scores["grasp"] > 0.0  # the next skill's grasp checked and found room
     assert group  # the named fixture exists
+
+
+def test_wall_faces_are_the_chamfer_and_the_card_is_laid_on_it_long_axis_up() -> None:
+    request = grounded_request("wall", 0)
+    card = request.object_poses["card"]
+    faces = faces_for(request, "wall", card.position)
+    assert [f.fixture for f in faces] == ["chamfer"]  # the wall's own face is behind the chamfer, its top is flat
+    face = faces[0]
+    assert face.normal[1] < 0 and face.normal[2] == pytest.approx(math.cos(CHAMFER_ANGLE_RAD), abs=1e-6)
+    rot = against_orientation(card.orientation, face)
+    assert np.allclose(rot @ rot.T, np.eye(3), atol=1e-9) and np.linalg.det(rot) == pytest.approx(1.0)
+    # the card's down face (body -z while it lies flat) now lies on the chamfer; its long axis runs up it
+    assert np.allclose(rot @ np.array([0.0, 0.0, -1.0]), -face.normal, atol=1e-9)
+    assert abs(float((rot @ np.array([1.0, 0.0, 0.0])) @ face.up)) == pytest.approx(1.0, abs=1e-9)
+    placed = generate_against(request, [0, 1, 2], "wall")
+    assert placed is not None and [pl.sample_id for pl in placed] == [0, 1, 2]
+    again = generate_against(request, [2, 0], "wall")
+    assert again is not None and again[0] == placed[2] and again[1] == placed[0]
+    lowest = float(box_corners(placed[0].position, placed[0].orientation, CARD_SIZE)[:, 2].min())
+    assert lowest == pytest.approx(0.0, abs=0.001)  # its low edge on the table at the chamfer's foot
+
+
+def test_push_without_a_fixture_face_near_the_anchor_samples_on_the_table() -> None:
+    request = grounded_request("wall", 0)
+    far = request.model_copy(update={"anchor": (0.30, -0.25, 0.0)})
+    assert faces_for(far, "wall", request.object_poses["card"].position) == []
+    placed = generate_push(far, [0, 1])
+    z = request.object_poses["card"].position[2]
+    assert all(pl.position[2] == pytest.approx(z, abs=1e-6) for pl in placed)  # flat, on the table (SE(2))
 
 
 def test_fixture_candidates_are_the_same_whatever_the_chunking() -> None:

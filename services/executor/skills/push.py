@@ -66,6 +66,16 @@ TILTED_GOAL_RAD = math.radians(5.0)
 #: Sideways offset (across its heading) a tilted goal tolerates: the push then drives the object straight at the
 #: fixture instead of diagonally (which turns a leaning card broadside), metres.
 TILTED_GOAL_LATERAL_SLACK_M = 0.05
+#: A tilted goal is reached only when the object's tilt is within this of the goal's: pushing a card into a wall's
+#: chamfer stops short otherwise (its centre is in tolerance at 30 degrees when the goal leans at 60).
+TILT_TOLERANCE_RAD = math.radians(8.0)
+#: While the tilt falls short, the push aims this far past the goal, into the fixture (away from the lean), metres.
+TILT_PUSH_ON_M = 0.015
+#: A tilted goal (below ``TILT_PUSH_ON_MAX_RAD``) is reached only when the object is at most this short of it along
+#: the push into its fixture, metres.
+TILTED_GOAL_SHORT_M = 0.01
+#: Goals tilted more than this (standing) have no well-defined lean direction: no pushing on for them.
+TILT_PUSH_ON_MAX_RAD = math.radians(75.0)
 #: Pusher force (N) that counts as jammed while pushing an object up an incline.
 CLIMB_BLOCKING_FORCE_N = 45.0
 
@@ -419,14 +429,31 @@ def push(
             if slack > 1e-9:
                 side *= min(1.0, TILTED_GOAL_LATERAL_SLACK_M / slack)
             target_xy = goal_xy + side
+            if tilt(subgoal) < TILT_PUSH_ON_MAX_RAD and tilt(subgoal) - tilt(pose) > TILT_TOLERANCE_RAD:
+                # not tilted up enough yet (its centre may be in tolerance): push on into the fixture
+                target_xy = target_xy - tilt_axis(subgoal) * TILT_PUSH_ON_M
             d = float(np.linalg.norm(np.asarray(pose.position[:2], dtype=float) - target_xy))
+            if tilt(subgoal) < TILT_PUSH_ON_MAX_RAD:
+                into = -tilt_axis(subgoal)
+                short_now = float((goal_xy - np.asarray(pose.position[:2], dtype=float)) @ into)
+                if short_now > TILTED_GOAL_SHORT_M and d <= position_tolerance_m:
+                    # in tolerance but short of the goal along the push: aim past it so the next push is not tiny
+                    target_xy = target_xy + into * TILT_PUSH_ON_M
+                    d = float(np.linalg.norm(np.asarray(pose.position[:2], dtype=float) - target_xy))
         else:
             d = position_error(pose, subgoal, planar=True)
         judged, goal = (heading_pose(pose), heading_pose(subgoal)) if heading_only else (pose, subgoal)
         dyaw = signed_yaw_error(spec, judged, goal)
         err_yaw = orientation_error(spec, judged, goal)
         status = f"push {pushes}: position error {d * 100:.1f} cm, orientation error {math.degrees(err_yaw):.1f} deg"
-        if d <= position_tolerance_m and err_yaw <= tol_yaw:
+        short = 0.0
+        if heading_only and tilt(subgoal) < TILT_PUSH_ON_MAX_RAD:
+            # how far the object still falls short of the goal along the push into the fixture: a card left 1 cm
+            # low on a ramp is within the position tolerance but offers no grasp
+            into = -tilt_axis(subgoal)
+            short = float((np.asarray(subgoal.position[:2], dtype=float) - np.asarray(pose.position[:2])) @ into)
+        tilt_ok = not heading_only or abs(tilt(pose) - tilt(subgoal)) <= TILT_TOLERANCE_RAD
+        if d <= position_tolerance_m and err_yaw <= tol_yaw and short <= TILTED_GOAL_SHORT_M and tilt_ok:
             log.append(status + " -> aligned")
             return SkillResult.ok(
                 f"{name!r} pushed to the sub-goal in {pushes} pushes "
