@@ -17,6 +17,10 @@ Figures (``--json FILE`` writes them, plus context such as the machine's load):
 - ``job_with_renders_s``: one whole sampling job (``POST /v1/sample`` of the twin's HTTP app in celery
   mode: validate, fan out, gather, rank, render the top four), with two worker processes.
 - ``celery_round_trip_ms``: a one-candidate chunk's wall time minus its time inside the worker.
+- ``worker_cores_1`` / ``worker_cores_2``: CPU the worker processes got during the one-object job with one
+  and with two processes (CPU seconds over wall seconds): the speedup is bounded by what the machine gave.
+- ``single_object_per_worker_cpu_s`` / ``clutter_per_worker_cpu_s``: candidates per CPU second of the one
+  worker process (its rate were a core all its own).
 - ``inline``: the same rates and job time in this process (no Celery), for comparison, and the clutter
   rate of one world with sleeping bystanders and without (:func:`settle_rate`).
 
@@ -268,6 +272,23 @@ def worker_pool(settings: Any, processes: int, log_dir: Path, *, start_timeout_s
         _stop_process_group(popen)
 
 
+def worker_cpu_s(pool: WorkerPool) -> float:
+    """CPU seconds (user + system) used so far by the worker's processes (main process and pool children)."""
+    import psutil
+
+    try:
+        parent = psutil.Process(pool.popen.pid)
+        procs = [parent, *parent.children(recursive=True)]
+    except psutil.Error:
+        return float("nan")
+    total = 0.0
+    for proc in procs:
+        with contextlib.suppress(psutil.Error):
+            times = proc.cpu_times()
+            total += times.user + times.system
+    return total
+
+
 def _timed(runner: Any, request: SampleRequest) -> tuple[float, Evaluation]:
     from services.twin.sampler import evaluate_all
 
@@ -288,7 +309,7 @@ class BenchTwinConfig:
 
     n_single: int = 2048  #: candidates of the one-object job
     n_clutter: int = 512  #: candidates of the six-object job
-    chunk_size: int = 128  #: candidates per chunk task of the throughput jobs
+    chunk_size: int = 256  #: candidates per chunk task of the throughput jobs (8 chunks of the one-object job)
     job_candidates: int = 64  #: candidates of the job with renders (the request's default)
     job_chunk_size: int = 32  #: its chunk size (the request's default)
     job_repeats: int = 3  #: the job with renders is timed this often (median reported)
@@ -341,19 +362,24 @@ def run_service(config: BenchTwinConfig, echo: Callable[[str], None] = print) ->
 
         rates: dict[int, dict[str, float]] = {}
         for processes in (1, 2):
-            with worker_pool(settings, processes, log_dir):
+            with worker_pool(settings, processes, log_dir) as pool:
                 echo(f"[bench-twin] {processes} worker process(es) up; warming up")
                 warm(processes)
                 rates[processes] = {}
                 for label, request in (("single", single), ("clutter", crowd)):
+                    cpu0 = worker_cpu_s(pool)
                     wall, evaluation = _timed(runner, request)
+                    cores = (worker_cpu_s(pool) - cpu0) / wall
                     per_s = request.n_candidates / wall
                     rates[processes][label] = per_s
                     rates[processes][f"{label}_in_worker"] = _worker_rate(evaluation) * processes
+                    rates[processes][f"{label}_cores"] = cores
+                    rates[processes][f"{label}_per_cpu_s"] = per_s / cores if cores > 0 else float("nan")
                     pids = len({c.pid for c in evaluation.chunks})
                     echo(
                         f"[bench-twin] {processes} process(es), {label}: {request.n_candidates} candidates in "
-                        f"{wall:.2f} s = {per_s:.0f}/s ({pids} pid(s), {len(evaluation.chunks)} chunks)"
+                        f"{wall:.2f} s = {per_s:.0f}/s ({pids} pid(s), {len(evaluation.chunks)} chunks; the workers "
+                        f"got {cores:.2f} cores)"
                     )
                 if processes == 1:
                     trips = []
@@ -393,6 +419,13 @@ def run_service(config: BenchTwinConfig, echo: Callable[[str], None] = print) ->
         figures["two_workers_clutter_per_s"] = round(rates[2]["clutter"], 1)
         figures["in_worker_single_object_per_s"] = round(rates[1]["single_in_worker"], 1)
         figures["in_worker_clutter_per_s"] = round(rates[1]["clutter_in_worker"], 1)
+        # CPU the worker processes got during the timed jobs, in cores (CPU seconds over wall seconds): with
+        # two processes well under 2, the other load on the machine took the second core, not the twin
+        figures["worker_cores_1"] = round(rates[1]["single_cores"], 2)
+        figures["worker_cores_2"] = round(rates[2]["single_cores"], 2)
+        # candidates per CPU second of the worker processes: the per-process rate were a core all theirs
+        figures["single_object_per_worker_cpu_s"] = round(rates[1]["single_per_cpu_s"], 1)
+        figures["clutter_per_worker_cpu_s"] = round(rates[1]["clutter_per_cpu_s"], 1)
         figures.update(details)
 
     if config.inline:

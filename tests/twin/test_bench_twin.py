@@ -26,7 +26,7 @@ def test_bench_twin_writes_every_figure(tmp_path: Path, capsys: pytest.CaptureFi
     printed = capsys.readouterr().out
     figures = json.loads(out.read_text())
     assert list(figures)[: len(REQUIRED_KEYS)] == list(REQUIRED_KEYS)
-    for key in (*REQUIRED_KEYS, "celery_round_trip_ms", "two_workers_single_object_per_s"):
+    for key in (*REQUIRED_KEYS, "celery_round_trip_ms", "two_workers_single_object_per_s", "worker_cores_1"):
         value = figures[key]
         assert isinstance(value, float) and math.isfinite(value) and value > 0, (key, value)
         assert f"{key}: " in printed or key not in REQUIRED_KEYS
