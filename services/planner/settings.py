@@ -46,6 +46,12 @@ class PlannerSettings(BaseSettings):
         default=30.0,
         description="Timeout of one HTTP request to the VLM endpoint, seconds (read; connect is capped at 10 s).",
     )
+    budget_s: Annotated[float, Field(gt=0, le=3600)] = Field(
+        default=120.0,
+        description="Total time budget of one planner task (a plan, reflection, selection or grounding answer) over "
+        "all its VLM requests, backoff sleeps and the re-ask after an invalid answer, seconds; then it fails "
+        "service_unavailable.",
+    )
     max_retries: Annotated[int, Field(ge=0, le=10)] = Field(
         default=2, description="Retries after a 429, a 5xx or a transport error, with exponential backoff and jitter."
     )

@@ -315,12 +315,28 @@ def test_openai_ground_asks_the_grounding_model_with_the_image(server, fake: Fak
 
 
 def test_openai_ground_retries_once_on_a_pixel_outside_the_image(server, fake: FakeOpenAI) -> None:  # type: ignore[no-untyped-def]
-    fake.queue(completion({**GOOD, "pixel": [320, 100]}), completion({**GOOD, "pixel": [319, 100]}))
+    fake.queue(completion({**GOOD, "pixel": [320, 100]}), completion({**GOOD, "pixel": [300, 100]}))
     answer = vlm(server[1]).ground(request("nearest table edge"))
-    assert answer.pixel == (319.0, 100.0)
+    assert answer.pixel == (300.0, 100.0)
     assert len(fake.requests) == 2
     retry = fake.requests[1].messages[-1]["content"]
     assert "outside the 320x240 image" in retry and fake.requests[1].body["model"] == "pointer-vlm"
+
+
+def test_openai_ground_rejects_a_pixel_off_the_workspace(server, fake: FakeOpenAI) -> None:  # type: ignore[no-untyped-def]
+    # a pixel inside the image whose ray meets the table plane at y = -0.70 m, off the 1.2 m wide table
+    u, v, _ = project((0.5, -0.70, 0.0), CAMERA)[0]
+    assert 0 <= u <= 319 and 0 <= v <= 239
+    fake.queue(completion({**GOOD, "pixel": [float(u), float(v)]}), completion(GOOD))
+    answer = vlm(server[1]).ground(request("nearest table edge"))
+    assert answer.pixel == tuple(float(c) for c in GOOD["pixel"])
+    retry = fake.requests[1].messages[-1]["content"]
+    assert "outside the workspace" in retry and "y -0.60..0.60" in retry
+    # twice off the workspace: a clear failure, nothing reaches the gateway
+    fake.queue(completion({**GOOD, "pixel": [float(u), float(v)]}), completion({**GOOD, "pixel": [float(u), float(v)]}))
+    with pytest.raises(PlannerError) as info:
+        vlm(server[1]).ground(request("nearest table edge"))
+    assert info.value.code is ErrorCode.planner_error and "outside the workspace" in info.value.message
 
 
 @pytest.mark.parametrize(

@@ -309,3 +309,101 @@ def test_prompts_define_primitives_schema_and_chain_of_thought() -> None:
     assert '"steps"' in prompts.load("plan.md").template and '"advice"' in prompts.load("reflect.md").template
     with pytest.raises(KeyError):
         prompts.render("plan.md", instruction="x")
+
+
+# ---------------------------------------------------------------------- time budget per planner task
+
+
+class FakeClock:
+    """Time that passes only when the backend sleeps (and by ``tick`` per reading)."""
+
+    def __init__(self, tick: float = 0.0) -> None:
+        self.t = 0.0
+        self.tick = tick
+
+    def __call__(self) -> float:
+        self.t += self.tick
+        return self.t
+
+    def sleep(self, seconds: float) -> None:
+        self.t += seconds
+
+
+def test_a_task_stops_at_its_time_budget_not_after_all_retries(
+    server: tuple[FakeOpenAI, str], fake: FakeOpenAI
+) -> None:
+    clock = FakeClock()
+    settings = PlannerSettings(
+        backend="openai", openai_base_url=server[1], openai_api_key=None, max_retries=10, budget_s=3.0
+    )
+    backend = OpenAIBackend(settings, sleep=clock.sleep, seed=7, clock=clock)
+    fake.queue(*[error(503, "overloaded") for _ in range(11)])
+    with pytest.raises(PlannerError) as info:
+        backend.plan(plan_request())
+    assert info.value.code is ErrorCode.service_unavailable
+    assert "3 s time budget" in info.value.message and "PLANNER_BUDGET_S" in info.value.message
+    assert "HTTP 503" in info.value.message
+    # backoffs 0.25-0.5, 0.5-1, 1-2 s: the budget ends before the 11 attempts that max_retries allows
+    assert 2 <= len(fake.requests) <= 4 and clock.t < 3.0
+
+
+def test_a_slow_endpoint_is_cut_off_at_the_budget(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
+    import time
+
+    settings = PlannerSettings(
+        backend="openai", openai_base_url=server[1], openai_api_key=None, max_retries=0, timeout_s=30, budget_s=0.4
+    )
+    backend = OpenAIBackend(settings, sleep=lambda s: None, seed=7)
+    fake.queue(Reply(**{**completion(GOOD_PLAN).__dict__, "delay_s": 3.0}))
+    started = time.monotonic()
+    with pytest.raises(PlannerError) as info:
+        backend.plan(plan_request())
+    assert time.monotonic() - started < 2.0  # the request's 30 s timeout was cut to the 0.4 s left
+    assert info.value.code is ErrorCode.service_unavailable and "timed out" in info.value.message
+
+
+def test_the_re_ask_after_an_invalid_answer_counts_against_the_budget(
+    server: tuple[FakeOpenAI, str], fake: FakeOpenAI
+) -> None:
+    clock = FakeClock(tick=1.0)  # every reading of the clock takes a second
+    settings = PlannerSettings(backend="openai", openai_base_url=server[1], openai_api_key=None, budget_s=2.5)
+    backend = OpenAIBackend(settings, sleep=clock.sleep, seed=7, clock=clock)
+    fake.queue(completion("not json"), completion(GOOD_PLAN))
+    with pytest.raises(PlannerError) as info:
+        backend.plan(plan_request())
+    assert "time budget" in info.value.message and len(fake.requests) == 1
+
+
+# ---------------------------------------------------------------------- parameters the scene does not have
+
+
+@pytest.mark.parametrize(
+    ("params", "expected"),
+    [
+        ({"place": "the moon"}, 'unknown place "the moon"'),
+        ({"place": "target", "tool": "stick"}, 'names tool "stick"'),
+        ({"place": "target", "tool": "box"}, 'names tool "box"'),
+        ({"place": "target", "x": 1.5}, "unknown parameter(s) 'x'"),
+    ],
+)
+def test_plans_naming_what_the_scene_lacks_never_reach_the_arm(
+    server: tuple[FakeOpenAI, str], fake: FakeOpenAI, params: dict, expected: str
+) -> None:
+    backend, _ = make(server[1])
+    bad = {"steps": [{"primitive": "push", "object": "box", "params": params}]}
+    fake.queue(completion(bad), completion(bad))
+    with pytest.raises(PlannerError) as info:
+        backend.plan(plan_request(description=box_description(hook=True)))
+    assert info.value.code is ErrorCode.planner_error and expected in info.value.message
+    assert expected in fake.requests[1].messages[-1]["content"]  # the re-ask says what was wrong
+
+
+def test_place_words_are_canonical_and_a_real_tool_is_accepted(
+    server: tuple[FakeOpenAI, str], fake: FakeOpenAI
+) -> None:
+    backend, _ = make(server[1])
+    plan = {"steps": [{"primitive": "push", "object": "box", "params": {"place": " Target ", "tool": "hook"}},
+                      {"primitive": "release", "object": None}]}  # fmt: skip
+    fake.queue(completion(plan))
+    answer = backend.plan(plan_request(description=box_description(hook=True)))
+    assert [s.label() for s in answer.plan.steps] == ["push(box, place=target, tool=hook)", "release()"]

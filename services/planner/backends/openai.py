@@ -10,9 +10,15 @@ Failures are handled in two layers:
   with exponential backoff and jitter (seeded, sleep injectable), honouring a numeric
   ``Retry-After``; other 4xx answers fail at once. Exhausted retries raise
   ``PlannerError(service_unavailable)``.
+- time: each planner task (one plan, reflection, selection or grounding answer) has a total budget
+  ``budget_s`` over all its HTTP attempts, backoff sleeps and the re-ask; each request's timeout is
+  cut to what is left and a backoff that would overrun it is not slept: the task fails at once with
+  ``PlannerError(service_unavailable)`` saying how long it took (clock injectable).
 - content: the answer is parsed as JSON and validated against the contract (a plan skeleton whose
-  objects exist in the scene; a reflection; a candidate number that was offered; a pixel inside the
-  image for grounding, asked of the separate ``grounding_model``). An invalid answer
+  objects exist in the scene, with known parameters only: a known place word, a tool that is another
+  movable object; a reflection; a candidate number that was offered; a pixel inside the image whose
+  ray meets the table inside its bounds, for grounding, asked of the separate ``grounding_model``).
+  Nothing the model names that the scene lacks, and no point off the workspace, reaches the arm. An invalid answer
   is retried once with the validation error appended as a user message; a second invalid answer
   raises ``PlannerError(planner_error)`` quoting what was wrong.
 """
@@ -31,6 +37,7 @@ from typing import Any, TypeVar
 import httpx
 from pydantic import ValidationError
 
+from adaptpnp.camera import deproject
 from adaptpnp.contracts import (
     AttemptRecord,
     EncodedImage,
@@ -49,6 +56,7 @@ from adaptpnp.contracts import (
     check_plan,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.geometry import yaw_of
 from services.planner import prompts
 from services.planner.backends.base import (
@@ -56,7 +64,9 @@ from services.planner.backends.base import (
     PlannerError,
     check_candidates,
     check_place,
+    known_places,
     movable_object_names,
+    normalise_place,
 )
 from services.planner.settings import PlannerSettings
 
@@ -71,6 +81,19 @@ BACKOFF_CAP_S = 8.0
 RETRY_AFTER_CAP_S = 30.0
 #: How much of a bad answer an error message quotes, characters.
 QUOTE_CHARS = 300
+#: Plan step parameters the system understands (any other is rejected, so the model learns the schema).
+KNOWN_PARAMS: dict[str, str] = {
+    "place": "where the step takes the object (a place word)",
+    "tool": "a movable object to push or pull with (push only)",
+    "contact": "'alternate' to push from another face",
+    "approach": "'alternate' to grasp from another approach",
+}
+#: A grounded point may lie this far outside the table's bounds (a fixture's top edge seen obliquely), metres.
+WORKSPACE_MARGIN_M = 0.05
+
+
+class BudgetExceededError(Exception):
+    """A planner task ran out of its time budget (raised inside the backend, reported as a PlannerError)."""
 
 
 class InvalidAnswerError(ValueError):
@@ -123,7 +146,72 @@ def validate_plan(content: str, description: SceneDescription) -> PlanSkeleton:
         check_plan(plan, movable_object_names(description))
     except InvalidPlanError as exc:
         raise InvalidAnswerError(f"the plan is invalid: {exc}") from None
-    return plan
+    return check_params(plan, description)
+
+
+def check_params(plan: PlanSkeleton, description: SceneDescription) -> PlanSkeleton:
+    """The plan with its place words in canonical form, or ``InvalidAnswerError`` naming an unknown parameter.
+
+    Only :data:`KNOWN_PARAMS` are allowed; ``place`` must be a place word the scene grounds
+    (:func:`known_places`); ``tool`` must be a movable object other than the one pushed, on a push.
+    """
+    objects = movable_object_names(description)
+    places = known_places(description)
+    steps = []
+    for i, step in enumerate(plan.steps):
+        params = dict(step.params)
+        unknown = sorted(set(params) - set(KNOWN_PARAMS))
+        if unknown:
+            raise InvalidAnswerError(
+                f"step {i} ({step.label()}) has unknown parameter(s) {', '.join(map(repr, unknown))}; the known "
+                "ones are " + "; ".join(f"{k}: {v}" for k, v in KNOWN_PARAMS.items())
+            )
+        if "place" in params:
+            raw = params["place"]
+            place = normalise_place(raw) if isinstance(raw, str) else None
+            if place not in places:
+                raise InvalidAnswerError(
+                    f"step {i} ({step.label()}) names unknown place {json.dumps(raw)}; the place words are: "
+                    + ", ".join(places)
+                )
+            params["place"] = place
+        if "tool" in params:
+            tool = params["tool"]
+            if step.primitive.value != "push":
+                raise InvalidAnswerError(f"step {i} ({step.label()}): only a push takes a tool")
+            if not isinstance(tool, str) or tool not in objects or tool == step.object:
+                others = [o for o in objects if o != step.object]
+                raise InvalidAnswerError(
+                    f"step {i} ({step.label()}) names tool {json.dumps(tool)}, which is not another movable object "
+                    f"of the scene; movable objects to use as a tool: {', '.join(others) or 'none'}"
+                )
+        steps.append(step.model_copy(update={"params": params}))
+    return plan.model_copy(update={"steps": steps})
+
+
+def ground_on_table(u: float, v: float, observation_camera: Any, description: SceneDescription) -> tuple[float, float]:
+    """Where the ray through pixel (u, v) meets the table plane (x, y); ``InvalidAnswerError`` outside the table.
+
+    ``observation_camera`` is the observation's :class:`CameraInfo` (intrinsics and camera-to-world extrinsics).
+    A point more than :data:`WORKSPACE_MARGIN_M` outside the table's bounds, or a ray that never meets the
+    table plane in front of the camera, is off the workspace.
+    """
+    camera = CameraSpec(intrinsics=observation_camera.intrinsics, extrinsics=observation_camera.extrinsics)
+    origin = deproject(u, v, 0.0, camera)
+    direction = deproject(u, v, 1.0, camera) - origin
+    z = description.table_top_z
+    if abs(direction[2]) < 1e-9 or (z - origin[2]) / direction[2] <= 0:
+        raise InvalidAnswerError(f"pixel ({u:g}, {v:g}) looks above the horizon: its ray never meets the table")
+    t = (z - origin[2]) / direction[2]
+    x, y = float(origin[0] + t * direction[0]), float(origin[1] + t * direction[1])
+    x0, x1, y0, y1 = description.table_bounds
+    m = WORKSPACE_MARGIN_M
+    if not (x0 - m <= x <= x1 + m and y0 - m <= y <= y1 + m):
+        raise InvalidAnswerError(
+            f"pixel ({u:g}, {v:g}) points at ({x:.3f}, {y:.3f}) m on the table plane, outside the workspace (the "
+            f"table spans x {x0:.2f}..{x1:.2f}, y {y0:.2f}..{y1:.2f} m); pick a pixel on the table or a fixture"
+        )
+    return x, y
 
 
 def validate_reflection(content: str) -> Reflection:
@@ -234,9 +322,11 @@ class OpenAIBackend:
         transport: httpx.BaseTransport | None = None,
         sleep: Callable[[float], None] = time.sleep,
         seed: int = 0,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.settings = settings
         self._sleep = sleep
+        self._clock = clock
         self._rng = random.Random(seed)
         timeout = httpx.Timeout(settings.timeout_s, connect=min(10.0, settings.timeout_s))
         self._client = httpx.Client(timeout=timeout, transport=transport)
@@ -339,13 +429,17 @@ class OpenAIBackend:
         )
         messages = [{"role": "user", "content": [{"type": "text", "text": text}, image_part(obs.rgb)]}]
         model = self.settings.grounding_model or self.settings.openai_model
-        region, (u, v), reasoning = self._ask(
-            messages, lambda c: validate_grounding(c, width, height), "grounding", model=model
-        )
         k = obs.camera.intrinsics
-        if (k.width, k.height) != (width, height):
-            u = min(max(u * k.width / width, 0.0), k.width - 1.0)
-            v = min(max(v * k.height / height, 0.0), k.height - 1.0)
+
+        def validate(content: str) -> tuple[str, tuple[float, float], str]:
+            region, (u, v), reasoning = validate_grounding(content, width, height)
+            if (k.width, k.height) != (width, height):  # the image was sent at another size: camera pixels
+                u = min(max(u * k.width / width, 0.0), k.width - 1.0)
+                v = min(max(v * k.height / height, 0.0), k.height - 1.0)
+            ground_on_table(u, v, obs.camera, d)
+            return region, (u, v), reasoning
+
+        region, (u, v), reasoning = self._ask(messages, validate, "grounding", model=model)
         return GroundResponse(
             place=str(request.step.params["place"]),
             region=region,
@@ -372,7 +466,21 @@ class OpenAIBackend:
         ``model`` overrides ``openai_model`` (grounding uses ``grounding_model``).
         """
         model = model or self.settings.openai_model
-        content = self._complete(messages, model=model)
+        budget = self.settings.budget_s
+        deadline = self._clock() + budget
+        try:
+            return self._ask_within(messages, validate, what, model, deadline)
+        except BudgetExceededError as exc:
+            raise PlannerError(
+                ErrorCode.service_unavailable,
+                f"the {what} task ran out of its {budget:g} s time budget (PLANNER_BUDGET_S): {exc}. "
+                "The VLM endpoint is too slow or keeps failing; retry later or raise the budget.",
+            ) from None
+
+    def _ask_within(
+        self, messages: list[dict[str, Any]], validate: Callable[[str], T], what: str, model: str, deadline: float
+    ) -> T:
+        content = self._complete(messages, model=model, deadline=deadline)
         try:
             return validate(content)
         except InvalidAnswerError as exc:
@@ -387,7 +495,7 @@ class OpenAIBackend:
                     "Answer again with only the JSON object described above, fixing that problem.",
                 },
             ]
-        content = self._complete(retry, model=model)
+        content = self._complete(retry, model=model, deadline=deadline)
         try:
             return validate(content)
         except InvalidAnswerError as second:
@@ -406,9 +514,16 @@ class OpenAIBackend:
         delay = min(BACKOFF_CAP_S, BACKOFF_BASE_S * 2**attempt)
         return delay * (0.5 + 0.5 * self._rng.random())
 
-    def _complete(self, messages: list[dict[str, Any]], *, model: str | None = None) -> str:
-        """One chat completion's message content, with bounded retries on 429, 5xx and transport errors."""
+    def _complete(
+        self, messages: list[dict[str, Any]], *, model: str | None = None, deadline: float | None = None
+    ) -> str:
+        """One chat completion's message content, with bounded retries on 429, 5xx and transport errors.
+
+        ``deadline`` (on the backend's clock): no request starts after it, each request's timeout is cut to the
+        time left, and a backoff sleep that would end past it is not slept (:class:`BudgetExceededError`).
+        """
         s = self.settings
+        started = self._clock()
         model = model or s.openai_model
         body = {
             "model": model,
@@ -423,8 +538,20 @@ class OpenAIBackend:
         last = ""
         for attempt in range(attempts):
             retry_after = None
+            timeout = None
+            if deadline is not None:
+                left = deadline - self._clock()
+                if left <= 0:
+                    raise BudgetExceededError(
+                        f"{attempt} request(s) in {self._clock() - started:.1f} s" + (f"; last: {last}" if last else "")
+                    )
+                if left < s.timeout_s:
+                    timeout = httpx.Timeout(left, connect=min(10.0, left))
             try:
-                response = self._client.post(self._url, json=body, headers=headers)
+                if timeout is None:
+                    response = self._client.post(self._url, json=body, headers=headers)
+                else:
+                    response = self._client.post(self._url, json=body, headers=headers, timeout=timeout)
             except httpx.TimeoutException as exc:
                 last = f"timed out after {s.timeout_s:g} s ({type(exc).__name__})"
             except httpx.TransportError as exc:
@@ -444,6 +571,11 @@ class OpenAIBackend:
                     return self._content(response)
             if attempt + 1 < attempts:
                 delay = self._backoff(attempt, retry_after)
+                if deadline is not None and self._clock() + delay >= deadline:
+                    raise BudgetExceededError(
+                        f"{attempt + 1} request(s) in {self._clock() - started:.1f} s, and the next retry's "
+                        f"{delay:.2f} s backoff would end past it; last: {last}"
+                    )
                 log.warning(
                     "VLM endpoint %s: %s; retry %d/%d in %.2f s", self._url, last, attempt + 1, s.max_retries, delay
                 )
