@@ -649,7 +649,9 @@ class TwinWorld:
 
         With :attr:`sleeping`, the bystanders sleep; a candidate that set one moving is simulated again
         with all awake, so the outcome is the one without sleeping (sleeping saves time, and changes no
-        result: compared on 300 clutter candidates dropped onto and among the blocks).
+        result: tests/twin/test_twin_correctness.py compares resting candidates, which leave the bystanders
+        asleep, and boxes dropped among the blocks, which wake them; Bullet also wakes bystanders a few
+        centimetres from a falling candidate that it never touches, measured, and those are redone too).
         """
         poses = {n: pose.as_tuple() for n, pose in current.items()}
         poses[name] = (placement.position, placement.orientation)
