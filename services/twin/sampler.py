@@ -60,10 +60,11 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.plan import Primitive
-from adaptpnp.contracts.scene import ObjectSpec, SceneSpec
+from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest, SampleResult
 from adaptpnp.geometry import (
     box_corners,
+    matrix_to_quat,
     quat_from_axis_angle,
     quat_from_yaw,
     quat_multiply,
@@ -433,6 +434,71 @@ def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     return out
 
 
+#: An object tilted less than this from its nearest resting face lies on that face (moveto keeps it).
+ON_FACE_DEG = 10.0
+
+
+def resting_orientations(obj: ObjectSpec) -> list[tuple[float, tuple[float, float, float, float]]]:
+    """Every orientation in which the object rests on one of its faces, heading 0, with its centre's height
+    above the support: a box on each of its six faces; a cylinder on either end or on its side. Sorted by
+    that height, lowest (most stable) first."""
+    out = []
+    if obj.shape is Shape.box:
+        for i in range(3):
+            for sign in (1.0, -1.0):
+                cols = [np.zeros(3) for _ in range(3)]
+                cols[i] = np.array([0.0, 0.0, -sign])
+                cols[(i + 1) % 3] = np.array([1.0, 0.0, 0.0])
+                cols[(i + 2) % 3] = np.cross(cols[i], cols[(i + 1) % 3])
+                q = matrix_to_quat(np.column_stack(cols))
+                q = with_heading(q, 0.0)
+                out.append((obj.size[i] / 2, q))
+    else:
+        radius, height = obj.size[0] / 2, obj.size[2]
+        for q in ((0.0, 0.0, 0.0, 1.0), (1.0, 0.0, 0.0, 0.0), quat_from_axis_angle((1.0, 0.0, 0.0), math.pi / 2)):
+            q = tuple(float(c) for c in q)
+            out.append((height / 2 if abs(quat_to_matrix(q)[2, 2]) > 0.5 else radius, q))  # type: ignore[arg-type]
+    out.sort(key=lambda row: row[0])
+    return out  # type: ignore[return-value]
+
+
+def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[Placement]:
+    """Stable placements of the (held) object around the anchor.
+
+    When the object lies on a face now (tilted less than :data:`ON_FACE_DEG` from it), the candidates keep
+    that face (:func:`generate_se2`). Otherwise (a card held tilted after a grasp off a wall or a ramp) they
+    rest on its most stable faces (the lowest centre, within 1 mm: a card's two broad faces), candidate ``k``
+    on face ``k mod F``, heading ``anchor_yaw`` (else the current heading) with the same (x, y, yaw) sampling;
+    candidates ``0..F-1`` stand exactly at the anchor.
+    """
+    assert request.step.object is not None
+    obj = request.scene.object(request.step.object)
+    current = current_poses(request)[obj.name]
+    up_now = _up_in_body(current.orientation)
+    faces = resting_orientations(obj)
+    if min(math.degrees(_angle_between(up_now, _up_in_body(q))) for _, q in faces) <= ON_FACE_DEG:
+        return generate_se2(request, sample_ids)
+    lowest = faces[0][0]
+    stable = [q for h, q in faces if h <= lowest + 0.001]
+    yaw0 = anchor_heading(request, current)
+    ax, ay, _ = request.anchor
+    radius, yaw_range = request.position_radius_m, request.yaw_range_rad
+    out = []
+    for k in sample_ids:
+        face = stable[k % len(stable)]
+        if k < len(stable):
+            x, y, yaw = ax, ay, yaw0
+        else:
+            u = candidate_rng(request.seed, k).random(3)
+            r, theta = radius * math.sqrt(u[0]), 2.0 * math.pi * u[1]
+            x, y = ax + r * math.cos(theta), ay + r * math.sin(theta)
+            yaw = yaw0 + yaw_range * (2.0 * u[2] - 1.0)
+        q = with_heading(face, yaw)
+        z = request.scene.table.height + resting_offset(obj, q)
+        out.append(Placement(int(k), (float(x), float(y), float(z)), q))
+    return out
+
+
 #: Candidate generators by primitive. Issue 4 adds a full 6D ``moveto`` (other faces, held-object placements).
 def generate_push(request: SampleRequest, sample_ids: Sequence[int]) -> list[Placement]:
     """Push candidates: resting on the faces of the fixture the step's place names
@@ -450,7 +516,7 @@ def generate_push(request: SampleRequest, sample_ids: Sequence[int]) -> list[Pla
 GENERATORS: dict[Primitive, Callable[[SampleRequest, Sequence[int]], list[Placement]]] = {
     Primitive.push: generate_push,
     Primitive.rotate: generate_rotate,
-    Primitive.moveto: generate_se2,
+    Primitive.moveto: generate_moveto,
 }
 
 
