@@ -165,22 +165,36 @@ def _dropped_placements(n: int, seed: int) -> list[Placement]:
 def test_sleeping_bystanders_change_no_outcome_in_any_order() -> None:
     spec = clutter_scene()
     current = {o.name: o.pose for o in spec.objects}
-    placements = _dropped_placements(48, seed=0)
+    resting = generate(push_request(spec, n_candidates=16, position_radius_m=0.06, yaw_range_rad=1.0), range(16))
+    dropped = [Placement(16 + pl.sample_id, pl.position, pl.orientation) for pl in _dropped_placements(24, seed=0)]
+    placements = resting + dropped
 
-    def run(sleeping: bool, order: list[Placement]) -> dict[int, Outcome]:
+    def run(sleeping: bool, order: list[Placement]) -> tuple[dict[int, Outcome], int]:
         world = TwinWorld(spec, sleeping=sleeping)
+        woke = 0
+        simulate = world._evaluate
+
+        def counting(*args: object, **kwargs: object) -> tuple[Outcome, bool]:
+            nonlocal woke
+            outcome, moved = simulate(*args, **kwargs)  # type: ignore[arg-type]
+            woke += moved
+            return outcome, moved
+
+        world._evaluate = counting  # type: ignore[method-assign]
         try:
             assert world.sleeping is sleeping
-            return {o.sample_id: o for o in (world.evaluate("box", pl, current) for pl in order)}
+            return {o.sample_id: o for o in (world.evaluate("box", pl, current) for pl in order)}, woke
         finally:
             world.close()
 
-    reference = run(False, placements)
+    reference, _ = run(False, placements)
     reasons = {o.reason for o in reference.values()}
     assert {None, "toppled", "interpenetrating"} <= reasons  # resting, striking, overlapping: all exercised
-    assert run(True, placements) == reference
-    assert run(True, placements[::-1]) == reference
-    assert run(False, placements[::-1]) == reference
+    asleep, woke = run(True, placements)
+    assert asleep == reference
+    assert 0 < woke < len(placements) - 6  # both paths taken: bystanders left asleep, and woken (then redone)
+    assert run(True, placements[::-1])[0] == reference
+    assert run(False, placements[::-1])[0] == reference
 
 
 def test_a_sleeping_bystander_stays_asleep_until_touched() -> None:
