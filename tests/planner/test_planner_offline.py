@@ -346,3 +346,23 @@ def test_selection_for_a_rotate_step_prefers_the_target_face() -> None:
     assert "2 of 3 candidates rest on the target pose's face" in answer.reasoning
     # a push step compares headings only: the wrong-face candidate at the exact spot wins there
     assert select(PlanStep(primitive=Primitive.push, object="box", params={"place": "target"}), cands).index == 0
+
+
+def test_a_tool_that_slipped_is_grasped_afresh_and_used_again() -> None:
+    d = box_description(hook=True)
+    first = backend.plan(plan_request(description=d)).plan
+    history = [failed(first, 0, ErrorCode.out_of_reach)]
+    tool = backend.plan(plan_request(history, d)).plan
+    history.append(failed(tool, 0, ErrorCode.slipped, attempt=1, message="the tool 'hook' slipped in the hand"))
+    again = backend.plan(plan_request(history, d)).plan
+    assert labels(again) == ["push(box, place=target, tool=hook, approach=alternate)", "release()"]
+    reflection = backend.reflect(
+        ReflectRequest(
+            instruction="Move the box to the target pose.",
+            plan=tool,
+            failed_step=0,
+            error=ErrorInfo(code=ErrorCode.slipped, message="the tool 'hook' slipped in the hand"),
+            observation=observation(d),
+        )
+    ).reflection
+    assert "'hook' shifted in the hand" in reflection.cause and "afresh" in reflection.advice

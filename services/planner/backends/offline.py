@@ -307,6 +307,17 @@ def _use_tool(s: Scene) -> list[PlanStep] | None:
     ]
 
 
+def _tool_retry(s: Scene) -> list[PlanStep] | None:
+    """The tool plan again with a fresh grasp of the tool (after the tool slipped in the hand)."""
+    tool = s.tool()
+    if tool is None or s.target_point() is None:
+        return None
+    return [
+        _step(Primitive.push, s.name, place="target", tool=tool.name, approach="alternate"),
+        _step(Primitive.release),
+    ]
+
+
 STRATEGIES: dict[str, Strategy] = {
     s.name: s
     for s in (
@@ -339,6 +350,7 @@ STRATEGIES: dict[str, Strategy] = {
         Strategy(
             "use_tool", "take the elongated object as a tool and push or pull the target object with it", _use_tool
         ),
+        Strategy("tool_retry", "grasp the tool afresh and push or pull the target object with it again", _tool_retry),
     )
 }
 
@@ -358,6 +370,8 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
     # fingers closed on nothing, or the object slid out while carried: grasp differently, or stop grasping
     (ErrorCode.not_grasped, None): ("regrasp", "push_to_target", "edge_then_grasp"),
     (ErrorCode.slipped, None): ("push_to_target", "regrasp", "edge_then_grasp"),
+    # a push that slips is a tool push: the tool shifted in the hand; grasp it afresh and try again
+    (ErrorCode.slipped, Primitive.push): ("tool_retry", "push_to_target", "push_closer_then_pick"),
     # the arm cannot reach the object or the target: push toward the target first, or extend reach with a tool
     (ErrorCode.out_of_reach, None): ("push_to_target", "push_closer_then_pick", "use_tool"),
     # the object itself is beyond reach (its grasp failed so): extend the reach with a tool, else try a push
@@ -394,6 +408,7 @@ DEFAULT_ORDER: tuple[str, ...] = (
     "use_tool",
     "push_retry",
     "regrasp",
+    "tool_retry",
 )
 
 
@@ -697,6 +712,9 @@ class OfflineBackend:
                 "point slid off the face."
             )
             advice = "Push again from the current pose using another contact face, or carry the object instead."
+        elif code is ErrorCode.slipped and step.params.get("tool"):
+            cause = f"The tool '{step.params['tool']}' shifted in the hand while it pushed or pulled '{obj.name}'."
+            advice = "Grasp the tool afresh, firmly, and use it again from where the object is now."
         elif code in (ErrorCode.slipped, ErrorCode.not_grasped):
             cause = (
                 f"The grasp on '{obj.name}' did not hold ({lo:.3f} m across, gripper opening {aperture:.3f} m): the "
