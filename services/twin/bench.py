@@ -5,7 +5,7 @@ that a :class:`~services.twin.worker.CeleryRunner` fans out over a Redis broker 
 processes (``celery -A services.twin.worker worker --pool prefork``), which this command starts and
 stops itself. Without ``--broker-url`` it starts a private ``redis-server`` on a free loopback port
 (no persistence) and stops it afterwards; with one, every key and the queue get a fresh unique prefix,
-so nothing else on that Redis is touched or consumed.
+so nothing else on that Redis is touched or consumed, and the run's keys are deleted at the end.
 
 Figures (``--json FILE`` writes them, plus context such as the machine's load):
 
@@ -319,6 +319,18 @@ class BenchTwinConfig:
     timeout_s: float = 300.0  #: limit of any one job's gather
 
 
+def _delete_keys(url: str, pattern: str) -> int:
+    """Delete the keys matching ``pattern`` (this run's own prefix) from the Redis at ``url``."""
+    import redis
+
+    client = redis.Redis.from_url(url, socket_timeout=2.0)
+    try:
+        keys = list(client.scan_iter(match=pattern, count=500))
+        return int(client.delete(*keys)) if keys else 0
+    finally:
+        client.close()
+
+
 def _load() -> list[float]:
     return [round(x, 2) for x in os.getloadavg()]
 
@@ -427,6 +439,8 @@ def run_service(config: BenchTwinConfig, echo: Callable[[str], None] = print) ->
         figures["single_object_per_worker_cpu_s"] = round(rates[1]["single_per_cpu_s"], 1)
         figures["clutter_per_worker_cpu_s"] = round(rates[1]["clutter_per_cpu_s"], 1)
         figures.update(details)
+        if config.broker_url:  # a shared Redis: leave nothing of ours behind (results, bindings, records)
+            _delete_keys(url, f"{tag}:*")
 
     if config.inline:
         echo("[bench-twin] in this process (no Celery)")
