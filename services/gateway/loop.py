@@ -626,6 +626,7 @@ class JobRunner:
                 scene=scene,
                 object_poses=obs.object_poses,
                 step=step,
+                next_step=plan.steps[index + 1] if index + 1 < len(plan.steps) else None,
                 anchor=anchor,
                 anchor_yaw=anchor_yaw,
                 n_candidates=task.options.n_candidates,
