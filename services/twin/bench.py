@@ -16,6 +16,8 @@ Figures (``--json FILE`` writes them, plus context such as the machine's load):
 - ``speedup_2_workers``: the one-object rate with two worker processes over the rate with one.
 - ``job_with_renders_s``: one whole sampling job (``POST /v1/sample`` of the twin's HTTP app in celery
   mode: validate, fan out, gather, rank, render the top four), with two worker processes.
+- ``job_with_renders_next_grasp_s``: the same job for the Edge card with a grasp as the next step, so the
+  ranking checks the arm's grasp on the top candidates (:func:`grasp_job_request`).
 - ``celery_round_trip_ms``: a one-candidate chunk's wall time minus its time inside the worker.
 - ``worker_cores_1`` / ``worker_cores_2``: CPU the worker processes got during the one-object job with one
   and with two processes (CPU seconds over wall seconds): the speedup is bounded by what the machine gave.
@@ -315,8 +317,45 @@ class BenchTwinConfig:
     job_repeats: int = 3  #: the job with renders is timed this often (median reported)
     round_trips: int = 10  #: one-candidate jobs timed for the Celery round trip (median reported)
     inline: bool = True  #: also measure in this process
+    grasp_job: bool = True  #: also time a job whose next step is a grasp (:func:`grasp_job_request`)
     broker_url: str | None = None  #: an existing Redis; None: start a private redis-server
     timeout_s: float = 300.0  #: limit of any one job's gather
+
+
+def grasp_job_request(n: int, chunk_size: int) -> SampleRequest:
+    """The Edge task's card pushed toward its target with a grasp next: ranking then checks each top
+    candidate's grasp for the arm (the usual shape of a push step before a pick)."""
+    spec = get("edge").make_scene(0)
+    card = spec.objects[0].name
+    assert spec.target.pose is not None
+    return SampleRequest(
+        scene=spec,
+        step=PlanStep(primitive="push", object=card, params={"place": "target"}),
+        next_step=PlanStep(primitive="grasp", object=card),
+        anchor=spec.target.pose.position,
+        position_radius_m=0.03,
+        yaw_range_rad=0.5,
+        n_candidates=n,
+        chunk_size=chunk_size,
+        render=True,
+    )
+
+
+def _time_job(client: Any, request: SampleRequest, repeats: int) -> tuple[list[float], int]:
+    """Wall times of ``repeats`` ``POST /v1/sample`` of ``request`` after one warm-up, and the images returned."""
+    body = request.model_dump(mode="json")
+    times: list[float] = []
+    n_images = 0
+    for i in range(repeats + 1):  # the first builds the API process's render world
+        t0 = time.perf_counter()
+        r = client.post("/v1/sample", json=body)
+        dt = time.perf_counter() - t0
+        if r.status_code != 200:
+            raise BenchTwinError(f"POST /v1/sample answered {r.status_code}: {r.text[:500]}")
+        n_images = sum(c.get("image") is not None for c in r.json()["candidates"])
+        if i:
+            times.append(dt)
+    return times, n_images
 
 
 def _delete_keys(url: str, pattern: str) -> int:
@@ -402,25 +441,22 @@ def run_service(config: BenchTwinConfig, echo: Callable[[str], None] = print) ->
                     echo(f"[bench-twin] Celery round trip (one-candidate job): {details['celery_round_trip_ms']} ms")
                 else:
                     client = TestClient(create_app(settings))
-                    body = push_request(
-                        box, config.job_candidates, render=True, chunk_size=config.job_chunk_size
-                    ).model_dump(mode="json")
-                    times = []
-                    for i in range(config.job_repeats + 1):  # the first builds the API process's render world
-                        t0 = time.perf_counter()
-                        r = client.post("/v1/sample", json=body)
-                        dt = time.perf_counter() - t0
-                        if r.status_code != 200:
-                            raise BenchTwinError(f"POST /v1/sample answered {r.status_code}: {r.text[:500]}")
-                        n_images = sum(c.get("image") is not None for c in r.json()["candidates"])
-                        if i:
-                            times.append(dt)
+                    job = push_request(box, config.job_candidates, render=True, chunk_size=config.job_chunk_size)
+                    times, n_images = _time_job(client, job, config.job_repeats)
                     details["job_n_images"] = n_images
                     echo(
                         f"[bench-twin] job with renders ({config.job_candidates} candidates, {n_images} renders, "
                         f"2 processes): median {statistics.median(times):.3f} s of {len(times)}"
                     )
                     figures["job_with_renders_s"] = round(statistics.median(times), 4)
+                    if config.grasp_job:
+                        job = grasp_job_request(config.job_candidates, config.job_chunk_size)
+                        times, _ = _time_job(client, job, config.job_repeats)
+                        details["job_with_renders_next_grasp_s"] = round(statistics.median(times), 4)
+                        echo(
+                            f"[bench-twin] the same for the Edge card with a grasp next (the ranking checks the "
+                            f"grasp): median {statistics.median(times):.3f} s of {len(times)}"
+                        )
 
         figures["single_object_per_s"] = round(rates[1]["single"], 1)
         figures["clutter_per_s"] = round(rates[1]["clutter"], 1)
@@ -487,6 +523,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--broker-url", default=None, help="Redis to use (default: start a private redis-server)")
     p.add_argument("--timeout-s", type=float, default=d.timeout_s, help="limit of any one job, seconds")
     p.add_argument("--no-inline", action="store_true", help="skip the in-process comparison figures")
+    p.add_argument("--no-grasp-job", action="store_true", help="skip the job whose next step is a grasp")
     p.add_argument("--json", default=None, help="also write the figures to this file as JSON")
 
 
@@ -505,6 +542,7 @@ def run_command(args: argparse.Namespace) -> int:
         job_repeats=args.job_repeats,
         round_trips=args.round_trips,
         inline=not args.no_inline,
+        grasp_job=not args.no_grasp_job,
         broker_url=args.broker_url,
         timeout_s=args.timeout_s,
     )
@@ -517,6 +555,8 @@ def run_command(args: argparse.Namespace) -> int:
     for key in REQUIRED_KEYS:
         note = f"(target >= {targets[key]})" if key in targets else "(target < 1.5 s)"
         print(f"{key}: {figures[key]} {note}")
+    if "job_with_renders_next_grasp_s" in figures:
+        print(f"job_with_renders_next_grasp_s: {figures['job_with_renders_next_grasp_s']} (a grasp next: ranked by it)")
     print(f"load average before/after: {figures['machine']['load_avg_start']} / {figures['machine']['load_avg_end']}")
     if args.json:
         Path(args.json).write_text(json.dumps(figures, indent=2) + "\n")

@@ -21,7 +21,7 @@ pytestmark = pytest.mark.slow
 def test_bench_twin_writes_every_figure(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "twin.json"
     argv = ["bench-twin", "--n-single", "24", "--n-clutter", "12", "--chunk-size", "6", "--job-candidates", "8"]
-    argv += ["--job-repeats", "1", "--round-trips", "2", "--timeout-s", "60", "--json", str(out)]
+    argv += ["--job-repeats", "1", "--round-trips", "2", "--timeout-s", "60", "--no-grasp-job", "--json", str(out)]
     assert main(argv) == 0
     printed = capsys.readouterr().out
     figures = json.loads(out.read_text())
