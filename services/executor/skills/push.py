@@ -524,6 +524,9 @@ def push(
         error: MotionError | None = None
         done = False
         z_end, level, stroke_cfg = z_push, 0.0, cfg
+        if climb:
+            # getting the leading edge over the incline's foot takes a harder shove than sliding on the table
+            stroke_cfg = replace(cfg, min_blocking_force_n=max(cfg.min_blocking_force_n, CLIMB_BLOCKING_FORCE_N))
         if climb and abs(tilt(pose) - tilt(subgoal)) < math.radians(5.0):
             # the object lies on the incline the goal is on and slides up it: push its low end face low down
             # and follow it up the incline instead of running into the support
@@ -531,8 +534,6 @@ def push(
             z_push += max(TABLE_CLEARANCE_M + 0.002, low + 0.003) - max(TABLE_CLEARANCE_M + 0.005, low + 0.008)
             level = min(spec.size) * math.sin(tilt(pose))  # the low end face lies this far beyond the outline
             z_end = z_push + plan_rise(pose, max(0.0, plans[0].length - level))
-            # getting the low edge over the incline's foot takes a harder shove than sliding on the table
-            stroke_cfg = replace(cfg, min_blocking_force_n=max(cfg.min_blocking_force_n, CLIMB_BLOCKING_FORCE_N))
         for plan in plans[:4]:
             try:
                 outcome = execute_push(arm, plan, name, z_push, z_safe, stroke_cfg, z_end=z_end, level_m=level)
