@@ -25,14 +25,18 @@ and a score that is their weighted sum (:data:`WEIGHTS`):
     paper's push-to-edge-then-grasp), full marks at 4 cm. Without a next step, or for other
     primitives, a neutral 1.
 
+``grasp`` (only before a ``grasp`` of the same object, on the few candidates checked)
+    The next skill's real check: the grasp planner (:mod:`adaptpnp.grasping`, geometric part: the twin
+    holds no arm, so no IK) on the candidate pose, scored by how many collision-free gripper poses it
+    finds, up to 30 (:func:`grasp_check`, :func:`check_grasps`). Unchecked candidates count 0. It is not
+    weighted into the score: candidates are sorted by ``fixture``, then ``grasp``, then the score.
+
 ``fixture`` (only for a step whose ``params["place"]`` names a fixture)
     1 when the settled object touches that fixture (or a fixture joined to it, like a wall's
-    chamfer or a slot's floor) with its lowest point at most 5 mm above the table top and tilted
-    more than 10 degrees from its face before the step (it rests against the fixture at table
-    level, where a push along the table can bring it: leaning on a chamfer, partly up a ramp,
-    dropped into a slot); 0.75 when it touches the fixture at table level untilted (a corner
-    against it); 0.5 when it touches the fixture but lies up on it (dropped onto a wall's top);
-    0 otherwise. It is not weighted into the score: candidates are
+    chamfer or a slot's floor) tilted more than 10 degrees from its face before the step (it rests
+    against the fixture: leaning on a chamfer, up a ramp, dropped into a slot); 0.75 when it
+    touches the fixture at table level untilted (a corner against it); 0.5 when it touches the
+    fixture untilted but lies up on it (dropped onto a wall's top); 0 otherwise. It is not weighted into the score: candidates are
     sorted by it first, then by score.
 """
 
@@ -67,9 +71,9 @@ APPROACH_FALLOFF_M = 0.10
 #: The next skill's grasp check: the grasp planner, lighter, stopping at a few collision-free grasps.
 TWIN_GRASP_CONFIG = GraspConfig(samples=300, max_pairs=40, approaches=8, enough_free=30)
 #: How many of the best candidates get the grasp check before a grasp (the rest keep the estimate).
-GRASP_CHECKS = 8
-#: Checking stops once this many candidates have full marks (enough for the four rendered prompts).
-GRASPS_WANTED = 4
+GRASP_CHECKS = 6
+#: Checking stops once this many candidates have full marks (the selector nearly always takes one of the first two).
+GRASPS_WANTED = 2
 #: Overhang past the table edge that earns full marks before a grasp.
 GRASP_OVERHANG_M = 0.04
 
