@@ -20,9 +20,12 @@ Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
     minimised over the card's symmetries.
 
-Measured (oracle sequence through the executor's episodes, push sub-goal :func:`push_subgoal` with a
-0.8 cm / 10 degree tolerance, moveto to the scene target): 10/10 on seeds 0-9, final position error
-1.8-1.9 cm, orientation error under 1 degree, 8-30 s wall time per episode on 2 loaded cores.
+Measured. Through the whole pipeline (``adaptpnp bench --planner oracle --tasks wall --trials 10
+--seed-base 1000 --workers 2``: the twin samples the push sub-goal on the chamfer's face and checks the
+grasp after it, the executor pushes, grasps, carries, releases): 10/10, no replans, final position
+error 1.8-2.3 cm, orientation error under 4 degrees, 13-41 s per episode on 2 loaded cores. The
+oracle sequence driven straight through the executor's episodes with :func:`push_subgoal` (0.8 cm /
+10 degree tolerance): 10/10 on seeds 0-9.
 
 Deviation from the paper
     - The paper's Wall scene is an IsaacSim asset; this one is built from static boxes: the wall,
