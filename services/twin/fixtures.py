@@ -15,7 +15,8 @@ candidates here are drawn in that family, then settled like any other candidate
    normal turned to the fixture face's inward normal), and of its two other axes the one most aligned with
    the push (the horizontal direction into the face) points up the face (along the face's steepest ascent):
    the edge that leads the push is the one that rode up. Candidates after the first of each face turn about
-   the face normal by up to ``min(yaw_range_rad, 15 degrees)``.
+   the face normal by up to ``min(yaw_range_rad, 5 degrees)`` (a push does not turn an object that is up on
+   a fixture; it aligns the heading on the table before).
 3. **Position.** Across the face: where the object is now (its centre projected on the face's horizontal
    direction), plus up to ``position_radius_m`` for later candidates, kept on the face. Up the face: the
    object's lowest point on the support under it (the table, or a fixture other than the face's own, like a
@@ -49,7 +50,7 @@ FACE_GAP_M = 0.0005
 #: The object's centre stays this far below the face's top edge.
 FACE_TOP_MARGIN_M = 0.02
 #: Largest turn about the face normal of a jittered candidate.
-FACE_TURN_MAX_RAD = math.radians(15.0)
+FACE_TURN_MAX_RAD = math.radians(5.0)
 
 
 def fixture_group(spec: SceneSpec, name: str) -> set[str]:

@@ -36,8 +36,8 @@ and a score that is their weighted sum (:data:`WEIGHTS`):
     chamfer or a slot's floor) tilted more than 10 degrees from its face before the step (it rests
     against the fixture: leaning on a chamfer, up a ramp, dropped into a slot); 0.75 when it
     touches the fixture at table level untilted (a corner against it); 0.5 when it touches the
-    fixture untilted but lies up on it (dropped onto a wall's top); 0 otherwise. It is not weighted into the score: candidates are
-    sorted by it first, then by score.
+    fixture untilted but lies up on it (dropped onto a wall's top); 0 otherwise. It is not weighted
+    into the score: candidates are sorted by it first, then by ``grasp``, then by score.
 """
 
 from __future__ import annotations
@@ -249,16 +249,14 @@ def order_key(r: Ranked) -> tuple[float, float, float, int]:
 def check_grasps(request: SampleRequest, obj: ObjectSpec, ranked: list[Ranked]) -> None:
     """Give the most promising candidates before a grasp the ``grasp`` term (:func:`grasp_check`), in place.
 
-    The order of checking: the fixture term, then how high the object's top stands (a push that leans a card
-    up a wall, slides it up a ramp or stands it in a slot makes it graspable by lifting part of it off the
-    supports), then the score; near-duplicates (1 cm and 5 degrees) are skipped. At most
-    :data:`GRASP_CHECKS` are checked, fewer once :data:`GRASPS_WANTED` have full marks.
+    The order of checking: the fixture term, then the score (nearest the current pose first: the least push);
+    near-duplicates (1 cm and 5 degrees) are skipped, so the checks step through distinct placements (a card
+    a centimetre further up a ramp each time). At most :data:`GRASP_CHECKS` are checked, fewer once
+    :data:`GRASPS_WANTED` have full marks; the final order then puts the least push with full marks first
+    (pushing further than needed risks sending the card over the ramp's top).
     """
 
-    def top(r: Ranked) -> float:
-        return float(box_corners(r.pose.position, r.pose.orientation, obj.size)[:, 2].max())
-
-    order = sorted(ranked, key=lambda r: (-r.scores.get("fixture", 0.0), -round(top(r) / 0.005), -r.score))
+    order = sorted(ranked, key=lambda r: (-r.scores.get("fixture", 0.0), -r.score, r.sample_id))
     symmetries = obj.symmetries()
     checked: list[Ranked] = []
     full = 0

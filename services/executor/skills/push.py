@@ -74,6 +74,8 @@ TILT_PUSH_ON_M = 0.015
 #: A tilted goal (below ``TILT_PUSH_ON_MAX_RAD``) is reached only when the object is at most this short of it along
 #: the push into its fixture, metres.
 TILTED_GOAL_SHORT_M = 0.01
+#: Heading error an object already tilted up on its fixture is allowed beyond the tolerance (it is not turned there).
+TILTED_YAW_SLACK_RAD = math.radians(10.0)
 #: Goals tilted more than this (standing) have no well-defined lean direction: no pushing on for them.
 TILT_PUSH_ON_MAX_RAD = math.radians(75.0)
 #: Pusher force (N) that counts as jammed while pushing an object up an incline.
@@ -445,6 +447,9 @@ def push(
         judged, goal = (heading_pose(pose), heading_pose(subgoal)) if heading_only else (pose, subgoal)
         dyaw = signed_yaw_error(spec, judged, goal)
         err_yaw = orientation_error(spec, judged, goal)
+        if heading_only and tilt(pose) >= TILTED_GOAL_RAD:
+            # up on the fixture the heading is no longer pushed (see the phase choice): it counts within a wider band
+            err_yaw = max(0.0, err_yaw - TILTED_YAW_SLACK_RAD)
         status = f"push {pushes}: position error {d * 100:.1f} cm, orientation error {math.degrees(err_yaw):.1f} deg"
         short = 0.0
         if heading_only and tilt(subgoal) < TILT_PUSH_ON_MAX_RAD:
@@ -487,8 +492,13 @@ def push(
                 log=log,
             )
 
-        # phase choice: translate first; align yaw once close; translate the last centimetres
-        if d > cfg.retranslate_factor * position_tolerance_m:
+        # phase choice: translate first; align yaw once close; translate the last centimetres. Toward a tilted goal
+        # the yaw is aligned while the object still lies flat on the table: a turning push on a card halfway up a
+        # ramp or a chamfer slides it off sideways or over the top; within twice the tolerance it is left (the small
+        # turning pushes that would take it the rest of the way stall, and once up the fixture the band is wider)
+        if heading_only:
+            mode = "rotate" if err_yaw > 2.0 * tol_yaw and tilt(pose) < TILTED_GOAL_RAD else "translate"
+        elif d > cfg.retranslate_factor * position_tolerance_m:
             mode = "translate"
         elif err_yaw > tol_yaw:
             mode = "rotate"
@@ -543,7 +553,7 @@ def push(
             done = outcome != "landed"
             blocked = blocked + 1 if outcome == "blocked" else 0
             if blocked >= cfg.blocked_pushes:
-                limit = blocking_force(world, name, cfg)
+                limit = blocking_force(world, name, stroke_cfg)
                 return SkillResult.fail(
                     ErrorCode.push_stalled,
                     f"{name!r} is blocked: {blocked} pushes in a row met more than {limit:.0f} N "
