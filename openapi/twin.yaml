@@ -553,6 +553,13 @@ components:
           - type: number
           title: Anchor
           type: array
+        anchor_pose:
+          anyOf:
+          - $ref: '#/components/schemas/Pose'
+          - type: 'null'
+          description: 'For a moveto whose place is a pose (the task''s target): that pose. The candidates then rest on the
+            face it rests on (its heading is still sampled around anchor_yaw), not on the held object''s current face; default:
+            the current face, or the most stable faces when the held object rests on none.'
         anchor_yaw:
           anyOf:
           - type: number

@@ -7,7 +7,8 @@ import math
 import numpy as np
 
 from adaptpnp.camera import look_at
-from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec, RobotSpec, TableSpec
+from adaptpnp.contracts.common import Pose
+from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec, FixtureSpec, RobotSpec, Shape, TableSpec
 
 #: Position (metres) and yaw (radians) noise of the paper's randomisation: +-5 cm, +-30 degrees.
 POSITION_NOISE_M = 0.05
@@ -38,3 +39,21 @@ def jitter(rng: np.random.Generator, center: tuple[float, float], yaw: float = 0
     x = center[0] + rng.uniform(-POSITION_NOISE_M, POSITION_NOISE_M)
     y = center[1] + rng.uniform(-POSITION_NOISE_M, POSITION_NOISE_M)
     return float(x), float(y), float(yaw + rng.uniform(-YAW_NOISE_RAD, YAW_NOISE_RAD))
+
+
+#: The raised pad the card tasks' targets lie on: side and height, metres. A card (1.3-1.5 cm thick) pushed
+#: against its 2 cm step is blocked, so the card reaches its target only by being picked up and placed.
+PAD_SIDE_M = 0.20
+PAD_HEIGHT_M = 0.02
+
+
+def target_pad(center: tuple[float, float], name: str = "pad") -> FixtureSpec:
+    """A static square pad, ``PAD_HEIGHT_M`` tall, centred at ``center`` on the table (z = 0)."""
+    return FixtureSpec(
+        name=name,
+        shape=Shape.box,
+        size=(PAD_SIDE_M, PAD_SIDE_M, PAD_HEIGHT_M),
+        friction=0.5,
+        color=(0.75, 0.72, 0.6, 1.0),
+        pose=Pose(position=(center[0], center[1], PAD_HEIGHT_M / 2)),
+    )

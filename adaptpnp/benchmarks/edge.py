@@ -38,7 +38,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register
-from adaptpnp.benchmarks.common import default_camera, default_robot, jitter
+from adaptpnp.benchmarks.common import PAD_HEIGHT_M, default_camera, default_robot, jitter, target_pad
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
 from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
@@ -83,11 +83,12 @@ def make_scene(seed: int) -> SceneSpec:
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=edge_table(),
+        fixtures=[target_pad(TARGET_CENTER)],
         objects=[card],
         camera=default_camera(),
         target=TargetSpec(
             object="card",
-            pose=Pose(position=(tx, ty, z), orientation=quat_from_yaw(tyaw)),
+            pose=Pose(position=(tx, ty, PAD_HEIGHT_M + z), orientation=quat_from_yaw(tyaw)),
             tolerances=Tolerances(position_m=0.03, orientation_deg=10.0),
         ),
     )

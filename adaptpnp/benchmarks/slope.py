@@ -46,7 +46,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register
-from adaptpnp.benchmarks.common import default_camera, default_robot, default_table, jitter
+from adaptpnp.benchmarks.common import default_camera, default_robot, default_table, jitter, target_pad
 from adaptpnp.benchmarks.wall import CARD_SIZE, card, flat_target, sloped_plate
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
@@ -68,7 +68,7 @@ SLOPE_CARD_FRICTION = 1.2
 LOW_EDGE_Z_M = 0.025
 
 INITIAL_CENTER = (0.45, -0.08)
-TARGET_CENTER = (0.42, -0.30)
+TARGET_CENTER = (0.42, -0.34)
 
 
 def ramp() -> object:
@@ -95,10 +95,10 @@ def make_scene(seed: int) -> SceneSpec:
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=default_table(),
-        fixtures=[ramp()],
+        fixtures=[ramp(), target_pad(TARGET_CENTER)],
         objects=[card(x, y, yaw, friction=SLOPE_CARD_FRICTION)],
         camera=default_camera(),
-        target=flat_target(rng, TARGET_CENTER),
+        target=flat_target(rng, TARGET_CENTER, on_pad=True),
     )
 
 

@@ -57,7 +57,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register
-from adaptpnp.benchmarks.common import default_camera, default_robot, jitter
+from adaptpnp.benchmarks.common import default_camera, default_robot, jitter, target_pad
 from adaptpnp.benchmarks.wall import CARD_SIZE, card, flat_target
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
@@ -84,7 +84,7 @@ LEAN_RAD = 0.0
 
 INITIAL_CENTER = (0.47, 0.0)
 INITIAL_YAW = math.pi / 2
-TARGET_CENTER = (0.40, 0.22)
+TARGET_CENTER = (0.40, 0.26)
 
 #: Orientation of the card standing in the slot: long side along world y, width vertical, thickness along x.
 STANDING_ORIENTATION = matrix_to_quat(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]))
@@ -141,10 +141,10 @@ def make_scene(seed: int) -> SceneSpec:
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=table(),
-        fixtures=fixtures(),
+        fixtures=[*fixtures(), target_pad(TARGET_CENTER)],
         objects=[card(x, y, yaw, friction=SLOT_CARD_FRICTION)],
         camera=default_camera(),
-        target=flat_target(rng, TARGET_CENTER),
+        target=flat_target(rng, TARGET_CENTER, on_pad=True),
     )
 
 

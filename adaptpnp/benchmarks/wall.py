@@ -55,7 +55,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register
-from adaptpnp.benchmarks.common import default_camera, default_robot, default_table, jitter
+from adaptpnp.benchmarks.common import PAD_HEIGHT_M, default_camera, default_robot, default_table, jitter, target_pad
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
 from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
@@ -95,7 +95,7 @@ WALL_CARD_FRICTION = 1.2
 WALL_HEADING_RAD = math.pi / 2
 
 INITIAL_CENTER = (0.45, 0.0)
-TARGET_CENTER = (0.42, -0.22)
+TARGET_CENTER = (0.42, -0.27)
 
 
 def card(x: float, y: float, yaw: float, *, name: str = "card", friction: float = CARD_FRICTION) -> ObjectSpec:
@@ -111,12 +111,14 @@ def card(x: float, y: float, yaw: float, *, name: str = "card", friction: float 
     )
 
 
-def flat_target(rng: np.random.Generator, center: tuple[float, float]) -> TargetSpec:
-    """A randomised flat target pose for the card (the paper's +-5 cm, +-30 degrees)."""
+def flat_target(rng: np.random.Generator, center: tuple[float, float], *, on_pad: bool = False) -> TargetSpec:
+    """A randomised flat target pose for the card (the paper's +-5 cm, +-30 degrees), on the target pad
+    (:func:`~adaptpnp.benchmarks.common.target_pad` centred at ``center``) when ``on_pad``, else on the table."""
     tx, ty, tyaw = jitter(rng, center)
+    base = PAD_HEIGHT_M if on_pad else 0.0
     return TargetSpec(
         object="card",
-        pose=Pose(position=(tx, ty, CARD_SIZE[2] / 2), orientation=quat_from_yaw(tyaw)),
+        pose=Pose(position=(tx, ty, base + CARD_SIZE[2] / 2), orientation=quat_from_yaw(tyaw)),
         tolerances=Tolerances(position_m=0.03, orientation_deg=10.0),
     )
 
@@ -211,10 +213,10 @@ def make_scene(seed: int) -> SceneSpec:
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=default_table(),
-        fixtures=wall_fixtures(),
+        fixtures=[*wall_fixtures(), target_pad(TARGET_CENTER)],
         objects=[card(x, y, yaw, friction=WALL_CARD_FRICTION)],
         camera=default_camera(),
-        target=flat_target(rng, TARGET_CENTER),
+        target=flat_target(rng, TARGET_CENTER, on_pad=True),
     )
 
 

@@ -29,6 +29,12 @@ class SampleRequest(Contract):
     anchor_yaw: FiniteFloat | None = Field(
         default=None, description="Heading to sample around, radians; default: the object's current heading."
     )
+    anchor_pose: Pose | None = Field(
+        default=None,
+        description="For a moveto whose place is a pose (the task's target): that pose. The candidates then rest on "
+        "the face it rests on (its heading is still sampled around anchor_yaw), not on the held object's current "
+        "face; default: the current face, or the most stable faces when the held object rests on none.",
+    )
     position_radius_m: Annotated[float, Field(ge=0.0, le=0.5)] = Field(
         default=0.02, description="Radius of the disc sampled around the anchor, metres."
     )

@@ -629,6 +629,7 @@ class JobRunner:
                 next_step=plan.steps[index + 1] if index + 1 < len(plan.steps) else None,
                 anchor=anchor,
                 anchor_yaw=anchor_yaw,
+                anchor_pose=target_pose_of(scene, step),
                 n_candidates=task.options.n_candidates,
                 seed=seed,
             )
@@ -933,3 +934,10 @@ class JobRunner:
             ),
             progress=[f"no replans left: {message}"],
         )
+
+
+def target_pose_of(scene: SceneSpec, step: PlanStep) -> Pose | None:
+    """The task's target pose for a ``moveto`` whose place is the target (its face decides the placement)."""
+    if step.primitive is Primitive.moveto and step.params.get("place") == "target" and scene.target.pose is not None:
+        return scene.target.pose
+    return None

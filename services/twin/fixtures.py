@@ -10,7 +10,9 @@ candidates here are drawn in that family, then settled like any other candidate
    along the table can bring the object onto: not facing down (normal z > -0.1), not horizontal (normal
    z < 0.95: lying on top of a fixture is not what a push leaves), at least 1 cm in both extents, facing the
    object (its centre is on the outer side of the face's plane), within :data:`FACE_REACH_M` of the
-   anchor, and not covered by another fixture of the group (a wall's face behind its chamfer).
+   anchor, and not covered by another fixture of the group (a wall's face behind its chamfer). The table's
+   own side faces count too when the anchor lies beyond one (a card pushed over the edge into a slot stands
+   against the table's face).
 2. **Orientation.** The object's face that is down now is laid against the fixture's face (its outward
    normal turned to the fixture face's inward normal), and of its two other axes the one most aligned with
    the push (the horizontal direction into the face) points up the face (along the face's steepest ascent):
@@ -34,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.scene import FixtureSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest
@@ -142,7 +145,27 @@ def faces_for(request: SampleRequest, fixture: str, object_centre: Sequence[floa
             if any(_segment_hits_box(face.centre, face.normal, FACE_CLEAR_M, g) for g in fixtures if g.name != f.name):
                 continue  # another fixture covers it (a wall's face behind its chamfer)
             out.append(face)
+    # the table's own side faces, when the anchor lies beyond one (a card pushed over the edge into a slot comes to
+    # stand against the table's face): the object is on the table, so "facing" is judged from the anchor
+    anchor = np.asarray(request.anchor, dtype=float)
+    for face in box_faces(table_box(request.scene)):
+        if abs(float(face.normal[2])) > 0.1 or float((anchor - face.centre) @ face.normal) <= 0.0:
+            continue
+        if face.distance(request.anchor) > FACE_REACH_M:
+            continue
+        out.append(face)
     return out
+
+
+def table_box(spec: SceneSpec) -> FixtureSpec:
+    """The table top as a box (its side faces are faces an object can come to rest against past its edge)."""
+    t = spec.table
+    return FixtureSpec(
+        name="table",
+        shape=Shape.box,
+        size=(t.size[0], t.size[1], t.thickness),
+        pose=Pose(position=(t.center[0], t.center[1], t.height - t.thickness / 2)),
+    )
 
 
 def _segment_hits_box(start: np.ndarray, direction: np.ndarray, length: float, box: FixtureSpec) -> bool:
@@ -165,11 +188,11 @@ def _segment_hits_box(start: np.ndarray, direction: np.ndarray, length: float, b
 
 
 def _support_below(request: SampleRequest, face: Face, x: float, y: float) -> float | None:
-    """Top of the highest support under ``(x, y)`` at or below the face's foot, other than the face's fixture."""
+    """Top of the highest support under ``(x, y)`` below the face's top edge, other than the face's own body."""
     from services.twin.sampler import supports_under
 
-    foot = float(face.centre[2] - face.half_up * face.up[2])
-    tops = [top for name, top in supports_under(request.scene, x, y) if name != face.fixture and top <= foot + 0.01]
+    top_edge = float(face.centre[2] + face.half_up * face.up[2])
+    tops = [top for name, top in supports_under(request.scene, x, y) if name != face.fixture and top < top_edge - 0.005]
     return max(tops) if tops else None
 
 

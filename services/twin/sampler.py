@@ -465,21 +465,26 @@ def resting_orientations(obj: ObjectSpec) -> list[tuple[float, tuple[float, floa
 def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[Placement]:
     """Stable placements of the (held) object around the anchor.
 
-    When the object lies on a face now (tilted less than :data:`ON_FACE_DEG` from it), the candidates keep
-    that face (:func:`generate_se2`). Otherwise (a card held tilted after a grasp off a wall or a ramp) they
-    rest on its most stable faces (the lowest centre, within 1 mm: a card's two broad faces), candidate ``k``
-    on face ``k mod F``, heading ``anchor_yaw`` (else the current heading) with the same (x, y, yaw) sampling;
-    candidates ``0..F-1`` stand exactly at the anchor.
+    With ``anchor_pose`` (a moveto to the task's target pose) the candidates rest in that pose's
+    orientation, heading sampled as below. Else, when the object lies on a face now (tilted less than
+    :data:`ON_FACE_DEG` from it), the candidates keep that face (:func:`generate_se2`). Otherwise (a card
+    held tilted after a grasp off a wall or a ramp) they rest on its most stable faces (the lowest centre,
+    within 1 mm: a card's two broad faces), candidate ``k`` on face ``k mod F``, heading ``anchor_yaw``
+    (else the current heading) with the same (x, y, yaw) sampling; candidates ``0..F-1`` stand exactly at
+    the anchor.
     """
     assert request.step.object is not None
     obj = request.scene.object(request.step.object)
     current = current_poses(request)[obj.name]
     up_now = _up_in_body(current.orientation)
     faces = resting_orientations(obj)
-    if min(math.degrees(_angle_between(up_now, _up_in_body(q))) for _, q in faces) <= ON_FACE_DEG:
+    if request.anchor_pose is not None:
+        stable = [tuple(float(c) for c in request.anchor_pose.orientation)]
+    elif min(math.degrees(_angle_between(up_now, _up_in_body(q))) for _, q in faces) <= ON_FACE_DEG:
         return generate_se2(request, sample_ids)
-    lowest = faces[0][0]
-    stable = [q for h, q in faces if h <= lowest + 0.001]
+    else:
+        lowest = faces[0][0]
+        stable = [q for h, q in faces if h <= lowest + 0.001]
     yaw0 = anchor_heading(request, current)
     ax, ay, _ = request.anchor
     radius, yaw_range = request.position_radius_m, request.yaw_range_rad

@@ -82,10 +82,11 @@ def test_grounded_push_yields_candidates_resting_against_the_fixture(task_name: 
             assert lowest < RAMP_HEIGHT_M  # ... not over its top
         else:
             assert c.pose.position[0] > 0.62 and c.pose.position[2] < 0.0  # dropped into the slot ...
-            assert tilt > 60.0  # ... standing in it
+            assert tilt > 40.0  # ... standing or leaning back on the table's edge in it
+            if c.index == 0:
+                assert tilt == pytest.approx(90.0, abs=3.0)  # upright against the table's face, as the push leaves it
     best = result.candidates[0]
-    if task_name != "slot":  # the slot's standing card is graspable only in the redesigned scene
-        assert best.scores["grasp"] > 0.0  # the next skill's grasp checked and found room
+    assert best.scores["grasp"] > 0.0  # the next skill's grasp checked and found room
     assert group  # the named fixture exists
 
 
@@ -107,6 +108,14 @@ def test_wall_faces_are_the_chamfer_and_the_card_is_laid_on_it_long_axis_up() ->
     assert again is not None and again[0] == placed[2] and again[1] == placed[0]
     lowest = float(box_corners(placed[0].position, placed[0].orientation, CARD_SIZE)[:, 2].min())
     assert lowest == pytest.approx(0.0, abs=0.001)  # its low edge on the table at the chamfer's foot
+
+
+def test_slot_faces_include_the_table_face_the_card_comes_to_stand_against() -> None:
+    request = grounded_request("slot", 0)
+    faces = faces_for(request, "slot", request.object_poses["card"].position)
+    table = [f for f in faces if f.fixture == "table"]
+    assert len(table) == 1 and table[0].normal[0] == pytest.approx(1.0)  # the edge at x = 0.62 m, facing the slot
+    assert any(f.fixture == "slot" for f in faces)  # and the backstop's face
 
 
 def test_push_without_a_fixture_face_near_the_anchor_samples_on_the_table() -> None:
