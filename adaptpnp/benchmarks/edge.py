@@ -14,7 +14,7 @@ Description
 Randomisation (per seed, uniform)
     Initial centre (0.50, 0.25) m +- 5 cm in x and y (so 10-20 cm from the edge at y = 0.40 m), heading
     90 degrees (long axis along y) +- 30 degrees; target centre (0.45, -0.15) m +- 5 cm in x and y,
-    heading +- 30 degrees about a long axis along x, lying flat.
+    heading +- 30 degrees about a long axis along x, lying flat on a 20 x 20 cm pad 2 cm tall.
 
 Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
@@ -28,7 +28,9 @@ Deviation from the paper
     not the study's 1.5 mm), and they slide over a 1 cm card without moving it. A side grasp has a
     finger under the card and the hand hangs about 10 cm below it, so moveto sets the card down
     tilted 30-65 degrees on its far edge above the target and it falls flat when released (its centre
-    drops almost straight down).
+    drops almost straight down). The target lies on a pad 2 cm tall (``common.target_pad``): with the target
+    on the table a single push along it solved the task (measured with the offline planner), and the
+    card, 1.5 cm thick, is blocked by the pad's step.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ Description
 
 Randomisation (per seed, uniform)
     Card centre (0.45, -0.08) m +- 5 cm in x and y, heading 90 +- 30 degrees (long axis toward the
-    ramp); target centre (0.42, -0.30) m +- 5 cm, heading +- 30 degrees, lying flat on the table.
+    ramp); target centre (0.42, -0.34) m +- 5 cm, heading +- 30 degrees, lying flat on the target pad.
 
 Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
@@ -25,6 +25,9 @@ episode. Every step succeeds on all ten seeds; on seeds 5 and 9 the released car
 (0.42, -0.24) seeds 3 and 8 failed the same way instead.
 
 Deviation from the paper
+    - The target lies on a 20 x 20 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a
+      single push along the table to a flat target solved the task (measured with the offline planner),
+      so the grasp was not needed; the card (1.3-1.5 cm thick) is blocked by the pad's step.
     - The ramp is a static thin box (2 mm) rotated 35 degrees, lowered so its upper face starts flush
       with the table (the scene validator allows 2 mm of penetration); the feasibility study's range
       is 25-35 degrees, at least 5 cm tall. Nothing is under the plate, so the gripper's palm may

@@ -15,7 +15,7 @@ Description
 
 Randomisation (per seed, uniform)
     Card centre (0.47, 0.00) m +- 5 cm in x and y, heading 90 +- 30 degrees (long side along the
-    edge); target centre (0.40, 0.22) m +- 5 cm, heading +- 30 degrees, lying flat on the table.
+    edge); target centre (0.40, 0.26) m +- 5 cm, heading +- 30 degrees, lying flat on the target pad.
 
 Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
@@ -30,6 +30,9 @@ target centre (the released card lands about 2 cm from where moveto held it) and
 9-23 s wall time per episode on 2 loaded cores.
 
 Deviation from the paper
+    - The target lies on a 20 x 20 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a
+      single push along the table to a flat target solved the task (measured with the offline planner),
+      so the grasp was not needed; the card (1.3-1.5 cm thick) is blocked by the pad's step.
     - The table is 0.62 m deep (x from 0 to 0.62 m) and 10 cm thick so that its far edge, and the
       slot past it, are within the arm's reach. The slot is built from static boxes beyond the
       edge: a thin floor plate and a backstop from below the floor to 1 cm above the table top.

@@ -14,7 +14,7 @@ Description
 
 Randomisation (per seed, uniform)
     Card centre (0.45, 0.00) m +- 5 cm in x and y, heading 90 +- 30 degrees (long axis toward the
-    wall); target centre (0.42, -0.22) m +- 5 cm, heading +- 30 degrees, lying flat on the table.
+    wall); target centre (0.42, -0.27) m +- 5 cm, heading +- 30 degrees, lying flat on the target pad.
 
 Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
@@ -28,6 +28,9 @@ oracle sequence driven straight through the executor's episodes with :func:`push
 10 degree tolerance): 10/10 on seeds 0-9.
 
 Deviation from the paper
+    - The target lies on a 20 x 20 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a
+      single push along the table to a flat target solved the task (measured with the offline planner),
+      so the grasp was not needed; the card (1.3-1.5 cm thick) is blocked by the pad's step.
     - The paper's Wall scene is an IsaacSim asset; this one is built from static boxes: the wall,
       and a thin (2 mm) plate rotated to 60 degrees covering its whole face, its foot flush with the
       table (a bare wall jams the flat card at random, and a short 45-degree chamfer strip with a
