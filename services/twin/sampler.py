@@ -434,6 +434,8 @@ def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     return out
 
 
+#: Heading half-range of moveto candidates placed in a given target pose (``anchor_pose``).
+TARGET_YAW_RANGE_RAD = math.radians(5.0)
 #: An object tilted less than this from its nearest resting face lies on that face (moveto keeps it).
 ON_FACE_DEG = 10.0
 
@@ -488,6 +490,8 @@ def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     yaw0 = anchor_heading(request, current)
     ax, ay, _ = request.anchor
     radius, yaw_range = request.position_radius_m, request.yaw_range_rad
+    if request.anchor_pose is not None:
+        yaw_range = min(yaw_range, TARGET_YAW_RANGE_RAD)  # the target's heading is known: sample close to it
     out = []
     for k in sample_ids:
         face = stable[k % len(stable)]

@@ -41,6 +41,32 @@ def _move(arm: Arm, pos: np.ndarray | tuple, orn: tuple, speed: float) -> None:
         arm.move_joints(q, speed=0.5)
 
 
+def _retract(arm: Arm, orn: tuple) -> None:
+    """Lift the opened hand clear: straight up, else back along its approach axis, else a shorter way up.
+
+    Low over the far side of the workspace (a target pad at y = -0.3 m) straight up has no joint solution
+    within the limits while backing out along the hand's own axis does; the last error is raised if none works.
+    """
+    here, _ = arm.fk(arm._q_cmd)
+    back = -quat_to_matrix(orn)[:, 2]  # the hand's approach axis points along its z; back out against it
+    options = [
+        (here[0], here[1], here[2] + RETRACT_M),
+        tuple(np.asarray(here) + back * RETRACT_M),
+        (here[0], here[1], here[2] + RETRACT_M / 2),
+    ]
+    error: MotionError | None = None
+    for goal in options:
+        if goal[2] < here[2] - 1e-6:
+            continue  # never down toward the object
+        try:
+            _move(arm, goal, orn, VERTICAL_SPEED)
+            return
+        except MotionError as exc:
+            error = exc
+    assert error is not None
+    raise error
+
+
 def release(world: World, arm: Arm) -> SkillResult:
     """Open the fingers, let the object settle, withdraw and lift the hand."""
     held = arm.holding
@@ -79,8 +105,7 @@ def release(world: World, arm: Arm) -> SkillResult:
                         raise
         else:
             arm.open_gripper()
-        here, _ = arm.fk(arm._q_cmd)
-        _move(arm, (here[0], here[1], here[2] + RETRACT_M), orn, VERTICAL_SPEED)
+        _retract(arm, orn)
     except MotionError as exc:
         # the fingers are open; if they are clear of the object it has been released, just not retracted
         if held is None or any(arm.finger_contacts(held)):
