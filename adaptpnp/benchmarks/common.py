@@ -47,12 +47,12 @@ PAD_SIDE_M = 0.20
 PAD_HEIGHT_M = 0.02
 
 
-def target_pad(center: tuple[float, float], name: str = "pad") -> FixtureSpec:
-    """A static square pad, ``PAD_HEIGHT_M`` tall, centred at ``center`` on the table (z = 0)."""
+def target_pad(center: tuple[float, float], name: str = "pad", side: float = PAD_SIDE_M) -> FixtureSpec:
+    """A static square pad ``side`` wide and ``PAD_HEIGHT_M`` tall, centred at ``center`` on the table (z = 0)."""
     return FixtureSpec(
         name=name,
         shape=Shape.box,
-        size=(PAD_SIDE_M, PAD_SIDE_M, PAD_HEIGHT_M),
+        size=(side, side, PAD_HEIGHT_M),
         friction=0.5,
         color=(0.75, 0.72, 0.6, 1.0),
         pose=Pose(position=(center[0], center[1], PAD_HEIGHT_M / 2)),

@@ -12,7 +12,7 @@ Description
 
 Randomisation (per seed, uniform)
     Card centre (0.45, -0.08) m +- 5 cm in x and y, heading 90 +- 30 degrees (long axis toward the
-    ramp); target centre (0.42, -0.34) m +- 5 cm, heading +- 30 degrees, lying flat on the target pad.
+    ramp); target centre (0.42, -0.30) m +- 5 cm, heading +- 30 degrees, lying flat on the target pad.
 
 Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
@@ -71,7 +71,9 @@ SLOPE_CARD_FRICTION = 1.2
 LOW_EDGE_Z_M = 0.025
 
 INITIAL_CENTER = (0.45, -0.08)
-TARGET_CENTER = (0.42, -0.34)
+TARGET_CENTER = (0.42, -0.30)
+#: The target pad is narrower here (18 cm) so that it clears the card's start area.
+PAD_SIDE_SLOPE_M = 0.18
 
 
 def ramp() -> object:
@@ -98,7 +100,7 @@ def make_scene(seed: int) -> SceneSpec:
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=default_table(),
-        fixtures=[ramp(), target_pad(TARGET_CENTER)],
+        fixtures=[ramp(), target_pad(TARGET_CENTER, side=PAD_SIDE_SLOPE_M)],
         objects=[card(x, y, yaw, friction=SLOPE_CARD_FRICTION)],
         camera=default_camera(),
         target=flat_target(rng, TARGET_CENTER, on_pad=True),

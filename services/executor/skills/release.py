@@ -11,6 +11,8 @@ below the table top).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode
@@ -22,21 +24,31 @@ from services.executor.skills.base import SkillResult, lowest_point_z
 #: How far the hand retracts upward after opening, metres.
 RETRACT_M = 0.08
 #: How far a side grasp backs off along its approach before lifting, metres (shorter tries when the arm cannot).
-WITHDRAW_TRIES_M = (0.07, 0.05, 0.035)
+WITHDRAW_TRIES_M = (0.07, 0.05, 0.035, 0.025, 0.018)
 #: Speed of that withdrawal, m/s.
 WITHDRAW_SPEED = 0.25
 
 
-def _move(arm: Arm, pos: np.ndarray | tuple, orn: tuple, speed: float) -> None:
-    """A straight move; where the straight line meets a singularity, a short joint-space move to the same pose."""
+def _move(
+    arm: Arm,
+    pos: np.ndarray | tuple,
+    orn: tuple,
+    speed: float,
+    *,
+    tol_m: float = 0.002,
+    tol_rad: float = math.radians(2.0),
+    max_jump_rad: float = 1.0,
+) -> None:
+    """A straight move; where the straight line meets a singularity, a short joint-space move to the same pose
+    (within ``tol_m`` / ``tol_rad``; no joint may turn more than ``max_jump_rad``)."""
     try:
         arm.move_linear(tuple(pos), orn, speed=speed)
     except MotionError as exc:
         if exc.code is not ErrorCode.ik_failure:
             raise
-        q = arm.solve_ik(tuple(pos), orn, q_seed=arm._q_cmd, restarts=4)
+        q = arm.solve_ik(tuple(pos), orn, q_seed=arm._q_cmd, restarts=4, tol_m=tol_m, tol_rad=tol_rad)
         jump = float(np.max(np.abs(q - arm._q_cmd)))
-        if jump > 1.0:
+        if jump > max_jump_rad:
             raise
         arm.move_joints(q, speed=0.5)
 
@@ -59,7 +71,8 @@ def _retract(arm: Arm, orn: tuple) -> None:
         if goal[2] < here[2] - 1e-6:
             continue  # never down toward the object
         try:
-            _move(arm, goal, orn, VERTICAL_SPEED)
+            # a retract only has to get clear: the joint-space fallback may end up to 2 cm / 10 degrees off
+            _move(arm, goal, orn, VERTICAL_SPEED, tol_m=0.02, tol_rad=math.radians(10.0), max_jump_rad=1.2)
             return
         except MotionError as exc:
             error = exc
@@ -98,7 +111,17 @@ def release(world: World, arm: Arm) -> SkillResult:
             flat /= max(float(np.linalg.norm(flat)), 1e-9)
             for k, dist in enumerate(WITHDRAW_TRIES_M):
                 try:
-                    _move(arm, here - dist * flat, orn, WITHDRAW_SPEED)
+                    # the shorter tries accept a joint-space fallback up to 1 cm off (far out over a target pad the
+                    # straight line has no solution within 2 mm)
+                    loose = k >= len(WITHDRAW_TRIES_M) - 3
+                    _move(
+                        arm,
+                        here - dist * flat,
+                        orn,
+                        WITHDRAW_SPEED,
+                        tol_m=0.01 if loose else 0.002,
+                        max_jump_rad=1.2 if loose else 1.0,
+                    )
                     break
                 except MotionError:
                     if k == len(WITHDRAW_TRIES_M) - 1:
