@@ -45,7 +45,7 @@ def test_slot_lies_past_the_table_edge_its_floor_falls_toward_the_table_and_the_
     assert spec == get("slot").make_scene(2)
     assert spec != get("slot").make_scene(3)
     assert spec.table.center[0] + spec.table.size[0] / 2 == pytest.approx(TABLE_EDGE_X)
-    for fixture in spec.fixtures:
+    for fixture in (f for f in spec.fixtures if f.name != "pad"):  # the target pad stands on the table
         corners = box_corners(fixture.pose.position, fixture.pose.orientation, fixture.size)
         assert corners[:, 0].min() >= TABLE_EDGE_X - 1e-9
     backstop = next(f for f in spec.fixtures if f.name == "slot")
