@@ -18,14 +18,16 @@ Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
     minimised over the card's symmetries.
 
-Measured (oracle sequence through the executor's episodes, push sub-goal :func:`push_subgoal` with a
-0.8 cm / 10 degree tolerance, moveto to the scene target): 8/10 on seeds 0-9, 4-5 s wall time per
-episode. Every step succeeds on all ten seeds; on seeds 5 and 9 the released card ends 8.9 and
-10.5 cm from the target (moveto/release, not the push or the grasp). With the target centre at
-(0.42, -0.24) seeds 3 and 8 failed the same way instead.
+Measured. Through the whole pipeline with the oracle planner (``adaptpnp bench --planner oracle --tasks
+slope --trials 10 --seed-base 1000 --workers 2``), with the target on its pad: 5/10, both with the target
+pad at (0.42, -0.34) and at (0.42, -0.30); the failures are the carry and the release low over the pad
+(``ik_failure``), a grasp that slips off the ramp, and replans from a card that went over the ramp's top
+(``no_grasp_found``). Before the pad (target flat on the table at (0.42, -0.30)): 7/10. The oracle
+sequence straight through the executor with :func:`push_subgoal` (0.8 cm / 10 degrees): seeds 0, 1, 2, 6,
+8 reach the target, 3, 4 and 7 fail (with the pad); 8/10 before the pad.
 
 Deviation from the paper
-    - The target lies on a 20 x 20 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a
+    - The target lies on an 18 x 18 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a
       single push along the table to a flat target solved the task (measured with the offline planner),
       so the grasp was not needed; the card (1.3-1.5 cm thick) is blocked by the pad's step.
     - The ramp is a static thin box (2 mm) rotated 35 degrees, lowered so its upper face starts flush
