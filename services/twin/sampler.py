@@ -415,12 +415,35 @@ def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
         raise TwinError(
             ErrorCode.invalid_request, f"{obj.name!r} rests on no face with a horizontal edge; it cannot be rotated"
         )
+    return placements_on_faces(
+        request,
+        obj,
+        faces,
+        sample_ids,
+        lambda face: float(request.anchor_yaw) if request.anchor_yaw is not None else heading_of(face),
+        request.yaw_range_rad,
+    )
+
+
+def placements_on_faces(
+    request: SampleRequest,
+    obj: ObjectSpec,
+    faces: Sequence[Sequence[float]],
+    sample_ids: Sequence[int],
+    heading: Callable[[Sequence[float]], float],
+    yaw_range: float,
+) -> list[Placement]:
+    """Candidate ``k`` rests on face ``k mod F`` (an orientation) on the table around the anchor.
+
+    Candidates ``0..F-1`` stand exactly at the anchor with heading ``heading(face)``; later ones are drawn
+    uniformly in the disc of ``position_radius_m`` and ``heading(face) +- yaw_range``, like push candidates.
+    """
     ax, ay, _ = request.anchor
-    radius, yaw_range = request.position_radius_m, request.yaw_range_rad
+    radius = request.position_radius_m
     out = []
     for k in sample_ids:
         face = faces[k % len(faces)]
-        yaw0 = float(request.anchor_yaw) if request.anchor_yaw is not None else heading_of(face)
+        yaw0 = heading(face)
         if k < len(faces):
             x, y, yaw = ax, ay, yaw0
         else:
@@ -488,24 +511,10 @@ def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
         lowest = faces[0][0]
         stable = [q for h, q in faces if h <= lowest + 0.001]
     yaw0 = anchor_heading(request, current)
-    ax, ay, _ = request.anchor
-    radius, yaw_range = request.position_radius_m, request.yaw_range_rad
+    yaw_range = request.yaw_range_rad
     if request.anchor_pose is not None:
         yaw_range = min(yaw_range, TARGET_YAW_RANGE_RAD)  # the target's heading is known: sample close to it
-    out = []
-    for k in sample_ids:
-        face = stable[k % len(stable)]
-        if k < len(stable):
-            x, y, yaw = ax, ay, yaw0
-        else:
-            u = candidate_rng(request.seed, k).random(3)
-            r, theta = radius * math.sqrt(u[0]), 2.0 * math.pi * u[1]
-            x, y = ax + r * math.cos(theta), ay + r * math.sin(theta)
-            yaw = yaw0 + yaw_range * (2.0 * u[2] - 1.0)
-        q = with_heading(face, yaw)
-        z = request.scene.table.height + resting_offset(obj, q)
-        out.append(Placement(int(k), (float(x), float(y), float(z)), q))
-    return out
+    return placements_on_faces(request, obj, stable, sample_ids, lambda _face: yaw0, yaw_range)
 
 
 #: Candidate generators by primitive. Issue 4 adds a full 6D ``moveto`` (other faces, held-object placements).
