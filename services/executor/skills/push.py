@@ -421,6 +421,9 @@ def push(
 
     while True:
         pose = world.get_pose(name)
+        # how far the object still falls short of a tilted goal along the push into its fixture: a card left 1 cm
+        # low on a ramp is within the position tolerance but offers no grasp
+        short = 0.0
         if heading_only:
             # the fixture sets where along it the object comes to rest: drive it straight at the fixture
             goal_xy = np.asarray(subgoal.position[:2], dtype=float)
@@ -431,14 +434,14 @@ def push(
             if slack > 1e-9:
                 side *= min(1.0, TILTED_GOAL_LATERAL_SLACK_M / slack)
             target_xy = goal_xy + side
+            into = -along  # toward the fixture: the object leans away from it
             if tilt(subgoal) < TILT_PUSH_ON_MAX_RAD and tilt(subgoal) - tilt(pose) > TILT_TOLERANCE_RAD:
                 # not tilted up enough yet (its centre may be in tolerance): push on into the fixture
-                target_xy = target_xy - tilt_axis(subgoal) * TILT_PUSH_ON_M
+                target_xy = target_xy + into * TILT_PUSH_ON_M
             d = float(np.linalg.norm(np.asarray(pose.position[:2], dtype=float) - target_xy))
             if tilt(subgoal) < TILT_PUSH_ON_MAX_RAD:
-                into = -tilt_axis(subgoal)
-                short_now = float((goal_xy - np.asarray(pose.position[:2], dtype=float)) @ into)
-                if short_now > TILTED_GOAL_SHORT_M and d <= position_tolerance_m:
+                short = float((goal_xy - np.asarray(pose.position[:2], dtype=float)) @ into)
+                if short > TILTED_GOAL_SHORT_M and d <= position_tolerance_m:
                     # in tolerance but short of the goal along the push: aim past it so the next push is not tiny
                     target_xy = target_xy + into * TILT_PUSH_ON_M
                     d = float(np.linalg.norm(np.asarray(pose.position[:2], dtype=float) - target_xy))
@@ -451,12 +454,6 @@ def push(
             # up on the fixture the heading is no longer pushed (see the phase choice): it counts within a wider band
             err_yaw = max(0.0, err_yaw - TILTED_YAW_SLACK_RAD)
         status = f"push {pushes}: position error {d * 100:.1f} cm, orientation error {math.degrees(err_yaw):.1f} deg"
-        short = 0.0
-        if heading_only and tilt(subgoal) < TILT_PUSH_ON_MAX_RAD:
-            # how far the object still falls short of the goal along the push into the fixture: a card left 1 cm
-            # low on a ramp is within the position tolerance but offers no grasp
-            into = -tilt_axis(subgoal)
-            short = float((np.asarray(subgoal.position[:2], dtype=float) - np.asarray(pose.position[:2])) @ into)
         tilt_ok = not heading_only or abs(tilt(pose) - tilt(subgoal)) <= TILT_TOLERANCE_RAD
         if d <= position_tolerance_m and err_yaw <= tol_yaw and short <= TILTED_GOAL_SHORT_M and tilt_ok:
             log.append(status + " -> aligned")
