@@ -26,20 +26,27 @@ from dataclasses import dataclass
 
 import numpy as np
 import pybullet as p
-import pybullet_data
 
 from adaptpnp.contracts.common import ErrorCode
-from adaptpnp.geometry import quat_angle, quat_conjugate, quat_from_euler, quat_multiply, quat_to_matrix, rotate
-from adaptpnp.panda import FINGER_CENTER_Z_M, FINGER_HALF_EXTENTS_M, MAX_APERTURE_M, MotionError
+from adaptpnp.geometry import quat_angle, quat_to_matrix
+from adaptpnp.panda import (
+    ARM_JOINT_NAMES,
+    FINGER_CENTER_Z_M,
+    FINGER_HALF_EXTENTS_M,
+    FINGERTIP_BELOW_TCP_M,
+    MAX_APERTURE_M,
+    MAX_REACH_M,
+    PANDA_URDF,
+    READY_JOINTS,
+    TCP_LINK_NAME,
+    MotionError,
+    PandaKinematics,
+    load_panda,
+    top_down_orientation,
+)
 from adaptpnp.sim.world import World
 
-PANDA_URDF = "franka_panda/panda.urdf"
-ARM_JOINT_NAMES = tuple(f"panda_joint{i}" for i in range(1, 8))
 FINGER_JOINT_NAMES = ("panda_finger_joint1", "panda_finger_joint2")
-TCP_LINK_NAME = "panda_grasptarget"
-
-#: Fingertip bottoms lie this far below the tool centre point (the grasp target frame), metres.
-FINGERTIP_BELOW_TCP_M = 0.0115
 #: The hand's lower face lies this far above the fingertip bottoms, metres.
 HAND_ABOVE_FINGERTIP_M = 0.046
 #: Half extents of the closed fingertips seen from above (along the closing axis, across it), metres.
@@ -52,8 +59,6 @@ TABLE_CLEARANCE_M = 0.003
 
 #: Joint angles that fold the arm above its base, out of the top-down camera's view of the table.
 HOME_JOINTS = (0.0, -1.76, 0.0, -2.8, 0.0, 1.1, 0.785)
-#: A comfortable configuration with the hand pointing down over the workspace (IK rest pose).
-READY_JOINTS = (0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785)
 
 #: Cartesian speeds, m/s. Pushes must stay at or below 0.15 m/s.
 PUSH_SPEED = 0.1
@@ -71,11 +76,6 @@ class MoveResult:
     tracking_error_m: float
     steps: int
     aborted: bool = False
-
-
-def top_down_orientation(yaw: float) -> tuple[float, float, float, float]:
-    """Hand pointing straight down, rotated ``yaw`` about world z; the fingers close along (sin yaw, -cos yaw)."""
-    return quat_from_euler(math.pi, 0.0, yaw)
 
 
 def closing_axis(yaw: float) -> np.ndarray:
@@ -97,17 +97,6 @@ def _slerp(a: Sequence[float], b: Sequence[float], t: float) -> tuple[float, flo
     return (float(q[0]), float(q[1]), float(q[2]), float(q[3]))
 
 
-def _load_panda(client: int, base_pos: Sequence[float], base_orn: Sequence[float]) -> int:
-    return p.loadURDF(
-        f"{pybullet_data.getDataPath()}/{PANDA_URDF}",
-        basePosition=base_pos,
-        baseOrientation=base_orn,
-        useFixedBase=True,
-        flags=p.URDF_USE_INERTIA_FROM_FILE,
-        physicsClientId=client,
-    )
-
-
 class Arm:
     """A Franka Panda loaded into a world's pybullet client at the scene's robot base pose."""
 
@@ -121,9 +110,9 @@ class Arm:
         base = world.spec.robot.base_pose
         self.base_position = np.asarray(base.position, dtype=float)
         self.base_orientation = tuple(base.orientation)
-        self.robot_id = _load_panda(self.client, base.position, base.orientation)
-        self._kin_client = p.connect(p.DIRECT)
-        self._kin_id = _load_panda(self._kin_client, base.position, base.orientation)
+        self.robot_id = load_panda(self.client, base.position, base.orientation)
+        #: The kinematic copy IK and FK run on (a private client: solving never disturbs the world).
+        self.kin = PandaKinematics(base.position, base.orientation)
         names = {
             p.getJointInfo(self.robot_id, j, physicsClientId=self.client)[1].decode(): j
             for j in range(p.getNumJoints(self.robot_id, physicsClientId=self.client))
@@ -229,65 +218,17 @@ class Arm:
 
     def close(self) -> None:
         """Disconnect the private kinematics client (the world owns, and closes, the physics client)."""
-        if self._kin_client >= 0:
-            try:
-                p.disconnect(physicsClientId=self._kin_client)
-            finally:
-                self._kin_client = -1
+        self.kin.close()
 
     # -- kinematics ---------------------------------------------------------------------------
 
-    def _kin_set(self, q: Sequence[float]) -> None:
-        for j, v in zip(self.arm_joints, q, strict=True):
-            p.resetJointState(self._kin_id, j, float(v), physicsClientId=self._kin_client)
-
     def fk(self, q: Sequence[float]) -> tuple[np.ndarray, tuple[float, float, float, float]]:
         """Tool centre point pose for joint angles ``q`` (on the kinematic copy; the world is untouched)."""
-        self._kin_set(q)
-        ls = p.getLinkState(
-            self._kin_id, self.tcp_link, computeForwardKinematics=True, physicsClientId=self._kin_client
-        )
-        return np.asarray(ls[4], dtype=float), tuple(ls[5])  # type: ignore[return-value]
-
-    def _ik_once(
-        self, pos: Sequence[float], orn: Sequence[float], *, null_space: bool, rest: Sequence[float]
-    ) -> np.ndarray:
-        kwargs = {}
-        if null_space:
-            kwargs = {
-                "lowerLimits": self._null_lower,
-                "upperLimits": self._null_upper,
-                "jointRanges": self._null_range,
-                "restPoses": [*rest, 0.02, 0.02],
-            }
-        sol = p.calculateInverseKinematics(
-            self._kin_id,
-            self.tcp_link,
-            list(pos),
-            list(orn),
-            maxNumIterations=200,
-            residualThreshold=1e-7,
-            physicsClientId=self._kin_client,
-            **kwargs,
-        )
-        return np.asarray(sol[: len(self.arm_joints)], dtype=float)
-
-    def _check(self, q: np.ndarray, pos: Sequence[float], orn: Sequence[float]) -> tuple[float, float, bool]:
-        fpos, forn = self.fk(q)
-        within = bool(np.all(q >= self.lower - 1e-4) and np.all(q <= self.upper + 1e-4))
-        return float(np.linalg.norm(fpos - np.asarray(pos))), quat_angle(forn, orn), within
+        return self.kin.fk(q)
 
     def canonical_joints(self, pos: Sequence[float], orn: Sequence[float]) -> np.ndarray:
         """The ready pose turned towards ``pos``, with the wrist angle matching the hand's heading in ``orn``."""
-        inv_base = quat_conjugate(self.base_orientation)
-        rel = rotate(inv_base, np.asarray(pos, dtype=float) - self.base_position)
-        q = np.asarray(READY_JOINTS, dtype=float).copy()
-        q[0] = float(np.clip(math.atan2(rel[1], rel[0]), self.lower[0], self.upper[0]))
-        hand = rotate(quat_multiply(inv_base, orn), (1.0, 0.0, 0.0))
-        yaw = math.atan2(hand[1], hand[0])
-        q7 = (READY_JOINTS[6] + q[0] - yaw + math.pi) % (2 * math.pi) - math.pi
-        q[6] = float(np.clip(q7, self.lower[6], self.upper[6]))
-        return q
+        return self.kin.canonical_joints(pos, orn)
 
     def refine_ik(
         self,
@@ -303,16 +244,7 @@ class Arm:
         One null-space step towards :meth:`canonical_joints` keeps long paths from drifting onto odd
         branches of the redundant arm; plain steps then make it exact.
         """
-        self._kin_set(q_seed)
-        q = self._ik_once(pos, orn, null_space=True, rest=self.canonical_joints(pos, orn))
-        self._kin_set(q)
-        for _ in range(2):
-            q = self._ik_once(pos, orn, null_space=False, rest=q_seed)
-            self._kin_set(q)
-        err, aerr, within = self._check(q, pos, orn)
-        if within and err < tol_m and aerr < tol_rad and float(np.max(np.abs(q - np.asarray(q_seed)))) < 0.5:
-            return q
-        return None
+        return self.kin.refine(pos, orn, q_seed, tol_m=tol_m, tol_rad=tol_rad)
 
     def solve_ik(
         self,
@@ -332,32 +264,19 @@ class Arm:
         ``restarts`` seeded random configurations. Raises :class:`MotionError` ``out_of_reach`` for a
         point beyond the arm's reach and ``ik_failure`` when no attempt is within ``tol_m`` / ``tol_rad``.
         """
-        reach = float(np.linalg.norm(np.asarray(pos, dtype=float) - (self.base_position + np.array([0, 0, 0.333]))))
-        if reach > 0.94:
+        reach = self.kin.shoulder_distance(pos)
+        if reach > MAX_REACH_M:
             raise MotionError(
                 ErrorCode.out_of_reach,
                 f"point ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) is {reach:.2f} m from the arm's shoulder, "
                 "beyond its ~0.9 m reach; choose a sub-goal closer to the robot base",
             )
-        rest = self.canonical_joints(pos, orn)
-        seeds: list[np.ndarray] = [rest]
+        seeds: list[np.ndarray] = [self.canonical_joints(pos, orn)]
         seeds.append(np.asarray(q_seed if q_seed is not None else self.joint_positions(), dtype=float))
         seeds += [self.rng.uniform(self.lower, self.upper) for _ in range(restarts)]
-        best = (math.inf, math.inf)
-        for seed in seeds:
-            self._kin_set(seed)
-            q = seed
-            for _ in range(2):
-                q = self._ik_once(pos, orn, null_space=True, rest=rest)
-                self._kin_set(q)
-            for _ in range(3):
-                q = self._ik_once(pos, orn, null_space=False, rest=rest)
-                self._kin_set(q)
-            err, aerr, within = self._check(q, pos, orn)
-            if within and err < tol_m and aerr < tol_rad:
-                return q
-            if within:
-                best = min(best, (err, aerr))
+        q, best = self.kin.solve(pos, orn, seeds, tol_m=tol_m, tol_rad=tol_rad)
+        if q is not None:
+            return q
         raise MotionError(
             ErrorCode.ik_failure,
             f"no joint solution within limits puts the hand at ({pos[0]:.3f}, {pos[1]:.3f}, {pos[2]:.3f}) "
@@ -639,11 +558,15 @@ class Arm:
 
 
 __all__ = [
+    "ARM_JOINT_NAMES",
     "FINGERTIP_BELOW_TCP_M",
     "FINGER_CENTER_Z_M",
     "FINGER_HALF_EXTENTS_M",
     "HOME_JOINTS",
     "MAX_APERTURE_M",
+    "PANDA_URDF",
+    "READY_JOINTS",
+    "TCP_LINK_NAME",
     "Arm",
     "MotionError",
     "MoveResult",
