@@ -366,3 +366,118 @@ def test_a_tool_that_slipped_is_grasped_afresh_and_used_again() -> None:
         )
     ).reflection
     assert "'hook' shifted in the hand" in reflection.cause and "afresh" in reflection.advice
+
+
+# ---------------------------------------------------------------------- flat cards: a fixture or the table edge first
+
+
+def card_task(task: str, seed: int = 3):  # type: ignore[no-untyped-def]
+    """The scene description of a benchmark card task at reset, as the executor describes it, without its name."""
+    from types import SimpleNamespace
+
+    from adaptpnp.benchmarks import REGISTRY
+    from adaptpnp.sim.render import describe
+
+    spec = REGISTRY[task].make_scene(seed)
+    poses = {b.name: b.pose for b in [*spec.objects, *spec.fixtures]}
+    d = describe(SimpleNamespace(spec=spec, get_pose=poses.__getitem__))  # type: ignore[arg-type]
+    return d.model_copy(update={"scene_name": ""})  # the planner must not need the task's name
+
+
+def rename_fixtures(d, names: dict[str, str]):  # type: ignore[no-untyped-def]
+    bodies = [b.model_copy(update={"name": names.get(b.name, b.name)}) for b in d.bodies]
+    return d.model_copy(update={"bodies": bodies, "text": ""})
+
+
+def fixture_plan(place: str) -> list[str]:
+    return [f"push(card, place={place})", "grasp(card)", "moveto(card, place=target)", "release()"]
+
+
+@pytest.mark.parametrize(
+    ("task", "place"), [("edge", "nearest table edge"), ("wall", "wall"), ("slope", "ramp"), ("slot", "slot")]
+)
+@pytest.mark.parametrize("seed", [0, 7])
+def test_a_flat_card_that_found_no_grasp_is_pushed_against_a_fixture_or_the_edge_then_grasped(
+    task: str, place: str, seed: int
+) -> None:
+    d = card_task(task, seed)
+    first = backend.plan(plan_request(description=d)).plan
+    assert labels(first) == ["grasp(card)", "moveto(card, place=target)", "release()"]  # simplest first
+    history = [failed(first, 0, ErrorCode.no_grasp_found, message="no antipodal grasp on the flat card")]
+    replan = backend.plan(plan_request(history, d)).plan
+    assert labels(replan) == fixture_plan(place)
+    check_plan(replan, ["card"])
+    # the target's pad is where the card goes, never what it is pushed against; a push cannot lift it onto the pad
+    assert "the target rests on the fixture 'pad'" in replan.reasoning
+    assert "push(card, place=pad)" not in labels(replan)
+
+
+def test_the_fixture_is_chosen_by_what_the_scene_describes_not_by_its_name() -> None:
+    d = rename_fixtures(card_task("wall"), {"wall": "barrier", "chamfer": "lip", "pad": "coaster"})
+    first = backend.plan(plan_request(description=d)).plan
+    replan = backend.plan(plan_request([failed(first, 0, ErrorCode.no_grasp_found)], d)).plan
+    # the wall and its chamfer touch: one group, named by its standing member
+    assert labels(replan) == fixture_plan("barrier")
+    # with the slot's floor and backstop renamed, the backstop (upright, joined to the tilted floor) is named
+    d = rename_fixtures(card_task("slot"), {"slot": "b", "slot_floor": "a"})
+    replan = backend.plan(plan_request([failed(first, 0, ErrorCode.no_grasp_found)], d)).plan
+    assert labels(replan) == fixture_plan("b")
+
+
+def test_without_a_fixture_near_the_card_it_goes_over_the_table_edge() -> None:
+    d = card_task("wall")
+    d = d.model_copy(update={"bodies": [b for b in d.bodies if b.name not in ("wall", "chamfer")]})
+    first = backend.plan(plan_request(description=d)).plan
+    replan = backend.plan(plan_request([failed(first, 0, ErrorCode.no_grasp_found)], d)).plan
+    assert labels(replan) == fixture_plan("nearest table edge")
+
+
+def test_a_card_target_flat_on_the_table_is_still_a_single_push() -> None:
+    d = card_task("wall")
+    tp = d.target_pose
+    flat = tp.model_copy(update={"position": (tp.position[0], tp.position[1], 0.0065)})  # resting on the table
+    d = d.model_copy(update={"target_pose": flat, "bodies": [b for b in d.bodies if b.name != "pad"]})
+    first = backend.plan(plan_request(description=d)).plan
+    replan = backend.plan(plan_request([failed(first, 0, ErrorCode.no_grasp_found)], d)).plan
+    assert labels(replan) == ["push(card, place=target)"]
+
+
+def test_after_the_fixture_plan_fails_the_table_edge_is_next() -> None:
+    d = card_task("slope")
+    first = backend.plan(plan_request(description=d)).plan
+    history = [failed(first, 0, ErrorCode.no_grasp_found)]
+    fixture = backend.plan(plan_request(history, d)).plan
+    history.append(failed(fixture, 0, ErrorCode.push_stalled, attempt=1))
+    assert labels(backend.plan(plan_request(history, d)).plan) == fixture_plan("nearest table edge")
+
+
+def test_a_card_already_on_the_target_pad_may_be_pushed_into_place() -> None:
+    d = card_task("wall")
+    tp = d.target_pose
+    on_pad = [
+        b.model_copy(update={"position": (tp.position[0] + 0.04, tp.position[1], tp.position[2])})
+        if b.name == "card"
+        else b
+        for b in d.bodies
+    ]
+    d = d.model_copy(update={"bodies": on_pad})
+    fixture = PlanSkeleton(steps=[PlanStep(primitive=Primitive.push, object="card", params={"place": "wall"})])
+    history = [AttemptRecord(attempt=0, plan=fixture)]  # every step ran, the target was missed
+    assert labels(backend.plan(plan_request(history, d)).plan) == ["push(card, place=target, contact=alternate)"]
+
+
+def test_reflection_on_a_flat_card_names_the_fixture_and_the_raised_target() -> None:
+    d = card_task("wall")
+    first = backend.plan(plan_request(description=d)).plan
+    r = backend.reflect(
+        ReflectRequest(
+            instruction="Pick up the card.",
+            plan=first,
+            failed_step=0,
+            error=ErrorInfo(code=ErrorCode.no_grasp_found, message="no grasp"),
+            observation=observation(d),
+        )
+    ).reflection
+    assert "thick and lies flat" in r.cause
+    assert "The target rests on 'pad', 0.020 m above the table" in r.advice
+    assert "push it against the fixture 'wall' (with 'chamfer')" in r.advice

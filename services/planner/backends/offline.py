@@ -16,7 +16,14 @@ What the rules read from the scene: whether a push can reach the target (target 
 the same face as the target: the description's ``upright`` flag against the target orientation); when it is
 on another face, its extents on the target's face against the gripper's opening decide between tipping it
 then pushing it (too wide) and tipping it then carrying it (fits); an elongated movable object is a tool,
-taken first when the object or the target is beyond reach (the tool skill grasps the tool itself). For a
+taken first when the object or the target is beyond reach (the tool skill grasps the tool itself). A pose target
+resting on a fixture (a pad, a shelf: the fixture whose top is where the object's underside would be) is not on the
+table: a push cannot lift the object there, unless the object already rests at the target's level. An object lying
+flat and too thin to pinch (under :data:`THIN_M`) that found no grasp is pushed against a nearby fixture (within
+:data:`FIXTURE_REACH_M`, not the target's support; touching fixtures form one group, named by its tallest standing
+member: a wall with its chamfer, a slot's backstop with its floor; a lone ramp by itself) so that part of it rises off
+the table, then grasped and carried; with no such fixture, or after that failed, it is pushed to overhang the nearest
+table edge instead. For a
 ``rotate`` step the selector takes the candidate on the target's face (which face ends down is what a tip
 decides), for other target steps the nearest in position and heading.
 
@@ -85,6 +92,15 @@ PLACES: dict[str, str] = {
 #: One success tolerance of each counts the same: 3 cm of position error weighs as much as 10 degrees of yaw.
 YAW_WEIGHT_M_PER_RAD = 0.03 / math.radians(10.0)
 
+#: A pose target (or an object) is at a surface's level when its centre is this close to resting height on it, m.
+REST_HEIGHT_TOL_M = 0.01
+#: An object lying flat and thinner than this cannot be pinched off the table (fingertips need height to close on).
+THIN_M = 0.02
+#: Fixtures farther than this from a flat object (footprint distance) are not used to tilt it, metres.
+FIXTURE_REACH_M = 0.30
+#: Fixtures whose footprints are this close are one group (a wall and its chamfer), metres.
+FIXTURE_JOIN_M = 0.01
+
 #: An object counts as a tool when its longest horizontal side is this many times its shortest ...
 TOOL_ASPECT = 2.5
 #: ... and at least this long, metres.
@@ -138,18 +154,94 @@ class Scene:
             return True
         return float(quat_to_matrix(self.d.target_pose.orientation)[2, 2]) > math.cos(math.radians(10))
 
+    def target_rest_half_height(self) -> float | None:
+        """Half the object's height once it rests as the target pose has it (its extent along the up axis), m."""
+        if self.d.target_pose is None:
+            return None
+        m = quat_to_matrix(self.d.target_pose.orientation)
+        up = int(np.argmax(np.abs(m[2, :])))
+        return float(self.obj.size_m[up]) / 2
+
     def target_on_surface(self) -> bool:
-        """Whether the target rests on the table top (a pose at resting height, or a region at table level)."""
+        """Whether the target rests on the table top (a pose at resting height, or a region at table level).
+
+        A pose target resting on a fixture (a pad or a shelf on the table: :meth:`target_support`) does not.
+        """
         p = self.target_point()
         if p is None or not self._on_table_xy(p[0], p[1]):
             return False
         height = p[2] - self.d.table_top_z
         slack = 0.05 if self.d.target_pose is None else 0.02
-        return -0.01 <= height <= max(self.obj.size_m) / 2 + slack
+        return -0.01 <= height <= max(self.obj.size_m) / 2 + slack and self.target_support() is None
+
+    def target_support(self) -> tuple[ObjectDescription, float] | None:
+        """The fixture the target pose rests on (a pad, a shelf) and its top's height above the table, if any.
+
+        A fixture counts when it stands upright, its footprint holds the target's centre and its top is where
+        the object's underside would be at the target (within :data:`REST_HEIGHT_TOL_M`).
+        """
+        half = self.target_rest_half_height()
+        if half is None or self.d.target_pose is None:
+            return None
+        tx, ty, tz = self.d.target_pose.position
+        for f in self.fixtures:
+            if not f.upright or not _in_footprint(f, tx, ty):
+                continue
+            top = f.position[2] + f.size_m[2] / 2
+            if abs(tz - half - top) <= REST_HEIGHT_TOL_M:
+                return f, top - self.d.table_top_z
+        return None
+
+    def at_target_level(self) -> bool:
+        """Whether the object already rests at the target's height on the same face (e.g. on the target's pad)."""
+        if self.d.target_pose is None or self.obj.upright != self.target_upright():
+            return False
+        half = self.target_rest_half_height()
+        return half is not None and abs(self.obj.position[2] - self.d.target_pose.position[2]) <= REST_HEIGHT_TOL_M
+
+    def flat_and_thin(self) -> bool:
+        """Lying flat and thinner than :data:`THIN_M`: fingers can neither get under it nor around its thickness."""
+        return self.obj.upright and self.obj.size_m[2] < THIN_M
+
+    def tilt_fixture(self) -> tuple[ObjectDescription, list[ObjectDescription], float] | None:
+        """The fixture to push a flat, thin object against so part of it rises (a wall, a ramp, a slot), if any.
+
+        Candidates: fixtures within :data:`FIXTURE_REACH_M` of the object's centre (footprint distance),
+        except the one the target rests on (where the object goes, not what tilts it). Fixtures whose
+        footprints touch (within :data:`FIXTURE_JOIN_M`) form one group (a wall and its chamfer, a slot's
+        floor and backstop); the nearest group is taken and named by its tallest upright member (the body
+        the others are attached to), else its nearest member. Returns (named fixture, group, distance).
+        """
+        support = self.target_support()
+        x, y, _ = self.obj.position
+        near = [
+            f
+            for f in self.fixtures
+            if (support is None or f.name != support[0].name) and _footprint_distance(f, x, y) <= FIXTURE_REACH_M
+        ]
+        if not near:
+            return None
+        groups: list[list[ObjectDescription]] = []
+        for f in sorted(near, key=lambda b: b.name):
+            joined = [g for g in groups if any(_footprints_touch(f, h) for h in g)]
+            merged = [f, *(h for g in joined for h in g)]
+            groups = [g for g in groups if g not in joined] + [merged]
+
+        def gdist(g: list[ObjectDescription]) -> float:
+            return min(_footprint_distance(b, x, y) for b in g)
+
+        group = min(groups, key=lambda g: (gdist(g), min(b.name for b in g)))
+        upright = [b for b in group if b.upright]
+        if upright:
+            named = max(upright, key=lambda b: (b.position[2] + b.size_m[2] / 2, b.name))
+        else:
+            named = min(group, key=lambda b: (_footprint_distance(b, x, y), b.name))
+        return named, sorted(group, key=lambda b: b.name), gdist(group)
 
     def planar_target(self) -> bool:
-        """Whether a push (SE(2): x, y, yaw on the table) can in principle reach the target."""
-        return self.target_on_surface() and self.obj.upright == self.target_upright()
+        """Whether a push (SE(2): x, y, yaw on its support) can in principle reach the target: the target rests on
+        the table on the object's current face, or the object already rests at the target's level (on its pad)."""
+        return (self.target_on_surface() and self.obj.upright == self.target_upright()) or self.at_target_level()
 
     def needs_tip(self) -> bool:
         """Whether the object rests on another face than the target pose's (upright now but not there, or the reverse).
@@ -284,6 +376,21 @@ def _tip_then_pick(s: Scene) -> list[PlanStep] | None:
     ]
 
 
+def _fixture_then_grasp(s: Scene) -> list[PlanStep] | None:
+    """Flat and too thin to pinch, a fixture nearby: push it against the fixture so part of it rises, then grasp it."""
+    if not s.flat_and_thin() or s.target_point() is None:
+        return None
+    fx = s.tilt_fixture()
+    if fx is None:
+        return None
+    return [
+        _step(Primitive.push, s.name, place=fx[0].name),
+        _step(Primitive.grasp, s.name),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
 def _rotate_then_pick(s: Scene) -> list[PlanStep] | None:
     if not s.fixtures:
         return None
@@ -328,6 +435,12 @@ STRATEGIES: dict[str, Strategy] = {
         Strategy("push_to_target", "push it over the table to the target (non-prehensile, SE(2))", _push_to_target),
         Strategy("push_retry", "push it to the target again, from another contact face", _push_retry),
         Strategy(
+            "fixture_then_grasp",
+            "push it against the nearby fixture (a wall, ramp or slot: whatever stands there) so that part of it "
+            "rises off the table, then grasp the raised part and carry it to the target",
+            _fixture_then_grasp,
+        ),
+        Strategy(
             "edge_then_grasp", "push it to overhang the nearest table edge, then grasp the overhang", _edge_then_grasp
         ),
         Strategy("push_closer_then_pick", "push it toward the target into reach, then pick it", _push_closer_then_pick),
@@ -363,6 +476,7 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
         "push_to_target",
         "tip_then_push",
         "tip_then_pick",
+        "fixture_then_grasp",
         "edge_then_grasp",
         "rotate_then_pick",
         "rotate_to_target",
@@ -399,6 +513,7 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
 DEFAULT_ORDER: tuple[str, ...] = (
     "pick_and_place",
     "push_to_target",
+    "fixture_then_grasp",
     "edge_then_grasp",
     "push_closer_then_pick",
     "tip_then_push",
@@ -585,10 +700,26 @@ class OfflineBackend:
             f"across and {s.obj.size_m[2]:.3f} m high",
         ]
         if tp is not None:
+            support = s.target_support()
+            if s.target_on_surface():
+                env.append("the target rests on the table surface")
+            elif support is not None:
+                env.append(
+                    f"the target rests on the fixture '{support[0].name}', {support[1]:.3f} m above the table "
+                    "(a push along the table cannot lift the object onto it)"
+                )
+            else:
+                env.append("the target is off the table surface")
+        if s.flat_and_thin():
+            fx = s.tilt_fixture()
             env.append(
-                "the target rests on the table surface"
-                if s.target_on_surface()
-                else "the target is off the table surface"
+                f"'{s.name}' lies flat and is only {s.obj.size_m[2]:.3f} m thick"
+                + (
+                    f"; the fixture '{fx[0].name}' ({', '.join(b.name for b in fx[1])}) stands {fx[2]:.3f} m from it, "
+                    "something to push it against so part of it rises"
+                    if fx is not None
+                    else "; no fixture stands near it (the target's own support aside)"
+                )
             )
         tool = s.tool()
         if tool is not None:
@@ -669,10 +800,29 @@ class OfflineBackend:
                     )
                 )
             else:
-                advice = (
-                    "Make it graspable first: push it to overhang the nearest table edge "
-                    "(or tilt it against a fixture), then grasp the exposed part."
+                support = scene.target_support() if obj.name == scene.name else None
+                raised = (
+                    f"The target rests on '{support[0].name}', {support[1]:.3f} m above the table: a push along the "
+                    "table cannot lift it there, so it must be carried. "
+                    if support is not None
+                    else ""
                 )
+                fx = scene.tilt_fixture() if obj.name == scene.name and scene.flat_and_thin() else None
+                if fx is not None:
+                    named, group, dist = fx
+                    others = ", ".join(repr(b.name) for b in group if b is not named)
+                    parts = f" (with {others})" if others else ""
+                    advice = (
+                        f"{raised}Make it graspable first: push it against the fixture '{named.name}'{parts}, "
+                        f"{dist:.3f} m away, so that its leading edge rides up the fixture's face or tips over it "
+                        "and part of it rises off the table; then grasp the raised part, carry it to the target and "
+                        "release it. If that fails, push it to overhang the nearest table edge instead."
+                    )
+                else:
+                    advice = (
+                        f"{raised}Make it graspable first: push it to overhang the nearest table edge "
+                        "(or tilt it against a fixture), then grasp the exposed part."
+                    )
         elif code is ErrorCode.out_of_reach:
             tp = scene.target_point()
             cause = (
@@ -949,6 +1099,38 @@ def _footprint_point(f: ObjectDescription, x: float, y: float) -> tuple[float, f
 def _footprint_distance(f: ObjectDescription, x: float, y: float) -> float:
     wx, wy, _, _ = _footprint_point(f, x, y)
     return math.hypot(wx - x, wy - y)
+
+
+def _in_footprint(f: ObjectDescription, x: float, y: float) -> bool:
+    """Whether (x, y) lies inside the fixture's footprint rectangle (its x and y extents about its heading)."""
+    yaw = math.radians(f.yaw_deg)
+    dx, dy = x - f.position[0], y - f.position[1]
+    lx, ly = math.cos(yaw) * dx + math.sin(yaw) * dy, -math.sin(yaw) * dx + math.cos(yaw) * dy
+    return abs(lx) <= f.size_m[0] / 2 and abs(ly) <= f.size_m[1] / 2
+
+
+def _footprint_outline(f: ObjectDescription, per_side: int = 8) -> list[tuple[float, float]]:
+    """Points along the boundary of the fixture's footprint rectangle, world (x, y)."""
+    yaw = math.radians(f.yaw_deg)
+    c, sn = math.cos(yaw), math.sin(yaw)
+    hx, hy = f.size_m[0] / 2, f.size_m[1] / 2
+    corners = [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+    pts = []
+    for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
+        for i in range(per_side):
+            t = i / per_side
+            lx, ly = ax + t * (bx - ax), ay + t * (by - ay)
+            pts.append((f.position[0] + c * lx - sn * ly, f.position[1] + sn * lx + c * ly))
+    return pts
+
+
+def _footprints_touch(a: ObjectDescription, b: ObjectDescription) -> bool:
+    """Whether two fixtures' footprints overlap or come within :data:`FIXTURE_JOIN_M` (sampled outlines)."""
+    for p, q in ((a, b), (b, a)):
+        for x, y in _footprint_outline(p):
+            if _in_footprint(q, x, y) or _footprint_distance(q, x, y) <= FIXTURE_JOIN_M:
+                return True
+    return False
 
 
 def fixture_region(s: Scene, fixture: ObjectDescription, *, nearest: bool = False) -> GroundedRegion:
