@@ -133,7 +133,9 @@ def create_app(
     store = Store(r, s.key_prefix, event_ttl_s=s.event_ttl_s, idempotency_ttl_s=s.idempotency_ttl_s)
     q: JobQueue = queue if queue is not None else CeleryQueue()
     cl = clients if clients is not None else Clients.from_urls(s.planner_url, s.twin_url, s.executor_url)
-    runner = JobRunner(store, q, cl, s.artifact_dir, cleanup_episodes=s.cleanup_episodes)
+    runner = JobRunner(
+        store, q, cl, s.artifact_dir, cleanup_episodes=s.cleanup_episodes, planning_budget_s=s.planning_budget_s
+    )
     bind = getattr(q, "bind", None)
     if bind is not None and not getattr(q, "bound", True):
         bind(runner.run)

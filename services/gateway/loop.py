@@ -38,6 +38,13 @@ record is terminal is never run again (an executed step is never re-sent); a job
 ``running`` is a redelivery after a lost worker and runs again (its downstream calls are
 idempotent: same seed, same ``step_id``).
 
+Planning budget: every planner call of a task (plan, reflect, select, ground) is timed, and each job records its
+planner time in its summary (``planning_s``). A task's planner calls share one budget (``planning_budget_s``, the
+gateway setting ``GATEWAY_PLANNING_BUDGET_S``; the planner's own ``PLANNER_BUDGET_S`` bounds a single call): a call
+that starts with the budget spent, or whose answer arrives after it ran out, ends the task ``failed`` with error code
+``timeout`` and a message saying the planning budget is spent, how much and over how many calls; no reflection
+follows (a reflection would be one more planner call).
+
 Errors from downstream services fail the job with their ``ErrorInfo``. Failures the reflector
 can reason about (execution errors, no feasible sub-goal, an invalid plan, a missed target) lead
 to a ``reflect`` job; infrastructure and planner errors end the task ``failed`` with that error.
@@ -48,7 +55,10 @@ from __future__ import annotations
 import base64
 import logging
 import math
+import threading
+import time
 import uuid
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -154,6 +164,18 @@ def first_job(task_id: str) -> Job:
 def derive_seed(task_seed: int, attempt: int, step_index: int) -> int:
     """Seed of one step's sampling: a fixed function of the task seed, attempt and step."""
     return (task_seed * 1_000_003 + attempt * 10_007 + (step_index + 1) * 101) % (2**31 - 1)
+
+
+class PlanningBudgetError(Exception):
+    """The task's planner calls have spent its planning budget; ``error`` is the task's failure."""
+
+    def __init__(self, error: ErrorInfo) -> None:
+        super().__init__(error.message)
+        self.error = error
+
+
+#: Job-summary key of the seconds a job spent waiting on planner calls.
+PLANNING_S_KEY = "planning_s"
 
 
 class GroundingError(Exception):
@@ -326,6 +348,8 @@ class JobRunner:
     ``store`` holds the records, ``queue`` receives the successors, ``clients`` are the planner,
     twin and executor clients (``adaptpnp.clients.Clients`` or objects with the same methods),
     ``artifact_dir`` is where images are written (``<artifact_dir>/<task_id>/<name>.png``).
+    ``planning_budget_s`` is the wall time all planner calls of one task may take together (None: unbounded),
+    measured with ``clock`` (seconds, monotonic).
     """
 
     def __init__(
@@ -336,12 +360,17 @@ class JobRunner:
         artifact_dir: str | Path,
         *,
         cleanup_episodes: bool = True,
+        planning_budget_s: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.store = store
         self.queue = queue
         self.clients = clients
         self.artifact_dir = Path(artifact_dir)
         self.cleanup_episodes = cleanup_episodes
+        self.planning_budget_s = planning_budget_s
+        self.clock = clock
+        self._local = threading.local()  # this thread's running job: its planner time so far
 
     # -- entry point ----------------------------------------------------------------------------
     def run(self, job_id: str) -> Job | None:
@@ -362,10 +391,14 @@ class JobRunner:
             return self.store.get_job(job_id)
         task = self.store.require_task(started.task_id)
         scene = self.store.get_scene(started.task_id)
+        self._local.planning_s = 0.0
         try:
             if scene is None:
                 raise RuntimeError(f"task {task.id} has no scene record")
             outcome = self._dispatch(started, task, scene)
+        except PlanningBudgetError as exc:
+            log.info("job %s (%s): %s", job_id, started.kind.value, exc)
+            outcome = self._end_task(started, task, exc.error, Outcome(Status.failed, error=exc.error))
         except ServiceCallError as exc:
             log.info("job %s (%s) failed: %s", job_id, started.kind.value, exc)
             outcome = self._failure(started, task, exc.error, summary={"service": exc.service, "status": exc.status})
@@ -376,6 +409,8 @@ class JobRunner:
                 message=f"the gateway's {started.kind.value} job crashed: {type(exc).__name__}: {exc}",
             )
             outcome = self._end_task(started, task, error, Outcome(Status.failed, error=error))
+        if self._local.planning_s > 0.0:
+            outcome.summary[PLANNING_S_KEY] = round(self._local.planning_s, 4)
         result = self.store.finish_job(
             job_id,
             status=outcome.status,
@@ -409,6 +444,47 @@ class JobRunner:
             self.clients.executor.delete_episode(task.id)
         except ServiceCallError as exc:
             log.info("could not delete executor episode %s: %s", task.id, exc)
+
+    # -- the planning budget -----------------------------------------------------------------------
+    def planning_spent(self, task_id: str, *, exclude: str | None = None) -> tuple[float, int]:
+        """Seconds the task's finished jobs (all but ``exclude``) spent on planner calls, and how many jobs did."""
+        times = [
+            float(j.summary.get(PLANNING_S_KEY, 0.0))
+            for j in self.store.list_jobs(task_id)
+            if j.id != exclude and j.summary.get(PLANNING_S_KEY)
+        ]
+        return sum(times), len(times)
+
+    def _budget_error(self, job: Job, what: str, spent: float, jobs: int, *, late: bool) -> ErrorInfo:
+        budget = self.planning_budget_s
+        when = (
+            f"the {what} answer of attempt {job.attempt} arrived after it ran out"
+            if late
+            else f"it was spent before the {what} call of attempt {job.attempt}"
+        )
+        return ErrorInfo(
+            code=ErrorCode.timeout,
+            message=f"the task's planning budget of {budget:g} s (GATEWAY_PLANNING_BUDGET_S) is spent: its planner "
+            f"calls took {spent:.1f} s over {jobs} job(s), and {when}; the task fails rather than wait longer for "
+            "the planner. Raise the budget or use a faster planner endpoint.",
+        )
+
+    def _ask(self, job: Job, what: str, call: Callable[[Any], Any], request: Any) -> Any:
+        """A planner call within the task's planning budget (:class:`PlanningBudgetError` when it is spent)."""
+        budget = self.planning_budget_s
+        before, jobs = self.planning_spent(job.task_id, exclude=job.id) if budget is not None else (0.0, 0)
+        before += self._local.planning_s
+        if budget is not None and before >= budget:
+            raise PlanningBudgetError(self._budget_error(job, what, before, jobs, late=False))
+        start = self.clock()
+        try:
+            answer = call(request)
+        finally:
+            elapsed = max(0.0, self.clock() - start)
+            self._local.planning_s += elapsed
+        if budget is not None and before + elapsed > budget:
+            raise PlanningBudgetError(self._budget_error(job, what, before + elapsed, jobs + 1, late=True))
+        return answer
 
     # -- shared helpers -------------------------------------------------------------------------
     def _save_png(self, task_id: str, name: str, image: EncodedImage | None) -> str | None:
@@ -504,13 +580,16 @@ class JobRunner:
         obs = self._observe(task.id)
         image = self._save_png(task.id, f"attempt{job.attempt}-plan-observation.png", obs.rgb)
         history = self._history(task.id, job.attempt)
-        response = self.clients.planner.plan(
+        response = self._ask(
+            job,
+            "plan",
+            self.clients.planner.plan,
             PlanRequest(
                 instruction=task.instruction,
                 observation=obs,
                 history=history,
                 seed=derive_seed(task.seed, job.attempt, -1),
-            )
+            ),
         )
         plan = response.plan
         labels = [s.label() for s in plan.steps]
@@ -537,7 +616,7 @@ class JobRunner:
         )
 
     def _anchor(
-        self, task: Task, scene: SceneSpec, step: PlanStep, obs: Observation, prefix: str
+        self, job: Job, task: Task, scene: SceneSpec, step: PlanStep, obs: Observation, prefix: str
     ) -> tuple[tuple[float, float, float], float | None, dict[str, Any] | None]:
         """The world anchor (and heading) to sample around, and a summary of the grounding when there was one.
 
@@ -552,7 +631,7 @@ class JobRunner:
             assert target.region is not None
             return tuple(target.region.center), None, None  # type: ignore[return-value]
         if needs_grounding(step):
-            anchor, grounding = self._ground(task, step, obs, prefix)
+            anchor, grounding = self._ground(job, task, step, obs, prefix)
             return anchor, None, grounding
         name = step.object or target.object
         pose = obs.object_poses.get(name)
@@ -561,7 +640,7 @@ class JobRunner:
         return tuple(pose.position), None, None  # type: ignore[return-value]
 
     def _ground(
-        self, task: Task, step: PlanStep, obs: Observation, prefix: str
+        self, job: Job, task: Task, step: PlanStep, obs: Observation, prefix: str
     ) -> tuple[tuple[float, float, float], dict[str, Any]]:
         place = step.params.get("place")
         summary: dict[str, Any] = {"place": place}
@@ -569,7 +648,7 @@ class JobRunner:
             request = GroundRequest(
                 instruction=task.instruction, step=step, observation=obs.model_copy(update={"depth": None})
             )
-            answer: GroundResponse = self.clients.planner.ground(request)
+            answer: GroundResponse = self._ask(job, "ground", self.clients.planner.ground, request)
         except ServiceCallError as exc:
             if exc.status != 422:
                 raise
@@ -617,7 +696,7 @@ class JobRunner:
         obs = self._observe(task.id, depth=needs_grounding(step))
         prefix = f"attempt{job.attempt}-step{index}"
         try:
-            anchor, anchor_yaw, grounding = self._anchor(task, scene, step, obs, prefix)
+            anchor, anchor_yaw, grounding = self._anchor(job, task, scene, step, obs, prefix)
         except GroundingError as exc:
             return self._failure(job, task, exc.error, summary={"step": step.label(), "grounding": exc.summary})
         seed = derive_seed(task.seed, job.attempt, index)
@@ -698,7 +777,7 @@ class JobRunner:
         grounding: dict[str, Any] | None = None
         if has_place:
             try:
-                point, grounding = self._ground(task, step, obs, prefix)
+                point, grounding = self._ground(job, task, step, obs, prefix)
             except GroundingError as exc:
                 return self._failure(job, task, exc.error, summary={"step": step.label(), "grounding": exc.summary})
         else:
@@ -730,14 +809,17 @@ class JobRunner:
             raise RuntimeError(f"select job {job.id} finds no candidates from its sample job {job.parent_id}")
         candidates = [Candidate.model_validate(c) for c in sampled["candidates"]]
         description = SceneDescription.model_validate(sampled["description"])
-        response = self.clients.planner.select(
+        response = self._ask(
+            job,
+            "select",
+            self.clients.planner.select,
             SelectRequest(
                 instruction=task.instruction,
                 step=step,
                 next_step=plan.steps[index + 1] if index + 1 < len(plan.steps) else None,
                 candidates=[CandidateView(index=c.index, pose=c.pose, image=c.image) for c in candidates][:16],
                 description=description,
-            )
+            ),
         )
         chosen = next((c for c in candidates if c.index == response.index), None)
         if chosen is None:
@@ -875,7 +957,10 @@ class JobRunner:
         obs = self._observe(task.id)
         image = self._save_png(task.id, f"attempt{job.attempt}-reflect-observation.png", obs.rgb)
         history = self._history(task.id, job.attempt)
-        response = self.clients.planner.reflect(
+        response = self._ask(
+            job,
+            "reflect",
+            self.clients.planner.reflect,
             ReflectRequest(
                 instruction=task.instruction,
                 plan=plan,
@@ -883,7 +968,7 @@ class JobRunner:
                 error=failed.error,
                 observation=obs,
                 history=history,
-            )
+            ),
         )
         record = AttemptRecord(
             attempt=job.attempt,

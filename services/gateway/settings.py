@@ -53,6 +53,14 @@ class GatewaySettings(BaseSettings):
     sse_heartbeat_s: float = Field(
         default=15.0, gt=0, le=300, description="Seconds between heartbeat comments on an idle event stream."
     )
+    planning_budget_s: float = Field(
+        default=600.0,
+        gt=0,
+        le=86400,
+        description="Total wall time all planner calls of one task (plans, reflections, selections, groundings "
+        "over every attempt) may take, seconds; when spent the task fails with error code 'timeout' and a message "
+        "saying so (no reflection follows). PLANNER_BUDGET_S bounds a single planner call.",
+    )
     cleanup_episodes: bool = Field(
         default=True, description="Delete the executor episode when a task finishes (frees its simulation)."
     )

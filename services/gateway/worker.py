@@ -71,7 +71,14 @@ def get_runner() -> JobRunner:
                 idempotency_ttl_s=s.idempotency_ttl_s,
             )
             clients = Clients.from_urls(s.planner_url, s.twin_url, s.executor_url)
-            _runner = JobRunner(store, CeleryQueue(), clients, s.artifact_dir, cleanup_episodes=s.cleanup_episodes)
+            _runner = JobRunner(
+                store,
+                CeleryQueue(),
+                clients,
+                s.artifact_dir,
+                cleanup_episodes=s.cleanup_episodes,
+                planning_budget_s=s.planning_budget_s,
+            )
         return _runner
 
 

@@ -255,7 +255,10 @@ class Harness:
         self.executor = kwargs.pop("executor", None) or ScriptedExecutorClient(scene, kwargs.pop("outcomes", None))
         self.clients = Clients(planner=self.planner, twin=self.twin, executor=self.executor)  # type: ignore[arg-type]
         self.settings = GatewaySettings(
-            key_prefix="t", artifact_dir=str(tmp_path / "artifacts"), max_body_bytes=kwargs.pop("max_body", 64 * 1024)
+            key_prefix="t",
+            artifact_dir=str(tmp_path / "artifacts"),
+            max_body_bytes=kwargs.pop("max_body", 64 * 1024),
+            **kwargs.pop("settings", {}),
         )
         self.app = create_app(self.settings, redis=self.redis, queue=self.queue, clients=self.clients)
         self.store = self.app.state.store
