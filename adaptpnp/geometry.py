@@ -18,6 +18,10 @@ Quat = tuple[float, float, float, float]
 IDENTITY_QUAT: Quat = (0.0, 0.0, 0.0, 1.0)
 
 
+#: How far from 1 a squared norm may be for a quaternion to count as unit already (a few ulps).
+UNIT_NORM_TOLERANCE = 8 * 2.220446049250313e-16
+
+
 def quat_normalize(q: Sequence[float]) -> Quat:
     """Return ``q`` scaled to unit norm; raise ``ValueError`` for a (near) zero quaternion.
 
@@ -27,6 +31,11 @@ def quat_normalize(q: Sequence[float]) -> Quat:
     x, y, z, w = (float(c) for c in q)
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(w)):
         raise ValueError("quaternion components must be finite numbers")
+    if abs(x * x + y * y + z * z + w * w - 1.0) <= UNIT_NORM_TOLERANCE:
+        # Already unit to rounding: returned as given, so normalising is idempotent. Rescaling again would
+        # change the last bits, and a scene spec sent through JSON would then simulate differently from the
+        # same spec built in memory (contact-rich episodes amplify a 1e-16 difference to centimetres).
+        return (x, y, z, w)
     scale = max(abs(x), abs(y), abs(z), abs(w))
     if scale > 0:  # avoids overflow in the norm of huge (finite) components
         x, y, z, w = x / scale, y / scale, z / scale, w / scale

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 
+import numpy as np
 import pytest
 from pydantic import ValidationError
 
@@ -24,6 +25,24 @@ def test_pose_normalises_quaternion_and_rejects_zero_and_nan() -> None:
         Pose(position=(math.nan, 0, 0))
     with pytest.raises(ValidationError):
         Pose(position=(0, 0))  # type: ignore[arg-type]
+
+
+def test_validating_a_pose_again_changes_no_bit() -> None:
+    """Normalising is idempotent: a unit quaternion (to rounding) is kept as given, so JSON round trips are exact."""
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        q = quat_multiply(quat_from_yaw(float(rng.uniform(-3, 3))), quat_from_axis_angle(rng.normal(size=3), 0.7))
+        once = Pose(position=(0.0, 0.0, 0.0), orientation=q)
+        twice = Pose.model_validate_json(once.model_dump_json())
+        assert twice.orientation == once.orientation
+        assert abs(sum(c * c for c in once.orientation) - 1.0) < 1e-15
+
+
+def test_every_benchmark_spec_round_trips_through_json_bit_for_bit() -> None:
+    for name in names():
+        for seed in range(10):
+            spec = get(name).make_scene(seed)
+            assert SceneSpec.model_validate_json(spec.model_dump_json()) == spec, (name, seed)
 
 
 def _box_spec() -> dict:

@@ -42,15 +42,6 @@ def module_of(task: str):  # type: ignore[no-untyped-def]
     return importlib.import_module(f"adaptpnp.benchmarks.{task}")
 
 
-def flat(value: object, path: str = "") -> dict[str, object]:
-    """A JSON document as {path: leaf}, for comparing numbers with a tolerance."""
-    if isinstance(value, dict):
-        return {k: v for key, item in value.items() for k, v in flat(item, f"{path}.{key}").items()}
-    if isinstance(value, list):
-        return {k: v for i, item in enumerate(value) for k, v in flat(item, f"{path}[{i}]").items()}
-    return {path: value}
-
-
 def spec_of(task: str, seed: int) -> SceneSpec:
     return REGISTRY[task].make_scene(seed)
 
@@ -145,9 +136,8 @@ def test_scene_export_prints_the_tasks_spec(task: str, tmp_path: Path) -> None:
     out = tmp_path / f"{task}.json"
     assert cli_main(["scene", "export", task, "--seed", str(ROUND_TRIP_SEED), "--out", str(out)]) == 0
     exported = SceneSpec.model_validate_json(out.read_text())
-    # equal up to the last bit of the quaternions, which validation renormalises
-    expected = flat(spec_of(task, ROUND_TRIP_SEED).model_dump(mode="json"))
-    assert flat(exported.model_dump(mode="json")) == pytest.approx(expected, abs=1e-12)
+    # equal to the last bit: validating a spec again must not change it (a custom scene then runs the same episode)
+    assert exported.model_dump(mode="json") == spec_of(task, ROUND_TRIP_SEED).model_dump(mode="json")
 
 
 def test_scene_export_command_prints_json_to_stdout() -> None:
@@ -161,7 +151,7 @@ def test_scene_export_command_prints_json_to_stdout() -> None:
     )
     assert proc.returncode == 0, proc.stderr
     exported = SceneSpec.model_validate(json.loads(proc.stdout)).model_dump(mode="json")
-    assert flat(exported) == pytest.approx(flat(spec_of(task, 3).model_dump(mode="json")), abs=1e-12)
+    assert exported == spec_of(task, 3).model_dump(mode="json")
 
 
 @pytest.fixture(scope="module")
@@ -200,9 +190,7 @@ def test_custom_scene_has_the_benchmarks_outcome(tmp_path: Path) -> None:
         assert a["success"] == b["success"], (t, a, b)
         assert a["replans"] == b["replans"]
         assert [e["code"] for e in a["errors"]] == [e["code"] for e in b["errors"]]
-        # the two forms no longer run bit-identical episodes (measured: a failed Slope seed 7 ended 4.3 vs 12.6 cm
-        # off with the same error codes; a successful one 2.77 vs 2.96 cm; not root-caused yet): final errors of
-        # successes are compared within 1 cm and 5 degrees, those of failures not at all
-        if a["success"] and a["position_error_m"] is not None:
-            assert b["position_error_m"] == pytest.approx(a["position_error_m"], abs=0.01)
-            assert b["orientation_error_deg"] == pytest.approx(a["orientation_error_deg"], abs=5.0)
+        # the same episode to the last bit: the spec's JSON round trip is exact (quaternions already unit are
+        # not renormalised, see geometry.quat_normalize) and physics is deterministic
+        assert b["position_error_m"] == a["position_error_m"], (t, a, b)
+        assert b["orientation_error_deg"] == a["orientation_error_deg"], (t, a, b)
