@@ -68,6 +68,10 @@ class GraspConfig:
     #: stop the collision filter once this many grasps are collision-free (None: check every pose); a
     #: feasibility check (the twin's next-skill ranking) needs a few, not the best of all
     enough_free: int | None = None
+    #: end a gripper pose's collision check at its first hit, fingers first (the counts and the collision-free
+    #: grasps are the same; a failure's message then names the body hit first, not the nearest): for checks
+    #: that only count, like the twin's
+    first_hit: bool = False
 
 
 @dataclass(frozen=True)
@@ -156,11 +160,16 @@ def antipodal_pairs(
     return pts[ii], pts[jj], w[ii, jj], normals[jj] - normals[ii]
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``np.cross`` of two 3-vectors, the same arithmetic without its per-call overhead (it dominated here)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _perpendicular_basis(axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    e1 = np.cross(axis, helper)
+    e1 = _cross(axis, helper)
     e1 /= np.linalg.norm(e1)
-    return e1, np.cross(axis, e1)
+    return e1, _cross(axis, e1)
 
 
 def approach_kind(approach: np.ndarray) -> str:
@@ -176,7 +185,7 @@ def hand_orientation(approach: np.ndarray, closing: np.ndarray) -> tuple[float, 
     z = approach / np.linalg.norm(approach)
     y = closing - z * float(closing @ z)
     y /= np.linalg.norm(y)
-    x = np.cross(y, z)
+    x = _cross(y, z)
     return matrix_to_quat(np.column_stack([x, y, z]))
 
 
@@ -202,6 +211,18 @@ class SceneCollider:
             pose = poses.get(body.name, body.pose)
             self.bodies[body.name] = self._shape(body, pose)
         self._proxies: dict[tuple[float, ...], int] = {}
+        #: Axis-aligned bounds of the scene bodies: :meth:`distances` skips those farther than it probes.
+        self._bounds = {name: self._aabb(b) for name, b in self.bodies.items()}
+
+    def _aabb(self, body: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        lo, hi = p.getAABB(body, physicsClientId=self.client)
+        return tuple(lo), tuple(hi)
+
+    def set_pose(self, name: str, pose: Pose) -> None:
+        """Move a scene body (e.g. the object whose grasps are planned, to another candidate pose)."""
+        bid = self.bodies[name]
+        p.resetBasePositionAndOrientation(bid, list(pose.position), list(pose.orientation), physicsClientId=self.client)
+        self._bounds[name] = self._aabb(bid)
 
     def _box(self, pos: Sequence[float], orn: Sequence[float], half: Sequence[float]) -> int:
         col = p.createCollisionShape(p.GEOM_BOX, halfExtents=list(half), physicsClientId=self.client)
@@ -226,13 +247,24 @@ class SceneCollider:
         """Move a proxy body."""
         p.resetBasePositionAndOrientation(body, list(pos), list(orn), physicsClientId=self.client)
 
-    def distances(self, body: int, *, within: float) -> dict[str, float]:
-        """Closest distance from ``body`` to each scene body nearer than ``within`` (negative: penetration)."""
+    def distances(self, body: int, *, within: float, first_below: float | None = None) -> dict[str, float]:
+        """Closest distance from ``body`` to each scene body nearer than ``within`` (negative: penetration).
+
+        Bodies whose bounds lie farther than ``within`` from the body's are not queried (they cannot be nearer).
+        With ``first_below``, stops at the first body nearer than that.
+        """
         out: dict[str, float] = {}
+        (x0, y0, z0), (x1, y1, z1) = self._aabb(body)
+        x0, y0, z0, x1, y1, z1 = x0 - within, y0 - within, z0 - within, x1 + within, y1 + within, z1 + within
         for name, bid in self.bodies.items():
+            (bx0, by0, bz0), (bx1, by1, bz1) = self._bounds[name]
+            if bx0 > x1 or by0 > y1 or bz0 > z1 or bx1 < x0 or by1 < y0 or bz1 < z0:
+                continue
             pts = p.getClosestPoints(body, bid, distance=within, physicsClientId=self.client)
             if pts:
                 out[name] = min(float(c[8]) for c in pts)
+                if first_below is not None and out[name] < first_below:
+                    break
         return out
 
     def close(self) -> None:
@@ -265,17 +297,22 @@ def _proxy_clearance(
     *,
     margin: float,
     probe: float,
+    first_hit: bool = False,
 ) -> tuple[float, str | None]:
-    """Smallest distance of the proxy to the scene (capped at ``probe``) and the body it hits, if any."""
+    """Smallest distance of the proxy to the scene (capped at ``probe``) and the body it hits, if any (with
+    ``first_hit``: the first body found within ``margin``, fingers first, and the check ends there)."""
     best, hit = probe, None
-    for _, centre, half in boxes:
+    for _, centre, half in reversed(boxes) if first_hit else boxes:
         body = collider.proxy(half)
         collider.place(body, pos + rot @ np.asarray(centre), orn)
-        for name, dist in collider.distances(body, within=probe).items():
+        found = collider.distances(body, within=probe, first_below=margin if first_hit else None)
+        for name, dist in found.items():
             if dist < best:
                 best = dist
                 if dist < margin:
                     hit = name
+        if first_hit and hit is not None:
+            return best, hit
     return best, hit
 
 
@@ -298,11 +335,14 @@ def plan_grasps(
     ik_cost: Callable[[np.ndarray], float] | None = None,
     config: GraspConfig | None = None,
     seed: int = 0,
+    collider: SceneCollider | None = None,
 ) -> GraspResult:
     """Ranked feasible grasps of object ``name`` in a scene whose objects are at ``poses``.
 
     ``ik(position, orientation)`` returns joints or raises :class:`MotionError`; without it the IK
-    filter is skipped (every collision-free grasp then counts as feasible with zero cost).
+    filter is skipped (every collision-free grasp then counts as feasible with zero cost). ``collider``: a
+    :class:`SceneCollider` of the scene with every body at ``poses`` to check in (the caller keeps and closes
+    it; checking many poses of one object, it saves building one each time); default: one built and closed here.
     """
     cfg = config or GraspConfig()
     obj = spec.object(name)
@@ -331,7 +371,8 @@ def plan_grasps(
     keep = np.unique(np.concatenate([near, spread]))
     bottom = float(mesh.bounds[0][2])
     table_top = spec.table.height
-    collider = SceneCollider(spec, poses)
+    own_collider = collider is None
+    collider = SceneCollider(spec, poses) if collider is None else collider
     try:
         poses_tried = 0
         hits: Counter[str] = Counter()
@@ -357,12 +398,26 @@ def plan_grasps(
                     poses_tried += 1
                     tcp = centres[k] + depth * approach
                     clear, hit = _proxy_clearance(
-                        collider, tcp, rot, orn, boxes, margin=cfg.collision_margin_m, probe=0.03
+                        collider,
+                        tcp,
+                        rot,
+                        orn,
+                        boxes,
+                        margin=cfg.collision_margin_m,
+                        probe=0.03,
+                        first_hit=cfg.first_hit,
                     )
                     if hit is None:
                         pre = tcp - cfg.pregrasp_m * approach
                         _, hit = _proxy_clearance(
-                            collider, pre, rot, orn, boxes, margin=cfg.collision_margin_m, probe=0.03
+                            collider,
+                            pre,
+                            rot,
+                            orn,
+                            boxes,
+                            margin=cfg.collision_margin_m,
+                            probe=0.03,
+                            first_hit=cfg.first_hit,
                         )
                     if hit is not None:
                         hits[hit] += 1
@@ -385,7 +440,8 @@ def plan_grasps(
             if cfg.enough_free is not None and len(free) >= cfg.enough_free:
                 break
     finally:
-        collider.close()
+        if own_collider:
+            collider.close()
     counts["gripper_poses"] = poses_tried
     counts["collision_free"] = len(free)
     if not free:
