@@ -132,6 +132,13 @@ components:
           description: Score terms the ranking combined.
           title: Scores
           type: object
+        tool_pose:
+          anyOf:
+          - $ref: '#/components/schemas/Pose'
+          - type: 'null'
+          description: 'At a tool step (a push with params.tool): the tool''s settled pose at this sub-goal, its working face
+            just behind the object along the push; none for other steps, and for candidates the ranking did not place the
+            tool for.'
       required:
       - index
       - sample_id

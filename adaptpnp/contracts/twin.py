@@ -58,6 +58,12 @@ class Candidate(Contract):
     pose: Pose = Field(description="Settled object pose.")
     score: FiniteFloat = Field(description="Ranking score, higher is better.")
     scores: dict[str, FiniteFloat] = Field(default_factory=dict, description="Score terms the ranking combined.")
+    tool_pose: Pose | None = Field(
+        default=None,
+        description="At a tool step (a push with params.tool): the tool's settled pose at this sub-goal, its working "
+        "face just behind the object along the push; none for other steps, and for candidates the ranking did not "
+        "place the tool for.",
+    )
     image: EncodedImage | None = Field(
         default=None, description="Visual prompt: the candidate drawn translucent, numbered."
     )

@@ -1,14 +1,14 @@
-"""Ranking of feasible sub-goal candidates (no arm in the twin, so reachability is geometric).
+"""Ranking of feasible sub-goal candidates: cheap geometric scores for all, IK reachability for the best few.
 
 Each candidate gets four terms in [0, 1] (higher is better), reported in ``Candidate.scores``,
 and a score that is their weighted sum (:data:`WEIGHTS`):
 
 ``reach``
-    Whether a Panda at ``spec.robot.base_pose`` can work the object there: the horizontal
-    distance from the base within the comfortable band 0.25-0.80 m (falling linearly to 0 over
-    15 cm outside it), and a top-down approach point 10 cm above the object's top within 0.80 m
+    A cheap geometric estimate of whether a Panda at ``spec.robot.base_pose`` can work the object there:
+    the horizontal distance from the base within the comfortable band 0.25-0.80 m (falling linearly to 0
+    over 15 cm outside it), and a top-down approach point 10 cm above the object's top within 0.80 m
     of the shoulder (0.333 m above the base; falling to 0 at 0.90 m). The term is the smaller of the two.
-    Issue 4 replaces this with IK feasibility of the approach.
+    The ``ik`` term below is the real check, on the best few.
 ``anchor``
     Closeness to the anchor point and heading: ``exp(-((d / r)^2 + (e / y)^2) / 2)`` with ``d`` the
     horizontal distance, ``e`` the symmetry-aware orientation error (a box turned 180 degrees
@@ -26,8 +26,8 @@ and a score that is their weighted sum (:data:`WEIGHTS`):
     primitives, a neutral 1.
 
 ``grasp`` (only before a ``grasp`` of the same object, on the few candidates checked)
-    The next skill's real check: the grasp planner (:mod:`adaptpnp.grasping`, geometric part: the twin
-    holds no arm, so no IK) on the candidate pose, scored by how many collision-free gripper poses it
+    The next skill's real check: the grasp planner (:mod:`adaptpnp.grasping`, with the twin's kinematics for
+    its IK filter: ``ik_grasp`` below) on the candidate pose, scored by how many collision-free gripper poses it
     finds, up to 30 (:func:`grasp_check`, :func:`check_grasps`). Unchecked candidates count 0. It is not
     weighted into the score: candidates are sorted by ``fixture``, then ``grasp``, then the score.
 
@@ -37,7 +37,23 @@ and a score that is their weighted sum (:data:`WEIGHTS`):
     against the fixture: leaning on a chamfer, up a ramp, dropped into a slot); 0.75 when it
     touches the fixture at table level untilted (a corner against it); 0.5 when it touches the
     fixture untilted but lies up on it (dropped onto a wall's top); 0 otherwise. It is not weighted
-    into the score: candidates are sorted by it first, then by ``grasp``, then by score.
+    into the score: candidates are sorted by it (after reachability), then by ``grasp``, then by score.
+
+``ik`` (on the best :data:`IK_CHECKS` candidates at most, in the order below)
+    Reachability for the arm's kinematics (:mod:`services.twin.reach`: the executor's IK on a kinematics-only
+    Panda in its own pybullet client): 1 when every hand pose the step's skill needs for the candidate has a
+    joint solution within the limits (push: the pre-contact and the contact pose; rotate: the pusher contact;
+    moveto: the place and pre-place hold; a tool push: the hand on the tool's handle at the candidate's tool
+    pose), else 0. ``ik_grasp`` (before a grasp, on the grasp-checked candidates): 1 when one of the
+    collision-free grasps the check found has a joint solution, else 0 (absent when it found none).
+    ``tool`` (a tool step, on the checked candidates): 1 when the tool's pose at the sub-goal was placed and
+    settled (:mod:`services.twin.tools`, ``Candidate.tool_pose``), else 0 (and ``ik`` 0).
+
+Order (:func:`order_key`): reachable candidates (``ik`` 1, no ``ik_grasp`` 0) first, then the unchecked, then
+the unreachable (``ik`` or ``ik_grasp`` 0), each group by ``fixture``, ``grasp``, score. Unreachable candidates
+are ranked last rather than rejected: when nothing is reachable (an object beyond the arm's reach, before the
+planner turns to a tool) the step still gets its sub-goals, and the executor's ``out_of_reach`` is what the
+reflection hears. The checks stop once :attr:`SampleRequest.top_k` distinct reachable candidates are found.
 """
 
 from __future__ import annotations
@@ -53,10 +69,12 @@ from adaptpnp.contracts.plan import PlanStep, Primitive
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import Candidate, SampleRequest
 from adaptpnp.geometry import Quat, box_corners, quat_to_matrix, symmetric_orientation_error, wrap_angle
-from adaptpnp.grasping import GraspConfig, plan_grasps
+from adaptpnp.grasping import GraspConfig, SceneCollider, plan_grasps
 from adaptpnp.sim.render import PANDA_MAX_APERTURE_M
 from services.twin.fixtures import fixture_group, place_fixture
-from services.twin.sampler import Outcome, anchor_heading, current_poses, heading_of, with_heading
+from services.twin.reach import grasp_ik, hand_poses, kinematics, reach_rng, reachable
+from services.twin.sampler import Outcome, WorldCache, anchor_heading, current_poses, heading_of, with_heading
+from services.twin.tools import place_tool, tool_hand_poses, tool_of
 
 #: Weights of the score terms (they sum to 1).
 WEIGHTS: dict[str, float] = {"reach": 0.35, "anchor": 0.35, "current": 0.10, "next_skill": 0.20}
@@ -68,8 +86,13 @@ PANDA_SHOULDER_HEIGHT_M = 0.333
 APPROACH_CLEARANCE_M = 0.10
 APPROACH_REACH_M = 0.80
 APPROACH_FALLOFF_M = 0.10
-#: The next skill's grasp check: the grasp planner, lighter, stopping at a few collision-free grasps.
-TWIN_GRASP_CONFIG = GraspConfig(samples=300, max_pairs=40, approaches=8, enough_free=30)
+#: The next skill's grasp check: the grasp planner, lighter, stopping at a few collision-free grasps, of which the
+#: best :attr:`GraspConfig.ik_checks` are IK-checked until one has a joint solution.
+TWIN_GRASP_CONFIG = GraspConfig(
+    samples=300, max_pairs=40, approaches=8, enough_free=30, ik_checks=4, wanted=1, first_hit=True
+)
+#: At most this many candidates get the IK check (the rest keep the geometric estimate).
+IK_CHECKS = 8
 #: How many of the best candidates get the grasp check before a grasp (the rest keep the estimate).
 GRASP_CHECKS = 6
 #: Checking stops once this many candidates have full marks (the selector nearly always takes one of the first two).
@@ -165,18 +188,26 @@ def next_skill_score(request: SampleRequest, obj: ObjectSpec, pose: Pose) -> flo
     return 1.0 if hook is None else float(hook(request.scene, obj, pose, nxt))
 
 
-@dataclass(frozen=True)
+@dataclass
 class Ranked:
-    """A feasible candidate with its score terms."""
+    """A feasible candidate with its score terms (and, at a tool step, the tool's pose once it is placed)."""
 
     sample_id: int
     pose: Pose
     score: float
     scores: dict[str, float]
+    tool_pose: Pose | None = None
 
     def to_contract(self, index: int) -> Candidate:
         """The wire form, numbered ``index``."""
-        return Candidate(index=index, sample_id=self.sample_id, pose=self.pose, score=self.score, scores=self.scores)
+        return Candidate(
+            index=index,
+            sample_id=self.sample_id,
+            pose=self.pose,
+            score=self.score,
+            scores=self.scores,
+            tool_pose=self.tool_pose,
+        )
 
 
 def score_terms(
@@ -215,10 +246,10 @@ def fixture_score(spec: SceneSpec, obj: ObjectSpec, current: Pose, outcome: Outc
     return 0.5 if lowest > spec.table.height + TABLE_LEVEL_M else 0.75
 
 
-def rank(request: SampleRequest, feasible: list[Outcome]) -> list[Ranked]:
-    """Feasible outcomes scored and sorted best first (ties: lower sample id first).
+def rank(request: SampleRequest, feasible: list[Outcome], *, cache: WorldCache | None = None) -> list[Ranked]:
+    """Feasible outcomes scored and sorted best first (ties: lower sample id first), see the module docstring.
 
-    For a step whose place is a fixture, candidates resting against it come first (the ``fixture`` term).
+    ``cache`` holds the twin world a tool step's tool poses are settled in (default: the process's).
     """
     assert request.step.object is not None
     obj = request.scene.object(request.step.object)
@@ -237,13 +268,66 @@ def rank(request: SampleRequest, feasible: list[Outcome]) -> list[Ranked]:
     nxt = request.next_step
     if nxt is not None and nxt.primitive is Primitive.grasp and nxt.object in (None, obj.name):
         check_grasps(request, obj, out)
+    check_reach(request, obj, current, out, cache=cache)
     out.sort(key=order_key)
     return out
 
 
-def order_key(r: Ranked) -> tuple[float, float, float, int]:
-    """Sort key of ranked candidates: the fixture term, then the grasp check (unchecked: 0), then the score."""
-    return (-r.scores.get("fixture", 0.0), -r.scores.get("grasp", 0.0), -r.score, r.sample_id)
+def reach_group(r: Ranked) -> int:
+    """0: checked reachable; 1: not checked; 2: unreachable (``ik`` or ``ik_grasp`` 0)."""
+    if r.scores.get("ik") == 0.0 or r.scores.get("ik_grasp") == 0.0:
+        return 2
+    return 0 if r.scores.get("ik") == 1.0 else 1
+
+
+def order_key(r: Ranked) -> tuple[float, float, float, float, int]:
+    """Sort key of ranked candidates: reachability (:func:`reach_group`), the fixture term, the grasp check
+    (unchecked: 0), the score."""
+    return (reach_group(r), -r.scores.get("fixture", 0.0), -r.scores.get("grasp", 0.0), -r.score, r.sample_id)
+
+
+def check_reach(
+    request: SampleRequest, obj: ObjectSpec, current: Pose, ranked: list[Ranked], *, cache: WorldCache | None = None
+) -> None:
+    """Give the best candidates (by :func:`order_key` so far) the ``ik`` term, in place: at most :data:`IK_CHECKS`,
+    fewer once ``request.top_k`` reachable candidates distinct by :func:`select_top`'s separation are found.
+
+    At a tool step each checked candidate first gets its tool pose (:func:`services.twin.tools.place_tool`) and
+    the ``tool`` term: 1 placed, 0 no feasible tool pose (then ``ik`` is 0 too: nothing to reach)."""
+    tool = tool_of(request)
+    kin = kinematics(request.scene)
+    sep_m, sep_rad = _separation(request)
+    symmetries = obj.symmetries()
+    found: list[Ranked] = []
+    for n, r in enumerate(sorted(ranked, key=order_key)):
+        if n >= IK_CHECKS or len(found) >= request.top_k:
+            break
+        if tool:
+            r.tool_pose, _why = place_tool(request, r.sample_id, r.pose, cache=cache)
+            r.scores["tool"] = 0.0 if r.tool_pose is None else 1.0
+            if r.tool_pose is None:
+                r.scores["ik"] = 0.0
+                continue
+            poses = tool_hand_poses(request, r.tool_pose, r.pose)
+        else:
+            poses = hand_poses(request, obj, current, r.pose)
+        if not poses:
+            return
+        r.scores["ik"] = 1.0 if reachable(kin, poses, reach_rng(request.seed, r.sample_id)) is None else 0.0
+        if reach_group(r) == 0 and not any(_near(r, c, sep_m, sep_rad, symmetries) for c in found):
+            found.append(r)
+
+
+def _separation(request: SampleRequest) -> tuple[float, float]:
+    """Candidates closer than this (metres and radians) count as near-duplicates in :func:`select_top`."""
+    return max(0.002, 0.2 * request.position_radius_m), max(math.radians(2.0), 0.2 * request.yaw_range_rad)
+
+
+def _near(a: Ranked, b: Ranked, sep_m: float, sep_rad: float, symmetries: Sequence[Quat]) -> bool:
+    return (
+        math.dist(a.pose.position, b.pose.position) < sep_m
+        and symmetric_orientation_error(a.pose.orientation, b.pose.orientation, symmetries) < sep_rad
+    )
 
 
 def check_grasps(request: SampleRequest, obj: ObjectSpec, ranked: list[Ranked]) -> None:
@@ -260,31 +344,52 @@ def check_grasps(request: SampleRequest, obj: ObjectSpec, ranked: list[Ranked]) 
     symmetries = obj.symmetries()
     checked: list[Ranked] = []
     full = 0
-    for r in order:
-        if len(checked) >= GRASP_CHECKS or full >= GRASPS_WANTED:
-            break
-        if any(
-            math.dist(r.pose.position, c.pose.position) < 0.01
-            and symmetric_orientation_error(r.pose.orientation, c.pose.orientation, symmetries) < math.radians(5.0)
-            for c in checked
-        ):
-            continue
-        r.scores["grasp"] = grasp_check(request, obj, r.pose)
-        full += r.scores["grasp"] >= 1.0
-        checked.append(r)
+    collider = SceneCollider(request.scene, current_poses(request))  # one for every check: only the object moves
+    try:
+        for r in order:
+            if len(checked) >= GRASP_CHECKS or full >= GRASPS_WANTED:
+                break
+            if any(
+                math.dist(r.pose.position, c.pose.position) < 0.01
+                and symmetric_orientation_error(r.pose.orientation, c.pose.orientation, symmetries) < math.radians(5.0)
+                for c in checked
+            ):
+                continue
+            r.scores["grasp"], ik_grasp = grasp_check(request, obj, r.pose, r.sample_id, collider=collider)
+            if ik_grasp is not None:
+                r.scores["ik_grasp"] = ik_grasp
+            full += r.scores["grasp"] >= 1.0 and ik_grasp == 1.0
+            checked.append(r)
+    finally:
+        collider.close()
 
 
-def grasp_check(request: SampleRequest, obj: ObjectSpec, pose: Pose) -> float:
-    """How freely the grasp planner can take the object at ``pose`` (others where they are now): the number of
-    collision-free gripper poses it finds, up to ``TWIN_GRASP_CONFIG.enough_free``, as a fraction of that; 0
-    when none. Geometric only (no IK: the twin holds no arm). A barely graspable pose (a card whose end just
-    clears a ramp's top edge) has a few grasps and ranks below one with room for many: the skill's own grasp
-    of it tends to slip."""
+def grasp_check(
+    request: SampleRequest, obj: ObjectSpec, pose: Pose, sample_id: int = 0, *, collider: SceneCollider | None = None
+) -> tuple[float, float | None]:
+    """How freely the grasp planner can take the object at ``pose`` (others where they are now), and whether the
+    arm reaches one of those grasps: the number of collision-free gripper poses it finds, up to
+    ``TWIN_GRASP_CONFIG.enough_free``, as a fraction of that (0 when none); and 1 when one of the best
+    ``TWIN_GRASP_CONFIG.ik_checks`` of them has a joint solution on the twin's kinematics
+    (:func:`services.twin.reach.grasp_ik`), else 0. A barely graspable pose (a card whose end just clears a
+    ramp's top edge) has a few grasps and ranks below one with room for many: the skill's own grasp of it tends
+    to slip. With no collision-free grasp the second is None (nothing to reach: the ``grasp`` term says it).
+
+    ``collider``: a :class:`~adaptpnp.grasping.SceneCollider` of the scene at the current poses to reuse (the object
+    is moved to ``pose`` in it)."""
     poses = dict(current_poses(request))
     poses[obj.name] = pose
-    result = plan_grasps(request.scene, obj.name, poses, config=TWIN_GRASP_CONFIG, seed=request.seed)
+    if collider is not None:
+        collider.set_pose(obj.name, pose)
+    ik = grasp_ik(kinematics(request.scene), reach_rng(request.seed, sample_id, salt=1))
+    result = plan_grasps(
+        request.scene, obj.name, poses, ik=ik, config=TWIN_GRASP_CONFIG, seed=request.seed, collider=collider
+    )
     wanted = TWIN_GRASP_CONFIG.enough_free or 1
-    return min(1.0, result.counts.get("collision_free", 0) / wanted)
+    free = result.counts.get("collision_free", 0)
+    if not free:
+        return 0.0, None
+    return min(1.0, free / wanted), 1.0 if result.counts.get("ik_feasible", 0) > 0 else 0.0
 
 
 def select_top(request: SampleRequest, ranked: list[Ranked], k: int) -> list[Ranked]:
@@ -292,8 +397,7 @@ def select_top(request: SampleRequest, ranked: list[Ranked], k: int) -> list[Ran
     to one already chosen) while enough distinct ones remain; best first."""
     assert request.step.object is not None
     obj = request.scene.object(request.step.object)
-    sep_m = max(0.002, 0.2 * request.position_radius_m)
-    sep_rad = max(math.radians(2.0), 0.2 * request.yaw_range_rad)
+    sep_m, sep_rad = _separation(request)
     chosen: list[Ranked] = []
     skipped: list[Ranked] = []
     symmetries = obj.symmetries()

@@ -220,8 +220,9 @@ def test_ranking_reports_its_terms_and_prefers_the_anchor() -> None:
     scores = [c.score for c in result.candidates]
     assert scores == sorted(scores, reverse=True)
     for c in result.candidates:
-        assert set(c.scores) == set(WEIGHTS)
-        assert c.score == pytest.approx(sum(WEIGHTS[k] * v for k, v in c.scores.items()))
+        assert set(c.scores) == {*WEIGHTS, "ik"}  # the weighted terms, and the IK check of the best few
+        assert c.scores["ik"] == 1.0  # the Box scene's anchor is well within reach
+        assert c.score == pytest.approx(sum(WEIGHTS[k] * c.scores[k] for k in WEIGHTS))
         assert all(0.0 <= v <= 1.0 for v in c.scores.values())
     assert result.candidates[0].sample_id == 0  # the anchor itself
     assert result.n_sampled == 64 and result.n_feasible == 64 and result.chunks == 4

@@ -49,6 +49,7 @@ from adaptpnp.geometry import (
     yaw_of,
 )
 from adaptpnp.sim.world import World
+from adaptpnp.tools import GRASP_FROM_END_M, ToolGeometry, tool_geometry
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
     MAX_APERTURE_M,
@@ -82,7 +83,7 @@ class ToolConfig:
     kd: float = 0.05
     tool_lift_m: float = 0.004  # tool bottom above the table while stroking
     safe_above_m: float = 0.04  # tool bottom above the tallest object in transit
-    grasp_from_end_m: float = 0.05  # grasp point's distance from the handle's end
+    grasp_from_end_m: float = GRASP_FROM_END_M  # grasp point's distance from the handle's end
     stall_strokes: int = 6  # strokes without a new best distance before push_stalled
     stall_progress: float = 0.03
     max_strokes: int = 40
@@ -96,67 +97,6 @@ class ToolConfig:
     def __post_init__(self) -> None:
         if not 0 < self.speed <= MAX_PUSH_SPEED:
             raise ValueError(f"tool speed {self.speed} m/s must be in (0, {MAX_PUSH_SPEED}]")
-
-
-@dataclass(frozen=True)
-class ToolGeometry:
-    """Where a tool is held and which face does the work, in the tool's body frame (x: handle end -> working end)."""
-
-    kind: str  # "hook" (pulls along -x with the head's inner face) or "pusher" (pushes along +x with the end face)
-    grasp: tuple[float, float]  # grasp point (x, y)
-    handle_width: float  # width of the handle across x, metres
-    face_x: float  # x of the working face
-    lane_y: tuple[float, float]  # y span of the working face
-    shaft_inner_y: float  # hook: y of the shaft's side facing the pocket (else the shaft's centre line)
-    side: float  # hook: +1 when the head reaches +y from the shaft, -1 for -y; pusher: 0
-    height: float  # thickness of the tool along z
-
-
-def _part_bounds(part: BoxPart) -> tuple[np.ndarray, np.ndarray]:
-    corners = box_corners(part.pose.position, part.pose.orientation, part.size)
-    return corners.min(axis=0), corners.max(axis=0)
-
-
-def tool_geometry(spec: ObjectSpec, grasp_from_end_m: float = ToolConfig.grasp_from_end_m) -> ToolGeometry:
-    """The tool's working geometry from its spec; ``ValueError`` saying why the body is no usable tool."""
-    parts = spec.parts or [BoxPart(size=spec.size)]
-    bounds = [_part_bounds(pt) for pt in parts]
-    extents = [hi - lo for lo, hi in bounds]
-    shaft_i = max(range(len(parts)), key=lambda i: extents[i][0])
-    s_lo, s_hi = bounds[shaft_i]
-    if extents[shaft_i][0] < 2.5 * extents[shaft_i][1]:
-        raise ValueError(
-            f"{spec.name!r} has no shaft along its body x axis (its longest box is "
-            f"{extents[shaft_i][0]:.3f} x {extents[shaft_i][1]:.3f} m); a tool's handle must lie along body x"
-        )
-    width = float(extents[shaft_i][1])
-    grasp = (float(s_lo[0] + grasp_from_end_m), float((s_lo[1] + s_hi[1]) / 2))
-    heads = [b for i, b in enumerate(bounds) if i != shaft_i]
-    height = float(max(hi[2] for _, hi in bounds) - min(lo[2] for lo, _ in bounds))
-    shaft_mid = float((s_lo[1] + s_hi[1]) / 2)
-    if heads:
-        h_lo, h_hi = max(heads, key=lambda b: b[0][0])
-        reach_plus = float(h_hi[1] - s_hi[1])
-        reach_minus = float(s_lo[1] - h_lo[1])
-        one_sided = max(reach_plus, reach_minus) > 0.02 and min(reach_plus, reach_minus) < 0.005
-        if one_sided:
-            side = 1.0 if reach_plus > reach_minus else -1.0
-            inner = float(s_hi[1]) if side > 0 else float(s_lo[1])
-            lane = (inner, float(h_hi[1])) if side > 0 else (float(h_lo[1]), inner)
-            return ToolGeometry("hook", grasp, width, float(h_lo[0]), lane, inner, side, height)
-        return ToolGeometry(
-            "pusher",
-            grasp,
-            width,
-            float(max(h_hi[0], s_hi[0])),
-            (float(h_lo[1]), float(h_hi[1])),
-            shaft_mid,
-            0.0,
-            height,
-        )
-    return ToolGeometry(
-        "pusher", grasp, width, float(s_hi[0]), (float(s_lo[1]), float(s_hi[1])), shaft_mid, 0.0, height
-    )
 
 
 Transform = tuple[tuple[float, float, float], tuple[float, float, float, float]]

@@ -1,0 +1,120 @@
+"""Tools' working geometry, shared by the executor's tool skill (which strokes with them) and the twin (which
+samples where the tool stands at a tool step's sub-goal).
+
+A tool is a movable object whose longest box part is a shaft along its body x axis (the handle, grasped
+top-down :data:`GRASP_FROM_END_M` from its -x end). A head box at the +x end reaching to one side makes an L
+**hook** (it pulls along -x with the head's inner face, the object in the pocket between head and shaft); a
+symmetric head (a T) or none makes a **pusher** (it pushes along +x with the end face).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from adaptpnp.contracts.scene import BoxPart, ObjectSpec
+from adaptpnp.geometry import box_corners
+
+#: The tool is grasped this far from its handle's end, metres.
+GRASP_FROM_END_M = 0.05
+#: A hook's shaft passes the object's side with this gap, metres (the tool skill's ``lateral_clearance_m``).
+LATERAL_CLEARANCE_M = 0.015
+
+
+@dataclass(frozen=True)
+class ToolGeometry:
+    """Where a tool is held and which face does the work, in the tool's body frame (x: handle end -> working end)."""
+
+    kind: str  # "hook" (pulls along -x with the head's inner face) or "pusher" (pushes along +x with the end face)
+    grasp: tuple[float, float]  # grasp point (x, y)
+    handle_width: float  # width of the handle across x, metres
+    face_x: float  # x of the working face
+    lane_y: tuple[float, float]  # y span of the working face
+    shaft_inner_y: float  # hook: y of the shaft's side facing the pocket (else the shaft's centre line)
+    side: float  # hook: +1 when the head reaches +y from the shaft, -1 for -y; pusher: 0
+    height: float  # thickness of the tool along z
+
+
+def _part_bounds(part: BoxPart) -> tuple[np.ndarray, np.ndarray]:
+    corners = box_corners(part.pose.position, part.pose.orientation, part.size)
+    return corners.min(axis=0), corners.max(axis=0)
+
+
+def tool_geometry(spec: ObjectSpec, grasp_from_end_m: float = GRASP_FROM_END_M) -> ToolGeometry:
+    """The tool's working geometry from its spec; ``ValueError`` saying why the body is no usable tool."""
+    parts = spec.parts or [BoxPart(size=spec.size)]
+    bounds = [_part_bounds(pt) for pt in parts]
+    extents = [hi - lo for lo, hi in bounds]
+    shaft_i = max(range(len(parts)), key=lambda i: extents[i][0])
+    s_lo, s_hi = bounds[shaft_i]
+    if extents[shaft_i][0] < 2.5 * extents[shaft_i][1]:
+        raise ValueError(
+            f"{spec.name!r} has no shaft along its body x axis (its longest box is "
+            f"{extents[shaft_i][0]:.3f} x {extents[shaft_i][1]:.3f} m); a tool's handle must lie along body x"
+        )
+    width = float(extents[shaft_i][1])
+    grasp = (float(s_lo[0] + grasp_from_end_m), float((s_lo[1] + s_hi[1]) / 2))
+    heads = [b for i, b in enumerate(bounds) if i != shaft_i]
+    height = float(max(hi[2] for _, hi in bounds) - min(lo[2] for lo, _ in bounds))
+    shaft_mid = float((s_lo[1] + s_hi[1]) / 2)
+    if heads:
+        h_lo, h_hi = max(heads, key=lambda b: b[0][0])
+        reach_plus = float(h_hi[1] - s_hi[1])
+        reach_minus = float(s_lo[1] - h_lo[1])
+        one_sided = max(reach_plus, reach_minus) > 0.02 and min(reach_plus, reach_minus) < 0.005
+        if one_sided:
+            side = 1.0 if reach_plus > reach_minus else -1.0
+            inner = float(s_hi[1]) if side > 0 else float(s_lo[1])
+            lane = (inner, float(h_hi[1])) if side > 0 else (float(h_lo[1]), inner)
+            return ToolGeometry("hook", grasp, width, float(h_lo[0]), lane, inner, side, height)
+        return ToolGeometry(
+            "pusher",
+            grasp,
+            width,
+            float(max(h_hi[0], s_hi[0])),
+            (float(h_lo[1]), float(h_hi[1])),
+            shaft_mid,
+            0.0,
+            height,
+        )
+    return ToolGeometry(
+        "pusher", grasp, width, float(s_hi[0]), (float(s_lo[1]), float(s_hi[1])), shaft_mid, 0.0, height
+    )
+
+
+def tool_origin_behind(
+    geometry: ToolGeometry,
+    hull: np.ndarray,
+    center: Sequence[float],
+    direction: Sequence[float],
+    gap: float,
+    lateral_clearance: float = LATERAL_CLEARANCE_M,
+) -> tuple[np.ndarray, float]:
+    """Planar position and heading of the tool's origin with its working face ``gap`` behind an object (outline
+    ``hull``, (N, 2) world points, centre ``center``) along the unit ``direction`` it is to move: a pusher's face
+    across the line through the centre, a hook's shaft beside the object with ``lateral_clearance``. The same
+    placement as the tool skill's stroke start (``services.executor.skills.tool.plan_stroke``)."""
+    u = np.asarray(direction, dtype=float)
+    u = u / np.linalg.norm(u)
+    hull = np.asarray(hull, dtype=float)
+    sigma = 1.0 if geometry.kind == "pusher" else -1.0  # tool forward (+x) along u for a pusher, against it for a hook
+    f = sigma * u
+    yv = np.array([-f[1], f[0]])  # tool +y in the world
+    back = float(np.min(hull @ u))  # the object's rearmost extent along u
+    along = back - gap - sigma * geometry.face_x
+    if geometry.kind == "hook":
+        t = hull @ yv
+        if geometry.side > 0:
+            across = float(t.min()) - lateral_clearance - geometry.shaft_inner_y
+        else:
+            across = float(t.max()) + lateral_clearance - geometry.shaft_inner_y
+    else:
+        lane_mid = (geometry.lane_y[0] + geometry.lane_y[1]) / 2
+        across = float(np.asarray(center, dtype=float)[:2] @ yv) - lane_mid
+    return u * along + yv * across, math.atan2(float(f[1]), float(f[0]))
+
+
+__all__ = ["GRASP_FROM_END_M", "LATERAL_CLEARANCE_M", "ToolGeometry", "tool_geometry", "tool_origin_behind"]

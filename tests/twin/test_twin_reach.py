@@ -1,0 +1,200 @@
+"""IK reachability in the twin's ranking (services/twin/reach.py) and the tool poses of tool steps (tools.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from adaptpnp.benchmarks import get
+from adaptpnp.contracts import PlanStep, Pose, SampleRequest
+from adaptpnp.geometry import quat_from_yaw, yaw_of
+from adaptpnp.panda import MotionError, top_down_orientation
+from adaptpnp.sim.world import World
+from services.executor.arm import Arm
+from services.twin import ranking, reach
+from services.twin.ranking import WEIGHTS, rank
+from services.twin.sampler import Outcome, WorldCache, sample
+
+
+def _block_request(**overrides: object) -> SampleRequest:
+    """A hand push of the Tool Hook block (it lies about 0.97 m out, beyond the arm's reach) around itself."""
+    spec = get("tool_hook").make_scene(3)
+    block = spec.object("block")
+    fields: dict = {
+        "scene": spec,
+        "step": PlanStep(primitive="push", object="block", params={"place": "target"}),
+        "anchor": block.pose.position,
+        "position_radius_m": 0.02,
+        "n_candidates": 8,
+        "chunk_size": 8,
+        "render": False,
+        "seed": 5,
+    }
+    fields.update(overrides)
+    return SampleRequest(**fields)
+
+
+def _outcome(sample_id: int, xy: tuple[float, float], yaw: float = 0.0) -> Outcome:
+    return Outcome(sample_id=sample_id, pose=Pose(position=(xy[0], xy[1], 0.025), orientation=quat_from_yaw(yaw)))
+
+
+def test_twin_ik_agrees_with_the_executor_arm() -> None:
+    """The twin's kinematics-only Panda and the executor's arm (the same URDF and IK) agree on clear cases."""
+    spec = get("box").make_scene(0)
+    kin = reach.kinematics(spec)
+    world = World(spec)
+    arm = Arm(world, seed=0)
+    try:
+        for x, y, expect in ((0.45, 0.0, True), (0.6, -0.2, True), (0.3, 0.3, True), (0.95, 0.1, False)):
+            pos = (x, y, spec.table.height + 0.04)
+            orn = top_down_orientation(0.3)
+            twin = reach.solve(kin, pos, orn, reach.reach_rng(0, 0)) is not None
+            try:
+                arm.solve_ik(pos, orn)
+                executor = True
+            except MotionError:
+                executor = False
+            assert twin == executor == expect, (x, y)
+            if twin:
+                q = reach.solve(kin, pos, orn, reach.reach_rng(0, 0))
+                assert q is not None
+                fpos, _ = kin.fk(q)
+                assert np.linalg.norm(fpos - np.asarray(pos)) < reach.TOL_M
+                assert np.all(q >= kin.lower - 1e-4) and np.all(q <= kin.upper + 1e-4)
+    finally:
+        arm.close()
+        world.close()
+
+
+def test_the_kinematics_never_enter_the_physics_world() -> None:
+    """The twin's Panda lives in its own client: the sampling world holds no arm (only the scene's bodies)."""
+    cache = WorldCache()
+    req = _block_request()
+    sample(req, cache=cache)
+    world = cache.get(req.scene)
+    kin = reach.kinematics(req.scene)
+    assert kin.client != world.client
+    n_bodies = p.getNumBodies(physicsClientId=world.client)
+    assert n_bodies == 1 + len(req.scene.fixtures) + len(req.scene.objects)  # table, fixtures, objects
+    cache.clear()
+
+
+def test_an_unreachable_candidate_ranks_below_a_reachable_one() -> None:
+    """From 0.70 m out, a push to 0.95 m (its contact pose at the end lies beyond the arm) ranks below one to a
+    reachable spot, although its cheap scores (at the anchor) are higher."""
+    req = _block_request(anchor=(0.95, 0.0, 0.025), object_poses={"block": Pose(position=(0.70, 0.0, 0.025))})
+    far, near = _outcome(0, (0.95, 0.0)), _outcome(1, (0.55, 0.30))
+    ranked = rank(req, [far, near])
+    by_id = {r.sample_id: r for r in ranked}
+    assert by_id[0].score > by_id[1].score  # the geometric terms alone prefer the far one ...
+    assert by_id[0].scores["ik"] == 0.0 and by_id[1].scores["ik"] == 1.0
+    assert [r.sample_id for r in ranked] == [1, 0]  # ... the IK check puts it last
+    assert set(by_id[1].scores) == {*WEIGHTS, "ik"}
+
+
+def test_without_reachable_candidates_the_step_still_gets_its_subgoals() -> None:
+    """Every hand-push candidate of a block beyond reach is unreachable: ranked, returned, marked ``ik`` 0 (the
+    executor's out_of_reach then tells the planner to take a tool)."""
+    result = sample(_block_request())
+    assert result.candidates
+    assert all(c.scores["ik"] == 0.0 for c in result.candidates)
+
+
+def test_ik_checks_only_the_best_few(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls = []
+    real = reach.reachable
+
+    def counting(*args: object, **kwargs: object) -> str | None:
+        calls.append(1)
+        return real(*args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(ranking, "reachable", counting)
+    req = _block_request(n_candidates=32, chunk_size=32)
+    sample(req)
+    assert len(calls) == ranking.IK_CHECKS  # all unreachable: the cap
+    calls.clear()
+    spec = get("box").make_scene(0)
+    box = spec.objects[0]
+    near = req.model_copy(
+        update={
+            "scene": spec,
+            "step": PlanStep(primitive="push", object=box.name, params={"place": "target"}),
+            "anchor": box.pose.position,
+        }
+    )
+    sample(near)
+    assert near.top_k <= len(calls) < ranking.IK_CHECKS  # stops once top_k distinct reachable ones are found
+
+
+def test_reachability_ranking_is_deterministic() -> None:
+    req = _block_request(anchor=(0.8, 0.1, 0.025), position_radius_m=0.1, n_candidates=48, chunk_size=16)
+    first = sample(req)
+    reach._KINEMATICS.clear()  # a fresh kinematics client, as in another process
+    second = sample(req.model_copy(update={"chunk_size": 5}))
+    assert [(c.sample_id, c.scores) for c in first.candidates] == [(c.sample_id, c.scores) for c in second.candidates]
+
+
+def test_moveto_and_rotate_hand_poses_are_checked() -> None:
+    spec = get("box").make_scene(0)
+    box = spec.objects[0]
+    for primitive in ("moveto", "rotate"):
+        req = SampleRequest(
+            scene=spec,
+            step=PlanStep(primitive=primitive, object=box.name),
+            anchor=(0.5, 0.0, spec.table.height),
+            n_candidates=8,
+            chunk_size=8,
+            render=False,
+            seed=1,
+        )
+        result = sample(req)
+        assert result.candidates and all(c.scores.get("ik") == 1.0 for c in result.candidates), primitive
+        poses = reach.hand_poses(req, box, box.pose, result.candidates[0].pose)
+        assert poses and all(len(hp.orientations) >= 1 for hp in poses)
+    far = reach.hold_pose(box, Pose(position=(1.1, 0.0, 0.05)), "place")
+    assert reach.reachable(reach.kinematics(spec), [far], reach.reach_rng(0, 0)) == "place"
+
+
+@pytest.mark.parametrize(("task", "tool"), [("tool_hook", "hook"), ("tool_pusher", "pusher")])
+def test_tool_steps_sample_the_tool_pose(task: str, tool: str) -> None:
+    """A tool step's candidates carry the tool's settled pose: lying flat behind the object along the push, in
+    contact range but not in it, the hand on its handle reachable; the same run after run."""
+    spec = get(task).make_scene(2)
+    assert spec.target.region is not None
+    req = SampleRequest(
+        scene=spec,
+        step=PlanStep(primitive="push", object="block", params={"place": "target", "tool": tool}),
+        anchor=spec.target.region.center,
+        n_candidates=32,
+        chunk_size=16,
+        render=False,
+        seed=4,
+    )
+    cache = WorldCache()
+    result = sample(req, cache=cache)
+    block0 = np.asarray(spec.object("block").pose.position[:2])
+    for c in result.candidates:
+        assert c.tool_pose is not None and c.scores["tool"] == 1.0 and c.scores["ik"] == 1.0
+        u = np.asarray(c.pose.position[:2]) - block0
+        u /= np.linalg.norm(u)
+        heading = np.array([math.cos(yaw_of(c.tool_pose.orientation)), math.sin(yaw_of(c.tool_pose.orientation))])
+        sigma = 1.0 if tool == "pusher" else -1.0  # a pusher points along the push, a hook against the pull
+        assert float(heading @ (sigma * u)) > math.cos(math.radians(5.0))
+        assert abs(c.tool_pose.position[2] - spec.object(tool).pose.position[2]) < 0.002  # flat on the table
+        # a pusher's origin lies behind the object (its pad at the back), a hook's ahead (its head at the back)
+        along = float((np.asarray(c.tool_pose.position[:2]) - np.asarray(c.pose.position[:2])) @ u)
+        assert sigma * along < 0.0
+        world = cache.get(spec)
+        poses = {o.name: o.pose.as_tuple() for o in spec.objects}
+        world.place_all({**poses, "block": c.pose.as_tuple(), tool: c.tool_pose.as_tuple()})
+        assert world.penetration(tool) < 0.002  # not in the object, the table or anything else
+        gap = p.getClosestPoints(
+            world.object_ids[tool], world.object_ids["block"], distance=0.05, physicsClientId=world.client
+        )
+        assert gap and min(pt[8] for pt in gap) < 0.02  # the working face just behind the object
+    again = sample(req, cache=WorldCache())
+    assert [c.tool_pose for c in again.candidates] == [c.tool_pose for c in result.candidates]
+    cache.clear()
