@@ -198,3 +198,24 @@ def test_tool_steps_sample_the_tool_pose(task: str, tool: str) -> None:
     again = sample(req, cache=WorldCache())
     assert [c.tool_pose for c in again.candidates] == [c.tool_pose for c in result.candidates]
     cache.clear()
+
+
+@pytest.mark.parametrize("task", ["tool_hook", "tool_pusher"])
+def test_the_twin_places_the_tool_where_the_tool_skill_starts_its_stroke(task: str) -> None:
+    """The twin's placement rule (adaptpnp.tools.tool_origin_behind) and the tool skill's stroke start agree."""
+    from adaptpnp.tools import tool_geometry, tool_origin_behind
+    from services.executor.skills.planar import footprint
+    from services.executor.skills.tool import ToolConfig, plan_stroke
+
+    spec = get(task).make_scene(1)
+    tool = "hook" if task == "tool_hook" else "pusher"
+    geometry = tool_geometry(spec.object(tool))
+    block = spec.object("block")
+    cfg = ToolConfig()
+    hull = footprint(block, block.pose)
+    center = np.asarray(block.pose.position[:2])
+    for angle in np.linspace(-math.pi, math.pi, 9):
+        u = np.array([math.cos(angle), math.sin(angle)])
+        stroke = plan_stroke(geometry, hull, center, center + u, 0.05, cfg)
+        xy, yaw = tool_origin_behind(geometry, hull, center, u, cfg.gap_m, cfg.lateral_clearance_m)
+        assert np.allclose(xy, stroke.start, atol=1e-9) and yaw == pytest.approx(stroke.yaw)
