@@ -1,4 +1,5 @@
-"""The rotate skill: edge choice, failure modes, and tipping a standing box onto its face."""
+"""The rotate skill: edge choice, failure modes, tipping a standing box onto its face, and standing a lying box
+up over a low fixed stop."""
 
 from __future__ import annotations
 
@@ -6,13 +7,14 @@ import math
 
 import numpy as np
 import pytest
-from executor_scenes import world_and_arm
+from executor_scenes import stop_scene, world_and_arm
 
 from adaptpnp.benchmarks import box as box_task
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import FixtureSpec, ObjectSpec
 from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply
+from adaptpnp.pivot import find_stop, stood_up_center
 from services.executor.skills import run_step
 from services.executor.skills.base import lowest_point_z
 from services.executor.skills.rotate import face_error, tip_plans
@@ -61,21 +63,87 @@ def _rotate_request(subgoal: Pose):  # type: ignore[no-untyped-def]
     )
 
 
-def test_standing_up_and_non_adjacent_faces_fail_before_anything_moves() -> None:
-    spec = get("box").make_scene(0)  # lying
+def test_standing_up_without_a_support_fails_before_anything_moves() -> None:
+    spec = get("box").make_scene(0)  # lying, no fixtures: nothing to pivot against
     world, arm = world_and_arm(spec)
     try:
         before = world.get_pose("box")
         up = Pose(position=(0.5, 0.0, 0.09), orientation=standing(0.0))
         result = run_step(world, arm, _rotate_request(up))
-        assert not result.success and result.code is ErrorCode.invalid_plan
-        assert "stand" in result.message and "support" in result.message
+        assert not result.success and result.code is ErrorCode.push_stalled
+        assert "support" in result.message and "nothing was moved" in result.message
+        assert result.actions == 0
         same = run_step(world, arm, _rotate_request(spec.target.pose))
         assert same.success and same.actions == 0, "already on the sub-goal's face: nothing to do"
         assert math.dist(world.get_pose("box").position, before.position) < 1e-3
     finally:
         arm.close()
         world.close()
+
+
+def test_a_stop_is_a_low_fixture_at_the_leading_edge_and_a_wall_is_not() -> None:
+    spec, u = stop_scene(0)
+    box = spec.objects[0]
+    stop = find_stop(spec, box, box.pose, u, max_height=0.03)
+    assert stop is not None and stop.fixture == "stop" and stop.coverage == 1.0
+    assert 0.003 <= stop.height <= 0.015 and 0.0 <= stop.gap <= 0.04 + 1e-9
+    assert find_stop(spec, box, box.pose, (-u[0], -u[1]), max_height=0.03) is None, "nothing behind it"
+    assert find_stop(spec, box, box.pose, u, max_height=stop.height - 0.001) is None, "too tall: a wall"
+    fixture = spec.fixtures[0]
+    far = fixture.model_copy(update={"pose": fixture.pose.model_copy(update={"position": (9.0, 9.0, 0.01)})})
+    assert find_stop(spec.model_copy(update={"fixtures": [far]}), box, box.pose, u, max_height=0.03) is None
+
+    def shaped(height: float, depth: float):  # type: ignore[no-untyped-def]
+        near = np.asarray(fixture.pose.position[:2]) - np.asarray(u) * fixture.size[0] / 2  # the near face
+        c = near + np.asarray(u) * depth / 2
+        return spec.model_copy(
+            update={
+                "fixtures": [
+                    fixture.model_copy(
+                        update={
+                            "size": (depth, 0.3, height),
+                            "pose": fixture.pose.model_copy(update={"position": (c[0], c[1], height / 2)}),
+                        }
+                    )
+                ]
+            }
+        )
+
+    step = find_stop(shaped(0.012, 0.15), box, box.pose, u, max_height=0.03)
+    assert step is not None and step.landing_tilt == 0.0, "a step under the whole new face: it lands flat"
+    lip = find_stop(shaped(0.004, 0.015), box, box.pose, u, max_height=0.03)
+    assert lip is not None and math.degrees(lip.landing_tilt) == pytest.approx(
+        math.degrees(math.atan2(0.004, box.size[2] - 0.015)), abs=0.5
+    )
+    assert find_stop(shaped(0.012, 0.015), box, box.pose, u, max_height=0.03) is None, "a lip that would tilt it 9 deg"
+
+
+def _stood_up_goal(spec, u):  # type: ignore[no-untyped-def]
+    box = spec.objects[0]
+    tip_axis = np.array([-u[1], u[0], 0.0])
+    q = quat_multiply(quat_from_axis_angle(tip_axis, math.pi / 2), box.pose.orientation)
+    stop = find_stop(spec, box, box.pose, u, max_height=0.03)
+    x, y = stood_up_center(box, box.pose, u, stop)
+    return Pose(position=(x, y, 0.1), orientation=q)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
+def test_rotate_stands_a_lying_box_up_over_a_low_stop(seed: int) -> None:
+    spec, u = stop_scene(seed)
+    box = spec.objects[0]
+    goal = _stood_up_goal(spec, u)
+    world, arm = world_and_arm(spec, seed)
+    try:
+        result = run_step(world, arm, _rotate_request(goal), seed=seed)
+        pose = world.get_pose("box")
+    finally:
+        arm.close()
+        world.close()
+    assert result.success, result.message + "\n" + "\n".join(result.log)
+    assert any("standing up over 'stop'" in line for line in result.log)
+    assert math.degrees(face_error(box, pose.orientation, goal.orientation)) < 10.0
+    assert lowest_point_z(box, pose) < 0.016, "resting on the table or on the stop"
+    assert math.dist(pose.position[:2], goal.position[:2]) < 0.04, "it landed where the pivot puts it"
 
 
 @pytest.mark.parametrize("seed", [5, 16, 27])

@@ -1,4 +1,5 @@
-"""Rotate: tip an object about one of its support edges onto the face the sub-goal rests on.
+"""Rotate: tip an object about one of its support edges onto the face the sub-goal rests on, down or (against
+a fixed stop) up.
 
 Following the paper's Low-Level Execution section: "identify the support edge of the 3D bounding
 box closest to the target and apply forces on the opposite edge's normals to induce rotation about
@@ -26,28 +27,39 @@ that edge, aligning the object's orientation with the target's".
    about its own size, and the position is the next step's job (typically a push); the sub-goal's
    position chooses the edge.
 
-Standing an object up (the new resting height above the current one) needs a support to pivot
-against. This release does not implement it: such a sub-goal fails with ``invalid_plan`` and a
-message saying so, before anything moves.
+**Standing up** (the new face lower in the body, the centre of mass rises) needs a support to pivot
+against: pushed along ``u``, a box lying flat slides unless something holds its leading bottom edge (it
+tips on its own only when ``friction * height > width / 2``, which no lying box meets). The support is a
+**stop** (:func:`adaptpnp.pivot.find_stop`, the same geometry the twin samples with): a fixed body that
+meets the object's leading bottom edge within 6 cm ahead, over most of its length, at most a third of the
+object's height tall (taller, it is a wall the top would hit), on which the stood-up object rests within
+5 degrees (a step under its whole new face, or a low lip). Among the tipping directions onto the sub-goal's
+face, supported ones go first, then the support edge nearest the sub-goal. The stroke
+(:func:`_stroke_up`) pushes the object across the gap onto the stop, then lifts the pushed face about the
+stop's top edge by sliding the fingertips *up* it with a regulated force, closed loop on the measured
+pose and tilt (a plain push would hold it down by friction; see there), easing off near the balance angle
+so gravity lays it on the new face without going over. With no support and too little friction the skill
+fails with ``push_stalled`` before anything moves, saying so.
 
 Failures: ``push_stalled`` (the object did not rotate: blocked, or it slid instead of tipping, or
-the stroke ran out), ``object_fell`` (off the table, or over onto a face other than the
-sub-goal's), ``ik_failure`` / ``out_of_reach`` (no arm motion for the push), ``timeout`` (the
-simulated-time budget ran out), ``invalid_plan`` (the sub-goal's face is not adjacent to the current
-one, the rotation would stand the object up, or the object is not a box). What a failed push did to
-the object stays done.
+the stroke ran out; or standing up with nothing to pivot against), ``object_fell`` (off the table, or
+over onto a face other than the sub-goal's), ``ik_failure`` / ``out_of_reach`` (no arm motion for the
+push), ``timeout`` (the simulated-time budget ran out), ``invalid_plan`` (the sub-goal's face is not
+adjacent to the current one, or the object is not a box). What a failed push did to the object stays
+done.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
-from adaptpnp.contracts.scene import ObjectSpec, Shape
+from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, quat_to_matrix
+from adaptpnp.pivot import MAX_STOP_GAP_M, Stop, find_stop, tips_without_stop
 from adaptpnp.sim.world import World
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
@@ -86,6 +98,14 @@ class RotateConfig:
     press_gain_m_per_n: float = 0.0001  # admittance: height change per tick per newton of force error
     press_step_max_m: float = 0.0015  # largest height change per tick
     press_inset_m: float = 0.006  # gap between the pads' leading end and the top face's edge over the support edge
+    stand_ramp_deg: float = 20.0  # standing up: the stroke slows over the last this many degrees before done
+    stop_max_height_ratio: float = 1 / 3  # standing up: a stop is at most this fraction of the object's height
+    stand_contact_high_m: float = 0.005  # standing up: the contact slides up the pushed face to this far under its top
+    stand_slip_speed: float = 0.005  # standing up: the contact creeps up the face this fast while stuck, m/s
+    stand_force_n: float = 4.0  # standing up: regulated force on the face (its friction lifts the face)
+    stand_rate_deg_s: float = 15.0  # standing up: above this tilt rate the press eases off (no overshoot)
+    stand_gain_m_per_n: float = 0.00002  # standing up: admittance of the press into the face, m per tick per N
+    stand_depth_max_m: float = 0.015  # standing up: the fingertips press at most this far into the face
 
     def __post_init__(self) -> None:
         if not 0 < self.speed <= MAX_PUSH_SPEED:
@@ -106,11 +126,20 @@ class TipPlan:
     new_height: float  # height after the rotation, metres
     predicted: tuple[float, float, float, float]  # orientation after tipping 90 degrees
     edge_distance: float  # support edge to the sub-goal position, metres
+    stop: Stop | None = None  # standing up: the fixture that holds the support edge (see adaptpnp.pivot)
+    free_pivot: bool = False  # standing up: friction alone holds the support edge (no stop needed)
 
     @property
     def balance_angle(self) -> float:
-        """Tilt (radians) at which the centre of mass passes over the support edge."""
+        """Tilt (radians) at which the centre of mass passes over the pivot (the support edge, or a stop's top edge)."""
+        if self.stands_up and self.stop is not None:
+            return self.stop.balance_angle(self.width, self.height)
         return math.atan2(self.width / 2, self.height / 2)
+
+    @property
+    def supported(self) -> bool:
+        """Whether the move can be made: tipping down always; standing up with a stop or enough friction."""
+        return not self.stands_up or self.stop is not None or self.free_pivot
 
     @property
     def stands_up(self) -> bool:
@@ -324,6 +353,177 @@ def _press_drag(
     return "slid" if pressed else "missed"
 
 
+def push_height(
+    spec: ObjectSpec, pose: Pose, plan: TipPlan, table: float, cfg: RotateConfig, attempt: int = 0
+) -> float:
+    """Height of the fingertip bottoms above the table for the stroke: high on the face, never below its middle
+    (standing up, the contact slides up the face from there)."""
+    top = _object_top(spec, pose) - table
+    return max(plan.height / 2, top - cfg.below_top_m - 0.01 * attempt, TABLE_CLEARANCE_M + 0.005)
+
+
+def with_support(scene: SceneSpec, spec: ObjectSpec, pose: Pose, plan: TipPlan, cfg: RotateConfig) -> TipPlan:
+    """A stand-up plan with the stop that holds its support edge (or the free-pivot flag); tipping down as it is."""
+    if not plan.stands_up:
+        return plan
+    stop = find_stop(scene, spec, pose, plan.direction, max_height=plan.height * cfg.stop_max_height_ratio)
+    free = stop is None and tips_without_stop(spec.friction * scene.table.friction, plan.height, plan.width)
+    return replace(plan, stop=stop, free_pivot=free)
+
+
+def _stroke_up(
+    arm: Arm,
+    name: str,
+    start: np.ndarray,
+    direction: np.ndarray,
+    z: float,
+    orn: tuple[float, float, float, float],
+    plan: TipPlan,
+    start_q: tuple[float, ...],
+    cfg: RotateConfig,
+) -> str:
+    """Stand the object up: close the gap to the stop, then lift the pushed face by sliding up it, closed loop.
+
+    1. **Close the gap.** Push along ``direction`` at height ``z`` (force-regulated, as :func:`_stroke`) until
+       the object has slid the gap to the stop (or starts to tilt); the stop then holds its leading bottom
+       edge and the pivot is the stop's near top edge.
+    2. **Pivot.** A push that advances along the face cannot stand a flat box up: the touched point of its
+       back face rises (about the pivot) faster than it advances, the pusher slides *down* the face
+       relative to it, and that friction (fingertips 1.0 x box 1.0) holds the face down. Measured on the
+       9 cm tall, 18 cm wide Box: 68 N of horizontal push without a degree of tilt, and carrying the
+       contact round the circle stalled at 3.5 degrees. So the fingertips' bottom front edge is placed on
+       the face from the measured pose every tick, at a contact height ``t_face`` that climbs from where the
+       push began to ``stand_contact_high_m`` under the face's top edge in proportion to the tilt (and at
+       ``stand_slip_speed`` while the tilt does not grow): sliding *up* the face, the pads' friction lifts
+       it, with a lever of the whole width. (A contact that stops climbing is wedged by that friction: one
+       that reached the top at 63 degrees of a 71-degree balance angle held the box there at 4 N.) The press
+       into the face along its normal is an admittance on the contact force toward ``stand_force_n`` (zero
+       while the tilt rate exceeds ``stand_rate_deg_s``, and scaled to a quarter over the last
+       ``stand_ramp_deg`` before the balance angle plus the margin), so the object arrives slowly and
+       gravity lays it on the new face without going over it (at 8 N it went over, 180 degrees).
+
+    Outcomes as :func:`_stroke`: ``"tipped"``; ``"blocked"`` (the pusher touched a fixture, the force sat
+    above the cap, or the tilt stopped growing under the regulated force); ``"slid"`` (the object slid past
+    the stop's gap without tilting, or the contact reached the face's top edge and the tilt stopped);
+    ``"missed"``.
+    """
+    world = arm.world
+    spec = world.object_spec(name)
+    dt = 4 * world.time_step
+    done_tilt = plan.balance_angle + math.radians(cfg.tilt_margin_deg)
+    gap = plan.stop.gap if plan.stop is not None else 0.0
+    pivot_z = world.spec.table.height + (plan.stop.height if plan.stop is not None else 0.0)
+    slide_allowed = gap + cfg.slide_limit_m
+    ramp = math.radians(cfg.stand_ramp_deg)
+    at_cap = 0.0
+    touched = False
+    q_prev = arm._q_cmd
+    c0 = np.asarray(world.get_pose(name).position[:2], dtype=float)
+    travelled = 0.0
+    pivot: np.ndarray | None = None  # (along, z) of the pivot in the push's vertical plane, from ``start``
+    back_body = up_body = u_body = np.zeros(3)  # the pushed face's bottom edge and world up, in the body frame then
+    t_face = t0 = depth = 0.0  # height of the contact on the pushed face; how far the fingertips press into it
+    tcp_minus_touch = np.zeros(2)  # from the fingertips' bottom front edge to the TCP, in the push's plane
+    best_tilt, since_gain = 0.0, 0.0
+    tilt_prev = 0.0
+    half = float((plan.push_point - start) @ direction) - cfg.approach_m  # pusher centre to its front
+    along_z = np.array([0.0, z])
+    max_ticks = round(20.0 / dt)
+
+    def plane(xyz: np.ndarray) -> np.ndarray:
+        return np.array([float((xyz[:2] - start) @ direction), float(xyz[2])])
+
+    for _ in range(max_ticks):
+        if any(arm.contacts(f.name) for f in world.spec.fixtures):
+            return "blocked"
+        pose = world.get_pose(name)
+        tilt = tilt_from(pose.orientation, start_q)
+        if tilt >= done_tilt:
+            return "tipped"
+        moved = float((np.asarray(pose.position[:2]) - c0) @ direction)
+        contacts = arm.contacts(name)
+        force = float(sum(c[9] for c in contacts))
+        touched = touched or force > 0.0
+        scale = float(np.clip(1.0 - force / cfg.force_limit_n, 0.0, 1.0))
+        m = quat_to_matrix(pose.orientation)
+        if pivot is None:
+            if tilt < math.radians(5.0) and moved > slide_allowed:
+                return "slid"
+            if contacts and (moved >= gap - 0.003 or tilt > math.radians(1.5)):
+                # at the stop: the pivot lies under the leading face as the object is now; the pusher now rides
+                # just under the top edge of the face it pushes (the edge opposite the pivot)
+                along = int(np.argmax([abs(float(m[:2, i] @ direction)) for i in range(3)]))
+                lead_face = float((np.asarray(pose.position[:2]) - start) @ direction) + spec.size[along] / 2
+                pivot = np.array([lead_face, pivot_z])
+                u_body = m.T @ np.array([direction[0], direction[1], 0.0])
+                up_body = m.T @ np.array([0.0, 0.0, 1.0])
+                back_body = -u_body * spec.size[along] / 2 - up_body * plan.height / 2  # pushed face's bottom edge
+                # the fingertips' bottom front edge is what touches the face once it tilts (the fingers flare
+                # by 0.5 mm per cm upward, so on the upright face they touch at its top edge first)
+                tcp = plane(np.asarray(arm.tcp_pose()[0], dtype=float))
+                tcp_minus_touch = np.array([-half, FINGERTIP_BELOW_TCP_M])
+                t_face = t0 = float(tcp[1] - FINGERTIP_BELOW_TCP_M - lowest_point_z(spec, pose))
+                depth = 0.0
+                best_tilt, since_gain = tilt, 0.0
+                tilt_prev = tilt
+                at_cap = 0.0
+            else:
+                at_cap = at_cap + dt if scale < 0.05 else 0.0
+                if at_cap >= cfg.stalled_s:
+                    return "blocked"
+                travelled += cfg.speed * dt * scale
+                if travelled > plan.width + gap + cfg.approach_m + 0.02:
+                    return "slid" if touched else "missed"
+                along_z = np.array([travelled, z])
+        if pivot is not None:
+            # closed loop on the measured pose: the fingertips' bottom front edge touches the pushed face at
+            # ``t_face`` above its bottom edge, pressed in by ``depth`` (admittance on the contact force), and
+            # slides up the face as the tilt grows (creeping while it does not): sliding up, the
+            # fingertips' friction lifts the face instead of holding it down
+            slow = float(np.clip((done_tilt - tilt) / ramp, 0.25, 1.0))
+            t_max = plan.height - cfg.stand_contact_high_m
+            rate = (tilt - tilt_prev) / dt
+            tilt_prev = tilt
+            planned = t0 + (t_max - t0) * tilt / done_tilt
+            creep = cfg.stand_slip_speed * dt if rate < math.radians(2.0) else 0.0  # only while it does not turn
+            t_face = min(t_max, max(t_face + creep, planned))
+            point = plane(np.asarray(pose.position) + m @ (back_body + up_body * t_face))
+            wanted = cfg.stand_force_n * slow if rate < math.radians(cfg.stand_rate_deg_s) else 0.0
+            depth = float(
+                np.clip(
+                    depth + cfg.stand_gain_m_per_n * (wanted - force),
+                    -0.005,
+                    cfg.stand_depth_max_m,
+                )
+            )
+            if tilt > best_tilt + math.radians(0.5):
+                best_tilt, since_gain = tilt, 0.0
+            else:
+                since_gain += dt
+            if since_gain >= 4 * cfg.stalled_s and force >= 0.5 * cfg.stand_force_n:
+                return "blocked"
+            if force > cfg.force_limit_n:
+                at_cap += dt
+                if at_cap >= cfg.stalled_s:
+                    return "blocked"
+            else:
+                at_cap = 0.0
+            if since_gain >= 4 * cfg.stalled_s and t_face >= t_max:
+                return "slid"  # the fingertips reached the face's top edge and the object stopped turning
+            inward = m @ u_body  # the pushed face's inward normal, world
+            inward_plane = np.array([float(inward[:2] @ direction), float(inward[2])])
+            along_z = point + tcp_minus_touch + depth * inward_plane / max(float(np.linalg.norm(inward_plane)), 1e-6)
+        wp = start + direction * along_z[0]
+        q = arm.refine_ik((wp[0], wp[1], along_z[1]), orn, q_prev)
+        if q is None:
+            q = arm.solve_ik((wp[0], wp[1], along_z[1]), orn, q_seed=q_prev, restarts=4)
+        arm._q_cmd = q
+        arm._command(q)
+        world.step(4)
+        q_prev = q
+    return "blocked" if touched else "missed"
+
+
 def rotate(
     world: World,
     arm: Arm,
@@ -365,19 +565,36 @@ def rotate(
             f"({math.degrees(face_error(spec, pose.orientation, subgoal.orientation)):.0f} degrees away): "
             "one rotation about a support edge cannot reach it; rotate twice or choose another sub-goal",
         )
-    plan = plans[0]
+    plans = [with_support(world.spec, spec, pose, p, cfg) for p in plans]
+    usable = sorted((p for p in plans if p.supported), key=lambda p: (p.stop is None, p.edge_distance))
+    if not usable:
+        p = plans[0]
+        h = push_height(spec, pose, p, world.spec.table.height, cfg)
+        mu = spec.friction * world.spec.table.friction
+        return SkillResult.fail(
+            ErrorCode.push_stalled,
+            f"standing {name!r} up onto a face {p.new_height * 100:.0f} cm tall needs a support to pivot against, and "
+            f"none is there: no fixture lower than the push ({h * 100:.1f} cm up) meets its leading bottom edge "
+            f"within {MAX_STOP_GAP_M * 100:.0f} cm ahead on any side it could tip toward, and friction "
+            f"{mu:.2f} x {h * 100:.1f} cm is less than half its {p.width * 100:.0f} cm width, so a push would slide "
+            "it instead of tipping it; nothing was moved. Push it against a low fixed stop first, or choose "
+            "a sub-goal on a lower face",
+            log=log,
+        )
+    plan = usable[0]
+    how = ""
+    if plan.stands_up:
+        how = (
+            f"; standing up over {plan.stop.fixture!r} ({plan.stop.height * 100:.1f} cm tall, "
+            f"{plan.stop.gap * 100:.1f} cm ahead)"
+            if plan.stop is not None
+            else "; standing up, friction holding the support edge"
+        )
     log.append(
         f"tipping toward ({plan.direction[0]:+.2f}, {plan.direction[1]:+.2f}) about the support edge "
         f"{plan.edge_distance * 100:.1f} cm from the sub-goal "
-        f"(balance angle {math.degrees(plan.balance_angle):.0f} deg)"
+        f"(balance angle {math.degrees(plan.balance_angle):.0f} deg){how}"
     )
-    if plan.stands_up:
-        return SkillResult.fail(
-            ErrorCode.invalid_plan,
-            f"standing {name!r} up onto a face {plan.new_height * 100:.0f} cm tall raises its centre of mass; this "
-            "executor cannot yet pivot an object up against a support; choose a sub-goal on a lower face",
-            log=log,
-        )
     try:
         arm.ensure_ready()
         if arm.aperture() > 0.002:
@@ -389,7 +606,8 @@ def rotate(
     for attempt in range(cfg.attempts):
         pose = world.get_pose(name)
         if attempt > 0:
-            plans = tip_plans(spec, pose, subgoal, tol)
+            plans = [with_support(world.spec, spec, pose, p, cfg) for p in tip_plans(spec, pose, subgoal, tol)]
+            plans = sorted((p for p in plans if p.supported), key=lambda p: (p.stop is None, p.edge_distance))
             if not plans:
                 break
             plan = plans[0]
@@ -403,7 +621,7 @@ def rotate(
         top_z = _object_top(spec, pose)
         table = world.spec.table.height
         mid = table + plan.height / 2
-        tip_z = max(mid, top_z - cfg.below_top_m - 0.01 * attempt, table + TABLE_CLEARANCE_M + 0.005)
+        tip_z = table + push_height(spec, pose, plan, table, cfg, attempt)
         z_push = tip_z + FINGERTIP_BELOW_TCP_M
         tallest = max(_object_top(world.object_spec(o), world.get_pose(o)) for o in world.object_names)
         fixtures_top = max((float(f.pose.position[2]) + max(f.size) / 2 for f in world.spec.fixtures), default=table)
@@ -411,7 +629,7 @@ def rotate(
         u = plan.direction
         q_start = pose.orientation
         narrow = plan.face_width < cfg.flat_face_width_m
-        on_top = narrow and cfg.narrow_contact == "top"
+        on_top = narrow and cfg.narrow_contact == "top" and not plan.stands_up
         along_closing, across_closing = FINGERTIP_HALF_EXTENTS_M
         if on_top:
             # a face narrower than the flat pusher: press the pads on top, their leading end just short of
@@ -441,12 +659,14 @@ def rotate(
                 log.append(f"attempt {attempt}: the descent met {name!r}; the approach point is not clear")
                 actions += 1
                 continue
+            elif plan.stands_up:
+                outcome = _stroke_up(arm, name, start, u, z_push, orn, plan, q_start, cfg)
             else:
                 outcome = _stroke(arm, name, start, u, z_push, orn, plan, q_start, cfg)
             actions += 1
             here, _ = arm.tcp_pose()
-            back = here[:2] - u * (0.0 if on_top else 0.03)
-            lift = here[2] + 0.01 if on_top else z_push
+            back = here[:2] - u * (0.0 if on_top else 0.04 if plan.stands_up else 0.03)
+            lift = here[2] + 0.01 if on_top else here[2] if plan.stands_up else z_push
             arm.move_linear((back[0], back[1], lift), orn, speed=VERTICAL_SPEED / 2)
             arm.move_linear((back[0], back[1], z_safe), orn, speed=VERTICAL_SPEED)
         except MotionError as exc:
