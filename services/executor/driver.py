@@ -13,13 +13,17 @@ import logging
 from collections.abc import Callable
 from typing import Protocol
 
+import numpy as np
+
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.execution import StepRequest
 from adaptpnp.contracts.observation import Observation
 from adaptpnp.contracts.scene import SceneSpec
+from adaptpnp.geometry import quat_to_matrix
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
-from services.executor.arm import Arm, MotionError
+from services.executor.arm import HOME_JOINTS, Arm, MotionError
+from services.executor.motion import MotionPlanner
 from services.executor.skills import SkillResult, run_step, validate_step
 
 log = logging.getLogger("adaptpnp.executor")
@@ -85,11 +89,40 @@ class SimDriver:
         if self.arm.holding is None:
             # leave the camera's view clear for the next observation
             try:
-                self.arm.move_to_home()
+                self._go_home()
             except MotionError as exc:
                 log.warning("could not fold the arm home after %s: %s", request.step.label(), exc.message)
                 result.log.append(f"arm could not return home: {exc.message}")
         return result
+
+    def _go_home(self) -> None:
+        """Fold the arm home: straight up then a joint move; when straight up has no joint solution (the hand low
+        and tilted far out, after a side release), back the hand out along its axis and plan a collision-free
+        joint path home. Raises :class:`MotionError` when none works (the next skill then refuses to start low)."""
+        try:
+            self.arm.move_to_home()
+            return
+        except MotionError as exc:
+            first = exc
+        here, orn = self.arm.fk(self.arm._q_cmd)
+        back = -quat_to_matrix(orn)[:, 2]
+        for dist in (0.06, 0.03):
+            goal = np.asarray(here) + back * dist
+            if goal[2] < here[2]:
+                break
+            try:
+                self.arm.move_linear(tuple(goal), orn, speed=0.1)
+                break
+            except MotionError:
+                continue
+        planner = MotionPlanner(self.arm, self.world.spec, self.world.object_poses(), margin_m=0.005)
+        try:
+            path = planner.plan(self.arm._q_cmd, np.asarray(HOME_JOINTS, dtype=float), time_budget_s=3.0, seed=0)
+        except MotionError as exc:
+            raise MotionError(exc.code, f"{first.message}; and no collision-free path home: {exc.message}") from exc
+        finally:
+            planner.close()
+        self.arm.follow_joint_path(path[1:])
 
     def close(self) -> None:
         self.arm.close()

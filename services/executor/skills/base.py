@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -59,6 +60,24 @@ def signed_yaw_error(spec: ObjectSpec, pose: Pose, target: Pose) -> float:
         if a < best - 1e-9:
             best, best_angle = a, wrap_angle(target_yaw - yaw_of(q))
     return best_angle
+
+
+def finger_under(orn: Sequence[float]) -> bool:
+    """Whether a hand at orientation ``orn`` holds with a finger under the object: its closing axis (the hand
+    frame's y) more than 30 degrees from horizontal, the object pinched across its thickness off a support."""
+    return abs(float(quat_to_matrix(orn)[2, 1])) > 0.5
+
+
+def lift_direction(orn: Sequence[float]) -> np.ndarray:
+    """Unit direction to lift a freshly grasped object off what it rests on: straight up, or for a finger under
+    it halfway between straight up and back along the approach, which draws the pinched end away from the edge
+    it overhangs as it rises (a card pinched at its raised end on a ramp, lifted straight up, turned in the
+    fingers about its low end; lifted along the ramp's normal, the lower finger caught under the ramp's edge)."""
+    up = np.array([0.0, 0.0, 1.0])
+    if not finger_under(orn):
+        return up
+    d = up - quat_to_matrix(orn)[:, 2]
+    return d / float(np.linalg.norm(d))
 
 
 def tilt(pose: Pose) -> float:

@@ -4,13 +4,18 @@
 2. **Goal.** The hand pose that puts the object at the sub-goal is ``subgoal x grasp^-1`` (the grasp
    transform ``arm.held_in_hand`` recorded by the grasp). Every symmetric equivalent of the sub-goal
    orientation gives the same placed object, so each is tried; the place pose is raised where needed
-   so no finger over the table comes within 3 mm of it (a side grasp has a finger under the object).
-   IK with restarts within the joint limits, for the place pose and a pre-place pose above it; the
-   cheapest (nearest the current joints) wins.
+   so no finger over the table comes within 3 mm of it (a side grasp has a finger under the object:
+   the object is then set down tilted about its far bottom edge, least tilt first, see
+   :func:`pivot_places`). IK with restarts within the joint limits, for the place pose and a pre-place
+   pose above it; of a side grasp's tilts the least one wins from which the release's withdrawal
+   (:func:`~services.executor.skills.release.withdrawal_poses`) has joint solutions too: low over the
+   far side of the workspace a hand pointing back at the base cannot back out. The cheapest (nearest
+   the current joints) of those wins.
 3. **Transit.** RRT-Connect in joint space (:class:`~services.executor.motion.MotionPlanner`: arm plus
    the attached object against the table, fixtures and other objects), executed with joint position
    control while the grasp is watched.
-4. **Descent** in a straight line to the place pose.
+4. **Descent** in a straight line to the place pose (a short joint-space move when the line meets a
+   singularity).
 
 Failures: ``not_grasped`` (nothing held), ``ik_failure`` / ``out_of_reach`` (no hand pose for the
 sub-goal), ``collision`` (start or goal in collision, or no path within the planning budget, with the
@@ -20,7 +25,7 @@ reason), ``slipped`` (the object left the fingers on the way).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -34,12 +39,14 @@ from adaptpnp.geometry import (
     quat_from_axis_angle,
     quat_multiply,
     quat_to_matrix,
+    rotate,
 )
 from adaptpnp.grasping import gripper_boxes
 from adaptpnp.sim.world import World
 from services.executor.arm import TABLE_CLEARANCE_M, VERTICAL_SPEED, Arm, MotionError
 from services.executor.motion import MotionPlanner
 from services.executor.skills.base import SkillResult, lowest_point_z
+from services.executor.skills.release import withdrawal_poses
 
 #: The object is lowered until its lowest point is this far above where the sub-goal puts it, metres.
 PLACE_CLEARANCE_M = 0.005
@@ -53,6 +60,12 @@ PIVOT_TRIGGER_M = 0.015
 PIVOT_ANGLES_DEG = (30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 65.0)
 #: Planning budget of the transit, seconds of wall time.
 PLAN_BUDGET_S = 3.0
+#: Random IK restarts for the pre-place and the place pose of each symmetric equivalent.
+IK_RESTARTS = 5
+#: A descent to the place pose whose straight line fails may turn no joint more than this as a joint move, radians.
+MAX_DESCENT_JUMP_RAD = 0.8
+#: Added to a place pose's cost when the release could not withdraw the hand from it (ranks it last).
+NO_WITHDRAWAL_COST = 100.0
 
 
 def _held(arm: Arm, name: str) -> bool:
@@ -82,20 +95,37 @@ def pivot_place(
     inv_grasp: tuple[Sequence[float], Sequence[float]],
     clear: Callable[[Sequence[float], Sequence[float]], bool],
 ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]] | None:
-    """Hand pose that holds the object over ``obj_pose`` tilted (held side up), its lowest edge just above the table.
+    """The first of :func:`pivot_places` (the least tilt ``clear`` accepts), or None."""
+    return next(iter(pivot_places(spec, obj_pose, inv_grasp, clear)), None)
 
-    Released there, the object falls flat onto its far edge, which slides on the table while its
-    centre drops almost straight down (pybullet, table friction 0.25: the measured landing is the
-    tilted centre's xy within a few millimetres), so the tilt is about the object's centre above the
-    sub-goal. Tries tilts of ``PIVOT_ANGLES_DEG`` and returns the first hand pose ``clear`` accepts.
+
+def pivot_places(
+    spec: ObjectSpec,
+    obj_pose: tuple[Sequence[float], Sequence[float]],
+    inv_grasp: tuple[Sequence[float], Sequence[float]],
+    clear: Callable[[Sequence[float], Sequence[float]], bool],
+) -> Iterator[tuple[tuple[float, float, float], tuple[float, float, float, float]]]:
+    """Hand poses that hold the object over ``obj_pose`` tilted (held side up), its lowest edge just above the table.
+
+    Released there, the object falls back flat about its far bottom edge, which rests where it was: the
+    tilt is the flat sub-goal pose turned about that edge, so a fall that does not slide lands on the
+    sub-goal. (An earlier version tilted about the object's centre, measured right on the table at friction
+    0.25 where the far edge slides; on a 2 cm target pad, card 1.2 x pad 0.5, the edge held and cards landed
+    1.3-2 cm short, toward the hand, on Slope seeds 0-9 and 1000-1009.) Yields, least tilt first
+    (``PIVOT_ANGLES_DEG``), every hand pose ``clear`` accepts.
     """
     obj_pos = np.asarray(obj_pose[0], dtype=float)
     hand, _ = pose_multiply(obj_pose, inv_grasp)
     u = obj_pos[:2] - np.asarray(hand[:2])
     if np.linalg.norm(u) < 0.01:
-        return None
+        return
     u = np.array([*(u / np.linalg.norm(u)), 0.0])
-    bottom = float(box_corners(obj_pos, obj_pose[1], spec.size)[:, 2].min())
+    corners = box_corners(obj_pos, obj_pose[1], spec.size)
+    bottom = float(corners[:, 2].min())
+    # the far bottom edge (or corner): the lowest corners farthest along the hand-to-object direction
+    low_corners = corners[corners[:, 2] < bottom + 0.002]
+    reach = low_corners @ u
+    pivot = low_corners[reach > reach.max() - 0.005].mean(axis=0)
     # tilt about the object's own horizontal axis most across the hand direction: it then lands on a full edge
     rot = quat_to_matrix(obj_pose[1])
     horizontal = [rot[:, i] for i in range(3) if abs(rot[2, i]) < 0.3]
@@ -108,18 +138,25 @@ def pivot_place(
         for sign in (1.0, -1.0):
             q = quat_from_axis_angle(axis, sign * math.radians(deg))
             orn = quat_multiply(q, obj_pose[1])
-            low = float(box_corners(obj_pos, orn, spec.size)[:, 2].min())
-            pos = obj_pos + np.array([0.0, 0.0, bottom - low])
+            pos = pivot + rotate(q, obj_pos - pivot)
+            low = float(box_corners(pos, orn, spec.size)[:, 2].min())
+            if low < bottom - 0.001:
+                continue  # turned the other way: the far edge is not what it rests on
+            pos = pos + np.array([0.0, 0.0, bottom - low])
             hp, ho = pose_multiply((pos, orn), inv_grasp)
             if hp[2] <= hand[2]:
                 continue
             if clear(hp, ho):
-                return hp, ho
-    return None
+                yield hp, ho
 
 
-def hand_goals(world: World, arm: Arm, name: str, subgoal: Pose) -> list[tuple[float, np.ndarray, tuple, tuple]]:
-    """Feasible ``(cost, q_preplace, place_pose, preplace_pose)`` for the sub-goal, cheapest first.
+def hand_goals(
+    world: World, arm: Arm, name: str, subgoal: Pose
+) -> list[tuple[float, np.ndarray, tuple, tuple, np.ndarray]]:
+    """Feasible ``(cost, q_preplace, place_pose, preplace_pose, q_place)`` for the sub-goal, cheapest first.
+
+    The cost is the joint distance from the current joints to the pre-place pose, plus
+    ``NO_WITHDRAWAL_COST`` when the release could not withdraw the hand from the place pose.
 
     Raises :class:`MotionError` with the last IK error when no symmetric equivalent is reachable.
     """
@@ -137,30 +174,63 @@ def hand_goals(world: World, arm: Arm, name: str, subgoal: Pose) -> list[tuple[f
         pos, orn = pose_multiply((obj_pos, obj_orn), inv)
         low = hand_lowest_over_table(world, arm, pos, orn)
         need = top + TABLE_CLEARANCE_M + 0.002
+        places: list[tuple[tuple, tuple]] = []
         if low < need - PIVOT_TRIGGER_M:
             # the hand hangs below the object (a side grasp): set the object down tilted on its far edge
             def clear(pp: Sequence[float], oo: Sequence[float], floor: float = need) -> bool:
                 return hand_lowest_over_table(world, arm, pp, oo) >= floor
 
-            pivoted = pivot_place(spec, (obj_pos, obj_orn), inv, clear)
-            if pivoted is not None:
-                pos, orn = pivoted
-                low = need
-        if low < need:
-            pos = (pos[0], pos[1], pos[2] + need - low)
-        pre = (pos[0], pos[1], pos[2] + PREPLACE_M)
-        try:
-            q_pre = arm.solve_ik(pre, orn, restarts=3)
-            arm.solve_ik(pos, orn, q_seed=q_pre, restarts=2)
-        except MotionError as exc:
-            last = exc
-            continue
-        out.append((float(np.linalg.norm(q_pre - arm._q_cmd)), q_pre, (pos, orn), (pre, orn)))
+            places = list(pivot_places(spec, (obj_pos, obj_orn), inv, clear))
+        if not places:
+            if low < need:
+                pos = (pos[0], pos[1], pos[2] + need - low)
+            places = [(pos, orn)]
+        # the least tilt the arm reaches and can withdraw from; else the least tilt it reaches
+        fallback = None
+        for pos, orn in places:
+            pre = (pos[0], pos[1], pos[2] + PREPLACE_M)
+            try:
+                q_pre = arm.solve_ik(pre, orn, restarts=IK_RESTARTS)
+                q_place = arm.solve_ik(pos, orn, q_seed=q_pre, restarts=IK_RESTARTS)
+            except MotionError as exc:
+                last = exc
+                continue
+            row = (float(np.linalg.norm(q_pre - arm._q_cmd)), q_pre, (pos, orn), (pre, orn), q_place)
+            if _can_withdraw(arm, pos, orn, q_place):
+                out.append(row)
+                fallback = None
+                break
+            if fallback is None:
+                fallback = (row[0] + NO_WITHDRAWAL_COST, *row[1:])
+        if fallback is not None:
+            out.append(fallback)
     if not out:
         assert last is not None
         raise last
     out.sort(key=lambda row: row[0])
     return out
+
+
+def _can_withdraw(arm: Arm, pos: Sequence[float], orn: Sequence[float], q_place: np.ndarray) -> bool:
+    """Whether the arm has joint solutions along the release's withdrawal from the place pose (a finger under
+    the object: back along the approach, then up; see :func:`~services.executor.skills.release.withdrawal_poses`)."""
+    q = q_place
+    start = np.asarray(pos, dtype=float)
+    for point in withdrawal_poses(pos, orn):
+        end = np.asarray(point, dtype=float)
+        # the release moves in straight lines (a joint-space fallback may not turn a joint more than 1 rad)
+        for t in (0.25, 0.5, 0.75, 1.0):
+            nxt = arm.refine_ik(tuple(start + (end - start) * t), orn, q)
+            if nxt is None:
+                try:
+                    nxt = arm.solve_ik(tuple(start + (end - start) * t), orn, q_seed=q, restarts=2)
+                except MotionError:
+                    return False
+                if float(np.max(np.abs(nxt - q))) > 1.0:
+                    return False
+            q = nxt
+        start = end
+    return True
 
 
 def moveto(
@@ -194,7 +264,7 @@ def moveto(
         place = goals[0][2]
         error: MotionError | None = None
         try:
-            for k, (_, q_pre, goal_place, _pre) in enumerate(goals[:3]):
+            for k, (_, q_pre, goal_place, _pre, _q) in enumerate(goals[:3]):
                 try:
                     path = planner.plan(arm._q_cmd, q_pre, time_budget_s=plan_budget_s, seed=seed + k)
                     place = goal_place
@@ -226,7 +296,17 @@ def moveto(
             place = min(again, key=lambda row: quat_angle(row[2][1], here_orn))[2]
         except MotionError:
             pass
-        arm.move_linear(place[0], place[1], speed=0.05)
+        try:
+            arm.move_linear(place[0], place[1], speed=0.05)
+        except MotionError as exc:
+            # the straight descent meets a singularity: the same short descent as a joint-space move
+            if exc.code is not ErrorCode.ik_failure:
+                raise
+            q_place = arm.solve_ik(place[0], place[1], q_seed=arm._q_cmd, restarts=IK_RESTARTS)
+            if float(np.max(np.abs(q_place - arm._q_cmd))) > MAX_DESCENT_JUMP_RAD:
+                raise
+            log.append("descent: joint-space (the straight line meets a singularity)")
+            arm.move_joints(q_place, speed=0.3)
         arm.wait(0.3)
     except MotionError as exc:
         return SkillResult.fail(exc.code, f"cannot carry {name!r} to the sub-goal: {exc.message}", actions=1, log=log)

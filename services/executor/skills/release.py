@@ -12,6 +12,7 @@ below the table top).
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -19,12 +20,14 @@ from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.geometry import quat_to_matrix
 from adaptpnp.sim.world import World
 from services.executor.arm import MAX_APERTURE_M, TABLE_CLEARANCE_M, VERTICAL_SPEED, Arm, MotionError
-from services.executor.skills.base import SkillResult, lowest_point_z
+from services.executor.skills.base import SkillResult, finger_under, lowest_point_z
 
 #: How far the hand retracts upward after opening, metres.
 RETRACT_M = 0.08
 #: How far a side grasp backs off along its approach before lifting, metres (shorter tries when the arm cannot).
 WITHDRAW_TRIES_M = (0.07, 0.05, 0.035, 0.025, 0.018)
+#: How far the lower finger of a side grasp drops away from the object's underside before withdrawing, metres.
+DROP_M = 0.025
 #: Speed of that withdrawal, m/s.
 WITHDRAW_SPEED = 0.25
 
@@ -51,6 +54,27 @@ def _move(
         if jump > max_jump_rad:
             raise
         arm.move_joints(q, speed=0.5)
+
+
+def withdrawal_poses(pos: Sequence[float], orn: Sequence[float]) -> list[tuple[float, float, float]]:
+    """Tool-centre-point positions a release from a finger-under hold at ``(pos, orn)`` passes through.
+
+    The nominal path at the hand's orientation: the lower finger's drop away from the object's underside
+    (``DROP_M`` along the closing axis), back along the approach by the middle withdrawal distance, then up by
+    the retract distance. Empty for a top-down hold (it lifts straight up). moveto prefers place poses whose
+    withdrawal the arm can follow: low over the far side of the workspace a hand pointing back toward the
+    base has no joint solution a few centimetres further out.
+    """
+    if not finger_under(orn):
+        return []
+    rot = quat_to_matrix(orn)
+    down = rot[:, 1] if rot[2, 1] < 0 else -rot[:, 1]
+    flat = np.array([rot[0, 2], rot[1, 2], 0.0])
+    flat /= max(float(np.linalg.norm(flat)), 1e-9)
+    drop = np.asarray(pos, dtype=float) + DROP_M * down
+    out = drop - WITHDRAW_TRIES_M[1] * flat
+    up = out + np.array([0.0, 0.0, RETRACT_M])
+    return [tuple(float(v) for v in q) for q in (drop, out, up)]  # type: ignore[misc]
 
 
 def _retract(arm: Arm, orn: tuple) -> None:
@@ -89,8 +113,7 @@ def release(world: World, arm: Arm) -> SkillResult:
     try:
         pos, orn = arm.fk(arm._q_cmd)
         rot = quat_to_matrix(orn)
-        finger_under = abs(float(rot[2, 1])) > 0.5
-        if finger_under:
+        if finger_under(orn):
             # open as wide as the lower finger's room above the table allows, rising to make room if needed
             room = arm.lowest_fingertip_over_table(pos, orn) - (arm.table_top + TABLE_CLEARANCE_M + 0.002)
             travel = (MAX_APERTURE_M - arm.aperture()) / 2 * abs(float(rot[2, 1]))
@@ -105,7 +128,7 @@ def release(world: World, arm: Arm) -> SkillResult:
             down = rot[:, 1] if rot[2, 1] < 0 else -rot[:, 1]
             room = arm.lowest_fingertip_over_table(here, orn) - (arm.table_top + 0.006)
             if room > 0.002 and down[2] < -0.1:
-                here = here + down * min(room / -down[2], 0.025)
+                here = here + down * min(room / -down[2], DROP_M)
                 _move(arm, here, orn, 0.05)
             flat = np.array([rot[0, 2], rot[1, 2], 0.0])
             flat /= max(float(np.linalg.norm(flat)), 1e-9)
