@@ -95,8 +95,8 @@ def tool_origin_behind(
 ) -> tuple[np.ndarray, float]:
     """Planar position and heading of the tool's origin with its working face ``gap`` behind an object (outline
     ``hull``, (N, 2) world points, centre ``center``) along the unit ``direction`` it is to move: a pusher's face
-    across the line through the centre, a hook's shaft beside the object with ``lateral_clearance``. The same
-    placement as the tool skill's stroke start (``services.executor.skills.tool.plan_stroke``)."""
+    across the line through the centre, a hook's shaft beside the object with ``lateral_clearance``. The tool
+    skill's strokes start here (``services.executor.skills.tool.plan_stroke``), so twin and executor agree."""
     u = np.asarray(direction, dtype=float)
     u = u / np.linalg.norm(u)
     hull = np.asarray(hull, dtype=float)

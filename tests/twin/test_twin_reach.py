@@ -202,7 +202,7 @@ def test_tool_steps_sample_the_tool_pose(task: str, tool: str) -> None:
 
 @pytest.mark.parametrize("task", ["tool_hook", "tool_pusher"])
 def test_the_twin_places_the_tool_where_the_tool_skill_starts_its_stroke(task: str) -> None:
-    """The twin's placement rule (adaptpnp.tools.tool_origin_behind) and the tool skill's stroke start agree."""
+    """The tool skill's stroke starts where the twin places the tool (both use adaptpnp.tools.tool_origin_behind)."""
     from adaptpnp.tools import tool_geometry, tool_origin_behind
     from services.executor.skills.planar import footprint
     from services.executor.skills.tool import ToolConfig, plan_stroke

@@ -49,7 +49,7 @@ from adaptpnp.geometry import (
     yaw_of,
 )
 from adaptpnp.sim.world import World
-from adaptpnp.tools import GRASP_FROM_END_M, ToolGeometry, tool_geometry
+from adaptpnp.tools import GRASP_FROM_END_M, ToolGeometry, tool_geometry, tool_origin_behind
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
     MAX_APERTURE_M,
@@ -60,7 +60,7 @@ from services.executor.arm import (
     top_down_orientation,
 )
 from services.executor.skills.base import SkillResult, fell_message, lowest_point_z, position_error
-from services.executor.skills.planar import footprint, ray_exit
+from services.executor.skills.planar import footprint
 from services.executor.skills.push import _PID, MAX_PUSH_SPEED
 
 #: Tools are held with at least this grip, newtons (the feasibility study: 10 N or more).
@@ -272,24 +272,9 @@ def plan_stroke(
     """
     v = target - center if direction is None else np.asarray(direction, dtype=float)
     u = v / np.linalg.norm(v)
-    sigma = 1.0 if geometry.kind == "pusher" else -1.0  # tool forward (+x) along u for a pusher, against it for a hook
-    f = sigma * u
-    yv = np.array([-f[1], f[0]])  # tool +y in the world
-    back = float(np.min(hull @ u))  # the object's rearmost extent along u
-    along = back - cfg.gap_m - sigma * geometry.face_x
-    if geometry.kind == "hook":
-        t = hull @ yv
-        if geometry.side > 0:
-            across = float(t.min()) - cfg.lateral_clearance_m - geometry.shaft_inner_y
-        else:
-            across = float(t.max()) + cfg.lateral_clearance_m - geometry.shaft_inner_y
-    else:
-        contact, _ = ray_exit(hull, center, -u)
-        lane_mid = (geometry.lane_y[0] + geometry.lane_y[1]) / 2
-        across = float(contact @ yv) - lane_mid
-    start = u * along + yv * across
+    start, heading = tool_origin_behind(geometry, hull, center, u, cfg.gap_m, cfg.lateral_clearance_m)
     end = start + u * (cfg.gap_m + length)
-    return Stroke(start, end, math.atan2(f[1], f[0]), u, length)
+    return Stroke(start, end, heading, u, length)
 
 
 def stroke_directions(
