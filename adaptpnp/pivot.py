@@ -195,9 +195,13 @@ def stood_up_center(obj: ObjectSpec, pose: Pose, direction: Sequence[float], sto
     return float(c[0]), float(c[1])
 
 
-def tips_without_stop(friction: float, height: float, width: float, margin: float = 1.2) -> bool:
+def tips_without_stop(friction: float, height: float, width: float, margin: float = 1.0) -> bool:
     """Whether friction alone holds the leading edge of a box ``height`` tall pushed at most at its top:
-    ``friction * height > margin * width / 2``."""
+    ``friction * height > margin * width / 2``.
+
+    Measured with the rotate skill standing the lying Box (9 cm) up along its 12 cm axis, no stop: table x box
+    friction 0.75 and 1.0 stood it up (2/2 each), 0.5 slid it 30 cm.
+    """
     return friction * height > margin * width / 2
 
 

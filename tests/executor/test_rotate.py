@@ -13,7 +13,7 @@ from adaptpnp.benchmarks import box as box_task
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import FixtureSpec, ObjectSpec
-from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply
+from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply, quat_to_matrix
 from adaptpnp.pivot import find_stop, stood_up_center
 from services.executor.skills import run_step
 from services.executor.skills.base import lowest_point_z
@@ -116,6 +116,29 @@ def test_a_stop_is_a_low_fixture_at_the_leading_edge_and_a_wall_is_not() -> None
         math.degrees(math.atan2(0.004, box.size[2] - 0.015)), abs=0.5
     )
     assert find_stop(shaped(0.012, 0.015), box, box.pose, u, max_height=0.03) is None, "a lip that would tilt it 9 deg"
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_enough_friction_to_the_table_holds_the_edge_without_a_stop(seed: int) -> None:
+    spec = get("box").make_scene(seed)  # lying; a rubbery table (1.0 x 1.0) instead of a stop
+    spec = spec.model_copy(update={"table": spec.table.model_copy(update={"friction": 1.0})})
+    box = spec.objects[0]
+    m = quat_to_matrix(box.pose.orientation)
+    u = m[:2, 1] / np.linalg.norm(m[:2, 1])  # along the 12 cm axis: onto the 18 x 9 side, 12 cm tall
+    q = quat_multiply(quat_from_axis_angle((-u[1], u[0], 0.0), math.pi / 2), box.pose.orientation)
+    c = np.asarray(box.pose.position[:2]) + u * (0.06 + 0.045)
+    goal = Pose(position=(c[0], c[1], 0.06), orientation=q)
+    world, arm = world_and_arm(spec, seed)
+    try:
+        result = run_step(world, arm, _rotate_request(goal), seed=seed)
+        pose = world.get_pose("box")
+    finally:
+        arm.close()
+        world.close()
+    assert result.success, result.message + "\n" + "\n".join(result.log)
+    assert any("friction holding the support edge" in line for line in result.log)
+    assert math.degrees(face_error(box, pose.orientation, q)) < 10.0
+    assert pose.position[2] == pytest.approx(0.06, abs=0.003)
 
 
 def _stood_up_goal(spec, u):  # type: ignore[no-untyped-def]

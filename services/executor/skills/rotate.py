@@ -446,9 +446,9 @@ def _stroke_up(
         touched = touched or force > 0.0
         scale = float(np.clip(1.0 - force / cfg.force_limit_n, 0.0, 1.0))
         m = quat_to_matrix(pose.orientation)
+        if tilt < math.radians(5.0) and moved > slide_allowed:
+            return "slid"  # nothing holds the support edge: it slides instead of pivoting
         if pivot is None:
-            if tilt < math.radians(5.0) and moved > slide_allowed:
-                return "slid"
             if contacts and (moved >= gap - 0.003 or tilt > math.radians(1.5)):
                 # at the stop: the pivot lies under the leading face as the object is now; the pusher now rides
                 # just under the top edge of the face it pushes (the edge opposite the pivot)
