@@ -15,7 +15,8 @@ Pipeline of one :class:`~adaptpnp.contracts.twin.SampleRequest`:
    (roll/pitch) and its height above the support; candidate 0 is the anchor itself. For ``moveto``
    this is the subset of stable placements on the current face; the full 6D set (other faces,
    held-object placements) comes with issue 4. ``rotate``: tipped 90 degrees about a support edge
-   onto each neighbouring face in turn, then the same (x, y, yaw) sampling on that face.
+   onto each neighbouring face in turn, then the same (x, y, yaw) sampling on that face; a face that
+   stands the object up over an adjacent low fixed stop lands where that pivot puts it instead.
    ``grasp`` and ``release`` need no sub-goal pose and fail with ``invalid_request``.
 3. **Evaluate** chunks of sample ids (:func:`evaluate_chunk`): each candidate is placed in a
    per-process cached world and simulated until every movable object's linear and angular speeds
