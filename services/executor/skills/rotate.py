@@ -29,7 +29,7 @@ that edge, aligning the object's orientation with the target's".
 
 **Standing up** (the new face lower in the body, the centre of mass rises) needs a support to pivot
 against: pushed along ``u``, a box lying flat slides unless something holds its leading bottom edge (it
-tips on its own only when ``friction * height > width / 2``, which no lying box meets). The support is a
+tips on its own only when ``friction * height > width / 2``: not the Box on the 0.5 table). The support is a
 **stop** (:func:`adaptpnp.pivot.find_stop`, the same geometry the twin samples with): a fixed body that
 meets the object's leading bottom edge within 6 cm ahead, over most of its length, at most a third of the
 object's height tall (taller, it is a wall the top would hit), on which the stood-up object rests within
