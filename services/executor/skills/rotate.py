@@ -59,7 +59,7 @@ import numpy as np
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, quat_to_matrix
-from adaptpnp.pivot import MAX_STOP_GAP_M, Stop, find_stop, tips_without_stop
+from adaptpnp.pivot import MAX_LANDING_TILT_RAD, MAX_STOP_GAP_M, Stop, find_stop, tips_without_stop
 from adaptpnp.sim.world import World
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
@@ -569,16 +569,16 @@ def rotate(
     usable = sorted((p for p in plans if p.supported), key=lambda p: (p.stop is None, p.edge_distance))
     if not usable:
         p = plans[0]
-        h = push_height(spec, pose, p, world.spec.table.height, cfg)
         mu = spec.friction * world.spec.table.friction
         return SkillResult.fail(
             ErrorCode.push_stalled,
             f"standing {name!r} up onto a face {p.new_height * 100:.0f} cm tall needs a support to pivot against, and "
-            f"none is there: no fixture lower than the push ({h * 100:.1f} cm up) meets its leading bottom edge "
-            f"within {MAX_STOP_GAP_M * 100:.0f} cm ahead on any side it could tip toward, and friction "
-            f"{mu:.2f} x {h * 100:.1f} cm is less than half its {p.width * 100:.0f} cm width, so a push would slide "
-            "it instead of tipping it; nothing was moved. Push it against a low fixed stop first, or choose "
-            "a sub-goal on a lower face",
+            f"none is there: no fixed stop at most {p.height * cfg.stop_max_height_ratio * 100:.1f} cm tall meets its "
+            f"leading bottom edge within {MAX_STOP_GAP_M * 100:.0f} cm ahead (and lets it land within "
+            f"{math.degrees(MAX_LANDING_TILT_RAD):.0f} degrees) on any side it could tip toward, and friction "
+            f"{mu:.2f} x its {p.height * 100:.1f} cm height is less than half its {p.width * 100:.0f} cm width, so a "
+            "push would slide it instead of tipping it; nothing was moved. Push it against a low fixed stop first, "
+            "or choose a sub-goal on a lower face",
             log=log,
         )
     plan = usable[0]
