@@ -442,13 +442,34 @@ def test_a_card_target_flat_on_the_table_is_still_a_single_push() -> None:
     assert labels(replan) == ["push(card, place=target)"]
 
 
-def test_after_the_fixture_plan_fails_the_table_edge_is_next() -> None:
+def test_a_stalled_fixture_push_is_tried_once_more_then_the_table_edge_is_next() -> None:
     d = card_task("slope")
     first = backend.plan(plan_request(description=d)).plan
     history = [failed(first, 0, ErrorCode.no_grasp_found)]
     fixture = backend.plan(plan_request(history, d)).plan
     history.append(failed(fixture, 0, ErrorCode.push_stalled, attempt=1))
+    retry = backend.plan(plan_request(history, d)).plan
+    assert labels(retry) == [
+        "push(card, place=ramp, contact=alternate)",
+        "grasp(card)",
+        "moveto(card, place=target)",
+        "release()",
+    ]
+    history.append(failed(retry, 0, ErrorCode.push_stalled, attempt=2))
     assert labels(backend.plan(plan_request(history, d)).plan) == fixture_plan("nearest table edge")
+
+
+def test_a_plan_that_ran_to_its_end_and_missed_is_run_once_more() -> None:
+    d = card_task("slope")
+    first = backend.plan(plan_request(description=d)).plan
+    history = [failed(first, 0, ErrorCode.no_grasp_found)]
+    fixture = backend.plan(plan_request(history, d)).plan
+    history.append(failed(fixture, 3, ErrorCode.target_not_met, attempt=1, message="card is 11.9 cm off"))
+    again = backend.plan(plan_request(history, d)).plan  # the card lies off the pad, flat on the table
+    assert labels(again) == fixture_plan("ramp")
+    assert "ran every step but missed the target" in again.reasoning
+    history.append(failed(again, 3, ErrorCode.target_not_met, attempt=2))
+    assert labels(backend.plan(plan_request(history, d)).plan) != fixture_plan("ramp")  # not a third time
 
 
 def test_a_card_already_on_the_target_pad_may_be_pushed_into_place() -> None:
@@ -463,6 +484,9 @@ def test_a_card_already_on_the_target_pad_may_be_pushed_into_place() -> None:
     d = d.model_copy(update={"bodies": on_pad})
     fixture = PlanSkeleton(steps=[PlanStep(primitive=Primitive.push, object="card", params={"place": "wall"})])
     history = [AttemptRecord(attempt=0, plan=fixture)]  # every step ran, the target was missed
+    assert labels(backend.plan(plan_request(history, d)).plan) == ["push(card, place=target, contact=alternate)"]
+    # as the gateway reports it: the last step failed with target_not_met; on the pad a push refines it
+    history = [failed(fixture, 0, ErrorCode.target_not_met)]
     assert labels(backend.plan(plan_request(history, d)).plan) == ["push(card, place=target, contact=alternate)"]
 
 

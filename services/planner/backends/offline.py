@@ -23,7 +23,9 @@ flat and too thin to pinch (under :data:`THIN_M`) that found no grasp is pushed 
 :data:`FIXTURE_REACH_M`, not the target's support; touching fixtures form one group, named by its tallest standing
 member: a wall with its chamfer, a slot's backstop with its floor; a lone ramp by itself) so that part of it rises off
 the table, then grasped and carried; with no such fixture, or after that failed, it is pushed to overhang the nearest
-table edge instead. For a
+table edge instead; a fixture push that stalled is tried once more from where the object stopped. A plan that ran
+every step but missed the target is run once more from the current state (:data:`REPEAT_ON`) unless the object rests
+at the target's level, where a push refines it. For a
 ``rotate`` step the selector takes the candidate on the target's face (which face ends down is what a tip
 decides), for other target steps the nearest in position and heading.
 
@@ -391,6 +393,21 @@ def _fixture_then_grasp(s: Scene) -> list[PlanStep] | None:
     ]
 
 
+def _fixture_retry(s: Scene) -> list[PlanStep] | None:
+    """The fixture plan again from where the object is now (after its push stalled), from another contact."""
+    if s.obj.size_m[2] >= THIN_M or s.target_point() is None:
+        return None
+    fx = s.tilt_fixture()
+    if fx is None:
+        return None
+    return [
+        _step(Primitive.push, s.name, place=fx[0].name, contact="alternate"),
+        _step(Primitive.grasp, s.name),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
 def _rotate_then_pick(s: Scene) -> list[PlanStep] | None:
     if not s.fixtures:
         return None
@@ -439,6 +456,12 @@ STRATEGIES: dict[str, Strategy] = {
             "push it against the nearby fixture (a wall, ramp or slot: whatever stands there) so that part of it "
             "rises off the table, then grasp the raised part and carry it to the target",
             _fixture_then_grasp,
+        ),
+        Strategy(
+            "fixture_retry",
+            "push it against the nearby fixture again, from where it is now and another contact, then grasp the "
+            "raised part and carry it to the target",
+            _fixture_retry,
         ),
         Strategy(
             "edge_then_grasp", "push it to overhang the nearest table edge, then grasp the overhang", _edge_then_grasp
@@ -494,7 +517,7 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
     (ErrorCode.out_of_reach, Primitive.moveto): ("use_tool", "push_to_target", "push_closer_then_pick"),
     (ErrorCode.out_of_reach, Primitive.push): ("use_tool", "push_closer_then_pick", "pick_and_place"),
     # the object stopped following the pusher: push again from another face, or carry it instead
-    (ErrorCode.push_stalled, None): ("push_retry", "pick_and_place", "edge_then_grasp"),
+    (ErrorCode.push_stalled, None): ("push_retry", "fixture_retry", "pick_and_place", "edge_then_grasp"),
     # no joint solution / contact with the scene: a push needs another contact; a grasp or carry another primitive
     (ErrorCode.ik_failure, Primitive.push): ("push_retry", "pick_and_place", "use_tool"),
     (ErrorCode.ik_failure, None): ("push_to_target", "rotate_to_target", "edge_then_grasp", "use_tool"),
@@ -507,7 +530,14 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
     (ErrorCode.no_feasible_subgoal, None): ("push_to_target", "pick_and_place", "edge_then_grasp", "rotate_to_target"),
     # every step ran but the goal was not met: refine with another push
     (None, None): ("push_retry", "push_to_target", "pick_and_place"),
+    (ErrorCode.target_not_met, None): ("push_retry", "push_to_target", "pick_and_place"),
 }
+
+#: After these errors of the last attempt (every step ran, the result missed), that plan is run once more from the
+#: current state before anything new is tried, unless a push can refine the pose (the object rests at the target's
+#: level): a plan that reached its end is the best guess, and its sub-goals are sampled afresh from where the object
+#: now lies.
+REPEAT_ON: frozenset[ErrorCode] = frozenset({ErrorCode.target_not_met})
 
 #: Fallback order after the rule's own strategies: simplest first.
 DEFAULT_ORDER: tuple[str, ...] = (
@@ -516,6 +546,7 @@ DEFAULT_ORDER: tuple[str, ...] = (
     "fixture_then_grasp",
     "edge_then_grasp",
     "push_closer_then_pick",
+    "fixture_retry",
     "tip_then_push",
     "tip_then_pick",
     "rotate_to_target",
@@ -623,6 +654,29 @@ class OfflineBackend:
                 + ", ".join(STRATEGIES[n].summary for n in order)
                 + "."
             )
+
+        if history and latest in REPEAT_ON and not scene.planar_target():
+            last = history[-1]
+            past = failures.get(_signature(last.plan.steps), [])
+            grasps_first = bool(last.plan.steps) and last.plan.steps[0].primitive is Primitive.grasp
+            if len(past) < 2 and not (grasps_first and scene.name in ungraspable_in_place):
+                steps = list(last.plan.steps)
+                plan = PlanSkeleton(steps=steps, reasoning="")
+                check_plan(plan, movable_object_names(scene.d))
+                repeat = Strategy(
+                    "repeat",
+                    "run the last plan once more from where the object lies now: every step of it ran and only the "
+                    "final pose missed, so it is the best guess, and its sub-goals are sampled afresh",
+                    lambda _s: steps,
+                )
+                text = (
+                    f"The last attempt ran every step but missed the target ({latest.value}), and a push cannot "
+                    "refine the pose from here (the object does not rest at the target's level)."
+                )
+                reasoning = self._reasoning(request, scene, text, [], repeat, steps)
+                return PlanResponse(
+                    plan=PlanSkeleton(steps=steps, reasoning=reasoning), backend=self.name, model="rules-v1"
+                )
 
         names = list(dict.fromkeys([*order, *DEFAULT_ORDER]))
         skipped: list[str] = []
