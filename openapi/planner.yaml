@@ -353,6 +353,23 @@ components:
       - status
       title: Health
       type: object
+    HeldObject:
+      additionalProperties: false
+      description: 'What the gripper holds, and how: the grasp transform the grasp recorded.'
+      properties:
+        in_hand:
+          $ref: '#/components/schemas/Pose'
+          description: 'The object''s pose in the hand''s frame (the tool centre point between the fingertips, z along the
+            fingers): the object''s world pose is the hand''s pose times this.'
+        object:
+          description: Name of the held object.
+          title: Object
+          type: string
+      required:
+      - object
+      - in_hand
+      title: HeldObject
+      type: object
     ObjectDescription:
       additionalProperties: false
       description: 'One body as the scene description reports it: what a perception stack would say of it.'
@@ -422,6 +439,11 @@ components:
         description:
           $ref: '#/components/schemas/SceneDescription'
           description: Structured scene description.
+        held:
+          anyOf:
+          - $ref: '#/components/schemas/HeldObject'
+          - type: 'null'
+          description: The object in the gripper and its grasp transform; none when the hand is empty.
         object_poses:
           additionalProperties:
             $ref: '#/components/schemas/Pose'

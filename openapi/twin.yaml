@@ -580,6 +580,12 @@ components:
           minimum: 1.0
           title: Chunk Size
           type: integer
+        held_in_hand:
+          anyOf:
+          - $ref: '#/components/schemas/Pose'
+          - type: 'null'
+          description: 'For a moveto of a held object: its pose in the hand''s frame (the observation''s held.in_hand). Reachability
+            is then checked for the hand pose that puts the object at each candidate; default: an estimated top-down hold.'
         n_candidates:
           default: 64
           description: Candidates to simulate.

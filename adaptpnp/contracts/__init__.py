@@ -19,7 +19,7 @@ from adaptpnp.contracts.jobs import (
     TaskOptions,
     TaskResult,
 )
-from adaptpnp.contracts.observation import CameraInfo, ObjectDescription, Observation, SceneDescription
+from adaptpnp.contracts.observation import CameraInfo, HeldObject, ObjectDescription, Observation, SceneDescription
 from adaptpnp.contracts.plan import (
     AttemptRecord,
     CandidateView,
@@ -72,6 +72,7 @@ __all__ = [
     "ExecutionFeedback",
     "FixtureSpec",
     "Health",
+    "HeldObject",
     "InvalidPlanError",
     "Job",
     "JobKind",

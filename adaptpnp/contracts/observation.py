@@ -53,6 +53,16 @@ class SceneDescription(Contract):
     gripper_max_aperture_m: FiniteFloat = Field(description="Widest opening of the gripper, metres.")
 
 
+class HeldObject(Contract):
+    """What the gripper holds, and how: the grasp transform the grasp recorded."""
+
+    object: str = Field(description="Name of the held object.")
+    in_hand: Pose = Field(
+        description="The object's pose in the hand's frame (the tool centre point between the fingertips, z along "
+        "the fingers): the object's world pose is the hand's pose times this."
+    )
+
+
 class Observation(Contract):
     """One observation of the execution environment."""
 
@@ -62,3 +72,6 @@ class Observation(Contract):
     object_poses: dict[str, Pose] = Field(description="Current pose of every movable object.")
     description: SceneDescription = Field(description="Structured scene description.")
     sim_time_s: FiniteFloat = Field(default=0.0, description="Simulated time since the episode started, seconds.")
+    held: HeldObject | None = Field(
+        default=None, description="The object in the gripper and its grasp transform; none when the hand is empty."
+    )

@@ -35,6 +35,12 @@ class SampleRequest(Contract):
         "the face it rests on (its heading is still sampled around anchor_yaw), not on the held object's current "
         "face; default: the current face, or the most stable faces when the held object rests on none.",
     )
+    held_in_hand: Pose | None = Field(
+        default=None,
+        description="For a moveto of a held object: its pose in the hand's frame (the observation's held.in_hand). "
+        "Reachability is then checked for the hand pose that puts the object at each candidate; default: an "
+        "estimated top-down hold.",
+    )
     position_radius_m: Annotated[float, Field(ge=0.0, le=0.5)] = Field(
         default=0.02, description="Radius of the disc sampled around the anchor, metres."
     )

@@ -17,7 +17,7 @@ import numpy as np
 
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.execution import StepRequest
-from adaptpnp.contracts.observation import Observation
+from adaptpnp.contracts.observation import HeldObject, Observation
 from adaptpnp.contracts.scene import SceneSpec
 from adaptpnp.geometry import quat_to_matrix
 from adaptpnp.sim.render import observe
@@ -79,7 +79,11 @@ class SimDriver:
         return self.world.object_poses()
 
     def observation(self, *, depth: bool) -> Observation:
-        return observe(self.world, with_depth=depth)
+        obs = observe(self.world, with_depth=depth)
+        if self.arm.holding is not None and self.arm.held_in_hand is not None:
+            pos, orn = self.arm.held_in_hand
+            obs.held = HeldObject(object=self.arm.holding, in_hand=Pose(position=pos, orientation=orn))
+        return obs
 
     def validate(self, request: StepRequest) -> None:
         validate_step(self.world, request)

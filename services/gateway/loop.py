@@ -161,6 +161,15 @@ def first_job(task_id: str) -> Job:
     return new_job(task_id, JobKind.plan, 0)
 
 
+def held_in_hand(step: PlanStep, obs: Observation) -> Pose | None:
+    """The grasp transform of the object a moveto carries, as the executor's observation reports it (the twin checks
+    the hand pose that places it at each candidate); None for other steps or when it is not what the hand holds."""
+    held = obs.held
+    if step.primitive is not Primitive.moveto or held is None or held.object != step.object:
+        return None
+    return held.in_hand
+
+
 def derive_seed(task_seed: int, attempt: int, step_index: int) -> int:
     """Seed of one step's sampling: a fixed function of the task seed, attempt and step."""
     return (task_seed * 1_000_003 + attempt * 10_007 + (step_index + 1) * 101) % (2**31 - 1)
@@ -709,6 +718,7 @@ class JobRunner:
                 anchor=anchor,
                 anchor_yaw=anchor_yaw,
                 anchor_pose=target_pose_of(scene, step),
+                held_in_hand=held_in_hand(step, obs),
                 n_candidates=task.options.n_candidates,
                 seed=seed,
             )

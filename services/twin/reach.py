@@ -17,9 +17,11 @@ step's skill needs (:func:`hand_poses`), each with the alternative hand headings
     The pusher contact: the closed fingertips on the current pose's face opposite the tipping direction
     (``candidate - current``), :data:`ROTATE_BELOW_TOP_M` below the object's top (never below its mid-height).
 ``moveto``
-    The hand holding the object at the candidate: top-down over its centre, :data:`HOLD_DEPTH_M` below its top,
-    closing across its narrower horizontal extent; and the pre-place pose :data:`PREPLACE_M` above it. (The twin
-    does not know the executor's grasp transform; a top-down hold is the estimate.)
+    The hand holding the object at the candidate, and the pre-place pose :data:`PREPLACE_M` above it. With the
+    grasp transform (``SampleRequest.held_in_hand``, which the gateway copies from the executor's observation) it is
+    the hand pose the moveto skill computes, any symmetric equivalent of the placement (:func:`held_poses`);
+    without, an estimate: top-down over the centre, :data:`HOLD_DEPTH_M` below its top, closing across its narrower
+    horizontal extent.
 ``grasp`` next
     The grasp check's collision-free grasps are IK-checked best first (:func:`grasp_ik`).
 
@@ -43,7 +45,7 @@ from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.geometry import box_corners, quat_to_matrix
+from adaptpnp.geometry import box_corners, pose_invert, pose_multiply, quat_multiply, quat_to_matrix
 from adaptpnp.panda import (
     FINGERTIP_BELOW_TCP_M,
     MAX_REACH_M,
@@ -70,17 +72,26 @@ ROTATE_BELOW_TOP_M = 0.02
 HOLD_DEPTH_M = 0.015
 #: The pre-place pose lies this far above the place pose.
 PREPLACE_M = 0.08
+#: A held object is placed with its lowest point this far above the table (the moveto skill's clearance).
+PLACE_CLEARANCE_M = 0.005
 #: A candidate closer than this to the current pose (planar) pushes along the radial direction from the base.
 MIN_PUSH_M = 0.005
 
 
 @dataclass(frozen=True)
 class HandPose:
-    """A hand pose a skill needs: a tool-centre-point position and the orientations that do the same job."""
+    """A hand pose a skill needs: a tool-centre-point position and the orientations that do the same job, plus
+    ``alternatives``, other (position, orientation) pairs that do it too (one per symmetric equivalent of a held
+    object's placement)."""
 
     label: str
     position: tuple[float, float, float]
     orientations: tuple[tuple[float, float, float, float], ...]
+    alternatives: tuple[tuple[tuple[float, float, float], tuple[float, float, float, float]], ...] = ()
+
+    def options(self) -> list[tuple[tuple[float, float, float], tuple[float, float, float, float]]]:
+        """Every (position, orientation) that does the job, the main position's first."""
+        return [(self.position, orn) for orn in self.orientations] + list(self.alternatives)
 
 
 _LOCK = threading.Lock()
@@ -122,7 +133,7 @@ def solve(
 def reachable(kin: PandaKinematics, poses: Sequence[HandPose], rng: np.random.Generator) -> str | None:
     """None when every pose has a joint solution in one of its orientations; else the label of the first without."""
     for hp in poses:
-        if not any(solve(kin, hp.position, orn, rng) is not None for orn in hp.orientations):
+        if not any(solve(kin, pos, orn, rng) is not None for pos, orn in hp.options()):
             return hp.label
     return None
 
@@ -184,6 +195,27 @@ def hold_pose(obj: ObjectSpec, pose: Pose, label: str, lift: float = 0.0) -> Han
     return HandPose(label, pos, _across(u))
 
 
+def held_poses(obj: ObjectSpec, pose: Pose, in_hand: Pose, table_top: float) -> list[HandPose]:
+    """The place and pre-place hand poses that put a held object (grasp transform ``in_hand``) at ``pose``, one
+    option per symmetric equivalent of the placement, as the moveto skill computes them: the object raised so its
+    lowest point clears the table by :data:`PLACE_CLEARANCE_M`, the hand at ``object x in_hand^-1``. (The skill's
+    further adjustments for a hand hanging below the object, set down tilted, are not modelled.)"""
+    inv = pose_invert(in_hand.as_tuple())
+    place: list[tuple[tuple[float, float, float], tuple[float, float, float, float]]] = []
+    for g in obj.symmetries():
+        orn = quat_multiply(pose.orientation, g)
+        lowest = float(box_corners(pose.position, orn, obj.size)[:, 2].min())
+        lift = max(0.0, table_top - lowest) + PLACE_CLEARANCE_M
+        obj_pos = (pose.position[0], pose.position[1], pose.position[2] + lift)
+        hp, ho = pose_multiply((obj_pos, orn), inv)
+        place.append(((float(hp[0]), float(hp[1]), float(hp[2])), tuple(float(c) for c in ho)))  # type: ignore[misc]
+    pre = [((p[0], p[1], p[2] + PREPLACE_M), o) for p, o in place]
+    return [
+        HandPose("place (held)", place[0][0], (place[0][1],), tuple(place[1:])),
+        HandPose("pre-place (held)", pre[0][0], (pre[0][1],), tuple(pre[1:])),
+    ]
+
+
 def hand_poses(request: SampleRequest, obj: ObjectSpec, current: Pose, pose: Pose) -> list[HandPose]:
     """The hand poses the step's skill needs for a candidate at ``pose`` (see the module docstring); empty for a
     primitive with none here."""
@@ -204,6 +236,8 @@ def hand_poses(request: SampleRequest, obj: ObjectSpec, current: Pose, pose: Pos
         tip = max(float(z.max()) - ROTATE_BELOW_TOP_M, float(z.min() + z.max()) / 2)
         return [behind(obj, current, u, 0.0, tip, "rotate pusher contact", top)]
     if primitive is Primitive.moveto:
+        if request.held_in_hand is not None:
+            return held_poses(obj, pose, request.held_in_hand, top)
         return [hold_pose(obj, pose, "place"), hold_pose(obj, pose, "pre-place", PREPLACE_M)]
     return []
 
@@ -229,6 +263,7 @@ __all__ = [
     "HandPose",
     "grasp_ik",
     "hand_poses",
+    "held_poses",
     "hold_pose",
     "kinematics",
     "reach_rng",

@@ -5,12 +5,12 @@ from __future__ import annotations
 import threading
 
 import pytest
-from executor_scenes import box_scene
+from executor_scenes import box_scene, narrow_box_scene
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
 from adaptpnp.contracts.plan import PlanStep, Primitive
-from adaptpnp.geometry import yaw_of
+from adaptpnp.geometry import pose_multiply, yaw_of
 from services.executor.episodes import EpisodeManager, EpisodeNotFoundError
 from services.executor.skills import StepRequestError
 
@@ -121,6 +121,25 @@ def test_observation_after_a_step_shows_the_new_pose(manager: EpisodeManager) ->
     moved = obs.object_poses["box"].position[0] - spec.objects[0].pose.position[0]
     assert moved == pytest.approx(0.04, abs=0.015)
     assert abs(yaw_of(obs.object_poses["box"].orientation) - yaw_of(spec.objects[0].pose.orientation)) < 0.1
+
+
+def test_observation_reports_what_the_hand_holds_and_its_grasp_transform(manager: EpisodeManager) -> None:
+    """After a grasp the observation names the held object and its pose in the hand's frame (hand pose x in_hand =
+    the object's world pose); after the release, nothing."""
+    spec = narrow_box_scene(0)
+    manager.create(EpisodeCreate(episode_id="ep", scene=spec))
+    assert manager.observation("ep", depth=False).held is None
+    fb = manager.execute("ep", StepRequest(step_id="g", step=PlanStep(primitive=Primitive.grasp, object="box")))
+    assert fb.success, fb.error
+    obs = manager.observation("ep", depth=False)
+    assert obs.held is not None and obs.held.object == "box"
+    arm = manager._episodes["ep"].driver.arm
+    hand = arm.tcp_pose()
+    pos, _ = pose_multiply(hand, obs.held.in_hand.as_tuple())
+    assert pos == pytest.approx(obs.object_poses["box"].position, abs=0.01)
+    fb = manager.execute("ep", StepRequest(step_id="r", step=PlanStep(primitive=Primitive.release)))
+    assert fb.success, fb.error
+    assert manager.observation("ep", depth=False).held is None
 
 
 def test_two_episodes_step_in_parallel_threads() -> None:

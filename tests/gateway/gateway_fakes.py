@@ -30,12 +30,14 @@ from adaptpnp.contracts import (
     ErrorInfo,
     ExecutionFeedback,
     Health,
+    HeldObject,
     Observation,
     PlanRequest,
     PlanResponse,
     PlanSkeleton,
     PlanStep,
     Pose,
+    Primitive,
     Reflection,
     ReflectRequest,
     ReflectResponse,
@@ -171,11 +173,16 @@ class ScriptedTwinClient:
         pass
 
 
+#: The grasp transform the scripted executor reports for whatever it grasps: the object 2 cm beyond the fingertips.
+SCRIPTED_GRASP = Pose(position=(0.0, 0.0, 0.02), orientation=(1.0, 0.0, 0.0, 0.0))
+
+
 class ScriptedExecutorClient:
     """Keeps object poses; a new step consumes the next outcome (None: success, an ErrorCode: that failure).
 
     On success the acted object moves to the sub-goal. A repeated ``step_id`` returns the stored
-    feedback and moves nothing, as the real executor does.
+    feedback and moves nothing, as the real executor does. A successful grasp holds the object with
+    :data:`SCRIPTED_GRASP` as its grasp transform (reported by observations) until a release.
     """
 
     def __init__(self, scene: SceneSpec, outcomes: list[ErrorCode | None] | None = None) -> None:
@@ -187,6 +194,7 @@ class ScriptedExecutorClient:
         self.step_calls: list[StepRequest] = []
         self.executed: dict[str, ExecutionFeedback] = {}
         self.observations = 0
+        self.held: HeldObject | None = None
 
     def create_episode(self, request: EpisodeCreate) -> EpisodeInfo:
         self.episodes.append(request)
@@ -210,7 +218,9 @@ class ScriptedExecutorClient:
             view_matrix=[1.0 if i % 5 == 0 else 0.0 for i in range(16)],
             projection_matrix=[1.0 if i % 5 == 0 else 0.0 for i in range(16)],
         )
-        return Observation(rgb=png(), camera=camera, object_poses=dict(self.poses), description=description)
+        return Observation(
+            rgb=png(), camera=camera, object_poses=dict(self.poses), description=description, held=self.held
+        )
 
     def step(self, episode_id: str, request: StepRequest) -> ExecutionFeedback:
         self.step_calls.append(request)
@@ -221,6 +231,10 @@ class ScriptedExecutorClient:
         if outcome is None:
             if name is not None and request.subgoal is not None:
                 self.poses[name] = request.subgoal
+            if request.step.primitive is Primitive.grasp and name is not None:
+                self.held = HeldObject(object=name, in_hand=SCRIPTED_GRASP)
+            elif request.step.primitive is Primitive.release:
+                self.held = None
             poses = dict(self.poses)
             feedback = ExecutionFeedback(step_id=request.step_id, success=True, object_poses=poses, actions=3)
         else:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from gateway_fakes import PUSH_PLAN, ScriptedPlannerClient, ScriptedTwinClient, scene_dict
+from gateway_fakes import PUSH_PLAN, SCRIPTED_GRASP, ScriptedPlannerClient, ScriptedTwinClient, scene_dict
 
 from adaptpnp.contracts import ErrorCode, ErrorInfo, JobKind, PlanSkeleton, PlanStep, Pose, Status, StepRequest
 from adaptpnp.geometry import quat_from_yaw
@@ -244,6 +244,9 @@ def test_grasp_and_release_skip_sampling(harness_factory) -> None:
     grasp, moveto, release = h.executor.step_calls
     assert grasp.subgoal == h.scene.objects[0].pose  # the object's current pose
     assert moveto.subgoal is not None and release.subgoal is None
+    # the twin checks the carry's reach with the grasp transform the executor reported after the grasp
+    (sample,) = h.twin.requests
+    assert sample.held_in_hand == SCRIPTED_GRASP
     assert h.store.require_task(task_id).status is Status.succeeded
 
 

@@ -10,7 +10,7 @@ import pytest
 
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts import PlanStep, Pose, SampleRequest
-from adaptpnp.geometry import quat_from_yaw, yaw_of
+from adaptpnp.geometry import box_corners, quat_from_yaw, yaw_of
 from adaptpnp.panda import MotionError, top_down_orientation
 from adaptpnp.sim.world import World
 from services.executor.arm import Arm
@@ -219,3 +219,51 @@ def test_the_twin_places_the_tool_where_the_tool_skill_starts_its_stroke(task: s
         stroke = plan_stroke(geometry, hull, center, center + u, 0.05, cfg)
         xy, yaw = tool_origin_behind(geometry, hull, center, u, cfg.gap_m, cfg.lateral_clearance_m)
         assert np.allclose(xy, stroke.start, atol=1e-9) and yaw == pytest.approx(stroke.yaw)
+
+
+def _grasp_transform(obj_pose: Pose, hand_pos: tuple[float, float, float], hand_yaw: float) -> Pose:
+    """The object's pose in the frame of a top-down hand at ``hand_pos`` (what the executor's grasp records)."""
+    from adaptpnp.geometry import pose_invert, pose_multiply
+
+    pos, orn = pose_multiply(pose_invert((hand_pos, top_down_orientation(hand_yaw))), obj_pose.as_tuple())
+    return Pose(position=pos, orientation=orn)
+
+
+def test_moveto_reach_uses_the_grasp_transform_of_the_held_object() -> None:
+    """With the executor's grasp transform the twin checks the hand pose that really places the object: every
+    symmetric placement is an option, a transform holding the object far out of the hand makes a reachable
+    candidate unreachable, and the sampled candidates' ik scores follow."""
+    spec = get("box").make_scene(0)
+    box = spec.objects[0]
+    top = float(box_corners(box.pose.position, box.pose.orientation, box.size)[:, 2].max())
+    close = _grasp_transform(box.pose, (box.pose.position[0], box.pose.position[1], top - 0.015), 0.3)
+    # the same object held 1 m beyond the fingertips (a lever no real grasp gives): the hand would be 1 m above
+    # (or, placed upside down, below) the candidate, out of reach either way
+    far_hand = (box.pose.position[0], box.pose.position[1], top + 1.0)
+    far = _grasp_transform(box.pose, far_hand, 0.0)
+    candidate = Pose(position=(0.62, 0.0, box.pose.position[2]), orientation=box.pose.orientation)
+    poses = reach.held_poses(box, candidate, close, spec.table.height)
+    assert [hp.label for hp in poses] == ["place (held)", "pre-place (held)"]
+    assert all(len(hp.options()) == len(box.symmetries()) for hp in poses)
+    # the place pose is the hand above the candidate, as the grasp held it (raised by the placing clearance)
+    assert poses[0].position[:2] == pytest.approx(candidate.position[:2], abs=1e-9)
+    assert poses[1].position[2] - poses[0].position[2] == pytest.approx(reach.PREPLACE_M)
+    kin = reach.kinematics(spec)
+    assert reach.reachable(kin, poses, reach.reach_rng(0, 0)) is None
+    assert reach.reachable(kin, reach.held_poses(box, candidate, far, spec.table.height), reach.reach_rng(0, 0))
+
+    def request(in_hand: Pose | None) -> SampleRequest:
+        return SampleRequest(
+            scene=spec,
+            step=PlanStep(primitive="moveto", object=box.name, params={"place": "target"}),
+            anchor=candidate.position,
+            held_in_hand=in_hand,
+            n_candidates=8,
+            chunk_size=8,
+            render=False,
+            seed=3,
+        )
+
+    near_result, far_result = sample(request(close)), sample(request(far))
+    assert near_result.candidates and all(c.scores.get("ik") == 1.0 for c in near_result.candidates)
+    assert far_result.candidates and all(c.scores.get("ik") == 0.0 for c in far_result.candidates)
