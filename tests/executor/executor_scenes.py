@@ -28,13 +28,16 @@ def world_and_arm(spec: SceneSpec, seed: int = 0) -> tuple[World, Arm]:
     return world, arm
 
 
-def stop_scene(seed: int) -> tuple[SceneSpec, tuple[float, float]]:
-    """A lying Box scene with a low fixed stop ahead of one of its side faces, randomised by ``seed``.
+def stop_scene(seed: int, kind: str = "lying") -> tuple[SceneSpec, tuple[float, float]]:
+    """A box with a low fixed stop ahead of one of its side faces, randomised by ``seed``.
 
-    The box (the Box task's, lying) has a stop ahead along one of its horizontal axes (either sign, either
-    axis), 0 to 4 cm beyond the face, 30 cm long: either a lip 1 to 2 cm deep and 0.3 to 0.5 cm tall (the
-    stood-up box lands on it and the table, tilted by about atan(height / (box height - depth)), at most
-    4.1 degrees) or a step 15 cm deep and 0.5 to 1.5 cm tall that it lands on flat. Returns the scene and
+    ``kind``: ``"lying"``, the Box task's box lying (9 cm tall), the stop ahead along either horizontal axis,
+    either side; ``"side"``, the same box on its 18 x 9 cm side (12 cm tall), the stop ahead along its
+    18 cm axis (it stands up on end, 18 cm tall); ``"book"``, a 22 x 16 x 5.8 cm book lying flat, the stop
+    ahead along its 16 cm axis (it stands up on its 22 x 5.8 cm spine). The stop is 0 to 4 cm beyond the
+    face, 30 cm long: either a lip 1 to 2 cm deep and 0.3 to 0.5 cm tall (the stood-up box lands on it and
+    the table, tilted by about atan(height / (box height - depth)), at most 4.1 degrees for the lying Box;
+    ``"lying"`` only) or a step 15 cm deep and 0.5 to 1.5 cm tall that it lands on flat. Returns the scene and
     the unit push direction (xy) toward the stop.
     """
     import math
@@ -43,16 +46,27 @@ def stop_scene(seed: int) -> tuple[SceneSpec, tuple[float, float]]:
 
     from adaptpnp.contracts.common import Pose
     from adaptpnp.contracts.scene import FixtureSpec
-    from adaptpnp.geometry import quat_from_yaw, quat_to_matrix
+    from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply, quat_to_matrix
 
-    rng = np.random.default_rng([seed, 0x5709])
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0x5709, len(kind)]))
     spec = box_scene(int(rng.integers(0, 5)) + 10 * seed)  # lying
     box = spec.objects[0]
+    if kind == "side":
+        x, y = box.pose.position[:2]
+        q = quat_multiply(box.pose.orientation, quat_from_axis_angle((1.0, 0.0, 0.0), math.pi / 2))  # body y up
+        box = box.model_copy(update={"pose": Pose(position=(x, y, box.size[1] / 2), orientation=q)})
+    elif kind == "book":
+        x, y = box.pose.position[:2]
+        box = box.model_copy(
+            update={"size": (0.22, 0.16, 0.058), "pose": box.pose.model_copy(update={"position": (x, y, 0.029)})}
+        )
+    elif kind != "lying":
+        raise ValueError(f"unknown stop scene kind {kind!r}")
     m = quat_to_matrix(box.pose.orientation)
-    axis = int(rng.integers(0, 2))
+    axis = int(rng.integers(0, 2)) if kind == "lying" else (0 if kind == "side" else 1)
     u = float(rng.choice([-1.0, 1.0])) * m[:2, axis]
     u = u / np.linalg.norm(u)
-    lip = bool(rng.random() < 0.5)
+    lip = kind == "lying" and bool(rng.random() < 0.5)
     depth = float(rng.uniform(0.01, 0.02)) if lip else 0.15
     height = float(rng.uniform(0.003, 0.005)) if lip else float(rng.uniform(0.005, 0.015))
     gap = float(rng.uniform(0.0, 0.04))
@@ -63,4 +77,5 @@ def stop_scene(seed: int) -> tuple[SceneSpec, tuple[float, float]]:
         pose=Pose(position=(float(c[0]), float(c[1]), height / 2), orientation=quat_from_yaw(math.atan2(u[1], u[0]))),
         friction=0.5,
     )
-    return spec.model_copy(update={"name": f"stop-{seed}", "fixtures": [stop]}), (float(u[0]), float(u[1]))
+    update = {"name": f"stop-{kind}-{seed}", "objects": [box], "fixtures": [stop]}
+    return spec.model_copy(update=update), (float(u[0]), float(u[1]))

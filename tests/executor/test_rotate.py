@@ -150,9 +150,11 @@ def _stood_up_goal(spec, u):  # type: ignore[no-untyped-def]
     return Pose(position=(x, y, 0.1), orientation=q)
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
-def test_rotate_stands_a_lying_box_up_over_a_low_stop(seed: int) -> None:
-    spec, u = stop_scene(seed)
+@pytest.mark.parametrize(
+    ("kind", "seed"), [("lying", s) for s in range(6)] + [("side", 0), ("side", 1), ("book", 0), ("book", 1)]
+)
+def test_rotate_stands_a_box_up_over_a_low_stop(kind: str, seed: int) -> None:
+    spec, u = stop_scene(seed, kind)
     box = spec.objects[0]
     goal = _stood_up_goal(spec, u)
     world, arm = world_and_arm(spec, seed)

@@ -104,6 +104,7 @@ class RotateConfig:
     stand_slip_speed: float = 0.005  # standing up: the contact creeps up the face this fast while stuck, m/s
     stand_force_n: float = 4.0  # standing up: regulated force on the face (its friction lifts the face)
     stand_rate_deg_s: float = 15.0  # standing up: above this tilt rate the press eases off (no overshoot)
+    stand_hold_s: float = 1.0  # standing up: the pusher holds still this long after the tip while it lands
     stand_gain_m_per_n: float = 0.00002  # standing up: admittance of the press into the face, m per tick per N
     stand_depth_max_m: float = 0.015  # standing up: the fingertips press at most this far into the face
 
@@ -410,7 +411,9 @@ def _stroke_up(
     world = arm.world
     spec = world.object_spec(name)
     dt = 4 * world.time_step
-    done_tilt = plan.balance_angle + math.radians(cfg.tilt_margin_deg)
+    # past the balance angle by the margin, but never closer to the new face than half the way left: pushing on
+    # toward 90 degrees pushes a box with a high balance angle (a book over a tall step: 77 degrees) over it
+    done_tilt = plan.balance_angle + min(math.radians(cfg.tilt_margin_deg), (math.pi / 2 - plan.balance_angle) / 2)
     gap = plan.stop.gap if plan.stop is not None else 0.0
     pivot_z = world.spec.table.height + (plan.stop.height if plan.stop is not None else 0.0)
     slide_allowed = gap + cfg.slide_limit_m
@@ -664,8 +667,16 @@ def rotate(
             else:
                 outcome = _stroke(arm, name, start, u, z_push, orn, plan, q_start, cfg)
             actions += 1
+            if plan.stands_up and outcome == "tipped":
+                # hold the fingertips where they are while it lands: the impact on the new face's front edge
+                # rocks it back (a book stood on its spine fell back from 88 degrees), and the held pusher,
+                # past the balance angle, stops the rock short of it
+                arm.wait(cfg.stand_hold_s)
             here, _ = arm.tcp_pose()
-            back = here[:2] - u * (0.0 if on_top else 0.04 if plan.stands_up else 0.03)
+            if plan.stands_up:  # lift off the pushed face first: drawn back on it, the pads drag it back
+                arm.move_linear((here[0], here[1], here[2] + 0.03), orn, speed=VERTICAL_SPEED / 2)
+                here, _ = arm.tcp_pose()
+            back = here[:2] - u * (0.0 if on_top else 0.03)
             lift = here[2] + 0.01 if on_top else here[2] if plan.stands_up else z_push
             arm.move_linear((back[0], back[1], lift), orn, speed=VERTICAL_SPEED / 2)
             arm.move_linear((back[0], back[1], z_safe), orn, speed=VERTICAL_SPEED)
