@@ -2,13 +2,14 @@
 90 degrees about one of its bottom edges, and the low fixed stop that lets a push stand it up.
 
 A box lying on the table that is pushed along ``u`` slides unless something holds its leading bottom
-edge: with friction coefficient ``mu`` (the product of the two bodies' values, as pybullet applies
-it) and the push ``h`` above the table, it tips rather than slides only when ``mu * h > w / 2`` (``w``
-its extent along ``u``), which no box that lies flat meets. A **stop** is a fixture that meets the
-box's leading face low down (its top below the push) within a short gap ahead: the push slides the
-box across the gap, the stop holds its bottom edge, and the box pivots over the stop's near top edge
-until its centre of mass passes over it, then falls onto the face that looked along ``u``. A fixture
-that reaches the height of the push (a wall) is no stop: the box's top would hit it.
+edge: with friction coefficient ``mu`` to the table (the product of the two bodies' values, as pybullet
+applies it), height ``h`` and extent ``w`` along ``u``, friction alone holds it only when ``mu * h > w / 2``
+(:func:`tips_without_stop`; not the Box task's box on the 0.5 table). A **stop** is a fixture that meets
+the box's leading face low down within a short gap ahead (:func:`find_stop`): the push slides the box
+across the gap, the stop holds its bottom edge, and the box pivots over the stop's near top edge until its
+centre of mass passes over it, then falls onto the face that looked along ``u``, on the stop's top if the
+stop reaches under it (:func:`stood_up_center`). A fixture taller than a third of the box (a wall) is no
+stop: the box's top would hit it.
 
 Pure geometry on the scene spec (no pybullet): fixtures are their boxes (the parts of a compound
 fixture, a cylinder's bounding box), so the twin and the executor see the same stops.
