@@ -19,12 +19,17 @@ Success condition
     minimised over the card's symmetries.
 
 Measured. Through the whole pipeline with the oracle planner (``adaptpnp bench --planner oracle --tasks
-slope --trials 10 --seed-base 1000 --workers 2``), with the target on its pad: 5/10, both with the target
-pad at (0.42, -0.34) and at (0.42, -0.30); the failures are the carry and the release low over the pad
-(``ik_failure``), a grasp that slips off the ramp, and replans from a card that went over the ramp's top
-(``no_grasp_found``). Before the pad (target flat on the table at (0.42, -0.30)): 7/10. The oracle
-sequence straight through the executor with :func:`push_subgoal` (0.8 cm / 10 degrees): seeds 0, 1, 2, 6,
-8 reach the target, 3, 4 and 7 fail (with the pad); 8/10 before the pad.
+slope --trials 10 --seed-base 1000 --workers 2``), with the target on its pad: 10/10 on seeds 1000-1009 and
+9/10 on seeds 1100-1109 (seed 1104: the released card slid to 8.2 cm off the target, and a card on the pad
+cannot be pushed back to the ramp, so its replans fail), since moveto sets a card held with a finger under
+it down tilted about its far bottom edge, at the least tilt from which the release can withdraw the hand,
+and the grasp lifts such a card up and back along its approach. Before those: 6/10 on seeds 1000-1009 (the
+carry and the release low over the pad, ``ik_failure``; a grasp whose card turned in the fingers about its
+low end on the ramp, ``slipped``; cards landing 1-2 cm short of the target, toward the hand), 5/10 with the
+pad at (0.42, -0.34), 7/10 before the pad. The oracle sequence straight through the executor with
+:func:`push_subgoal` (0.8 cm / 10 degrees): seeds 1-8 reach the target; on 0 and 9 the released card slid
+4.1 and 5.7 cm along the pad (all ten reached it at an earlier commit whose shared geometry differed in the
+last bits: the release is chaotic); before, only 0, 1, 2, 6 and 8.
 
 Deviation from the paper
     - The target lies on an 18 x 18 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a

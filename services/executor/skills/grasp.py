@@ -7,10 +7,12 @@ objects, and have an IK solution; or ``no_grasp_found`` with the filter that rem
 Execution of a grasp: a collision-free motion (RRT-Connect, :mod:`services.executor.motion`) to a
 point above the pre-grasp pose, a straight descent to the pre-grasp pose 8 cm back along the
 approach, the fingers opened to the grasp width plus clearance, a slow straight approach, closing
-with the grip force (30 N per finger by default, within the fingers' 20-40 N), and a small lift.
-The grasp is verified: both fingers touch the object (``not_grasped`` otherwise) and it rose with
-the hand (``slipped`` otherwise). The object's pose in the hand frame is kept on the arm
-(``arm.held_in_hand``) for moveto. When a motion to the next-best grasp fails before contact,
+with the grip force (30 N per finger by default, within the fingers' 20-40 N), and a small lift:
+straight up, or with a finger under the object up and back along the approach
+(:func:`~services.executor.skills.base.lift_direction`). The grasp is verified: both fingers touch
+the object (``not_grasped`` otherwise) and it rose at least 60% of the hand's rise (``slipped``
+otherwise). The object's pose in the hand frame is kept on the arm (``arm.held_in_hand``) for
+moveto. When a motion to the next-best grasp fails before contact,
 the next grasp is tried.
 """
 
@@ -26,7 +28,7 @@ from adaptpnp.grasping import Grasp, GraspConfig, plan_grasps
 from adaptpnp.sim.world import World
 from services.executor.arm import READY_JOINTS, VERTICAL_SPEED, Arm, MotionError
 from services.executor.motion import MotionPlanner
-from services.executor.skills.base import SkillResult, lowest_point_z
+from services.executor.skills.base import SkillResult, lift_direction, lowest_point_z
 
 #: How far the grasp lifts the object to check it holds, metres.
 CHECK_LIFT_M = 0.03
@@ -150,12 +152,15 @@ def _close_and_lift(world: World, arm: Arm, name: str, g: Grasp, lift_m: float, 
                 log=log,
             )
         here, orn = arm.fk(arm._q_cmd)
-        arm.move_linear((here[0], here[1], here[2] + lift_m), orn, speed=0.05)
+        # off its support: straight up, or up and back along the approach for a finger under it (lift_direction)
+        lift = lift_direction(orn)
+        arm.move_linear(tuple(np.asarray(here) + lift_m * lift), orn, speed=0.05)
         arm.wait(0.3)
     except MotionError as exc:
         return SkillResult.fail(exc.code, f"cannot grasp {name!r}: {exc.message}", actions=actions, log=log)
     left, right = arm.finger_contacts(name)
     rose = float(world.get_pose(name).position[2]) - start_z
+    lift_m = lift_m * float(lift[2])  # the height the hand rose
     if not (left and right) or rose < 0.6 * lift_m:
         return SkillResult.fail(
             ErrorCode.slipped,

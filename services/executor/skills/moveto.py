@@ -62,6 +62,9 @@ PIVOT_ANGLES_DEG = (30.0, 35.0, 40.0, 45.0, 50.0, 55.0, 65.0)
 PLAN_BUDGET_S = 3.0
 #: Random IK restarts for the pre-place and the place pose of each symmetric equivalent.
 IK_RESTARTS = 5
+#: Friction (object times support, as pybullet combines them) at which a tilted object's far edge holds when it
+#: falls flat (measured: 0.6 holds, 0.25 slides).
+EDGE_HOLDS_FRICTION = 0.4
 #: A descent to the place pose whose straight line fails may turn no joint more than this as a joint move, radians.
 MAX_DESCENT_JUMP_RAD = 0.8
 #: Added to a place pose's cost when the release could not withdraw the hand from it (ranks it last).
@@ -94,9 +97,11 @@ def pivot_place(
     obj_pose: tuple[Sequence[float], Sequence[float]],
     inv_grasp: tuple[Sequence[float], Sequence[float]],
     clear: Callable[[Sequence[float], Sequence[float]], bool],
+    *,
+    about_edge: bool = True,
 ) -> tuple[tuple[float, float, float], tuple[float, float, float, float]] | None:
     """The first of :func:`pivot_places` (the least tilt ``clear`` accepts), or None."""
-    return next(iter(pivot_places(spec, obj_pose, inv_grasp, clear)), None)
+    return next(iter(pivot_places(spec, obj_pose, inv_grasp, clear, about_edge=about_edge)), None)
 
 
 def pivot_places(
@@ -104,15 +109,19 @@ def pivot_places(
     obj_pose: tuple[Sequence[float], Sequence[float]],
     inv_grasp: tuple[Sequence[float], Sequence[float]],
     clear: Callable[[Sequence[float], Sequence[float]], bool],
+    *,
+    about_edge: bool = True,
 ) -> Iterator[tuple[tuple[float, float, float], tuple[float, float, float, float]]]:
     """Hand poses that hold the object over ``obj_pose`` tilted (held side up), its lowest edge just above the table.
 
-    Released there, the object falls back flat about its far bottom edge, which rests where it was: the
-    tilt is the flat sub-goal pose turned about that edge, so a fall that does not slide lands on the
-    sub-goal. (An earlier version tilted about the object's centre, measured right on the table at friction
-    0.25 where the far edge slides; on a 2 cm target pad, card 1.2 x pad 0.5, the edge held and cards landed
-    1.3-2 cm short, toward the hand, on Slope seeds 0-9 and 1000-1009.) Yields, least tilt first
-    (``PIVOT_ANGLES_DEG``), every hand pose ``clear`` accepts.
+    Released there, the object falls flat onto its far edge. Where that edge holds (``about_edge``: the
+    support's friction times the object's at least ``EDGE_HOLDS_FRICTION``) the object falls back about it,
+    so the tilt is the flat sub-goal pose turned about its far bottom edge; where it slides (friction 0.25)
+    the centre drops almost straight down, so the tilt is about the object's centre above the sub-goal.
+    Measured: Slope's card (1.2) on its target pad (0.5) tilted about the centre landed 1.1-2.1 cm short,
+    toward the hand (restored states of seeds 0-4 and 1000-1009), 0.0-0.7 cm about the edge; Edge's card
+    (0.5) on its pad (0.5) tilted about the edge landed 1.2-2.3 cm long (seeds 1000-1004). Yields, least
+    tilt first (``PIVOT_ANGLES_DEG``), every hand pose ``clear`` accepts.
     """
     obj_pos = np.asarray(obj_pose[0], dtype=float)
     hand, _ = pose_multiply(obj_pose, inv_grasp)
@@ -125,7 +134,7 @@ def pivot_places(
     # the far bottom edge (or corner): the lowest corners farthest along the hand-to-object direction
     low_corners = corners[corners[:, 2] < bottom + 0.002]
     reach = low_corners @ u
-    pivot = low_corners[reach > reach.max() - 0.005].mean(axis=0)
+    pivot = low_corners[reach > reach.max() - 0.005].mean(axis=0) if about_edge else obj_pos
     # tilt about the object's own horizontal axis most across the hand direction: it then lands on a full edge
     rot = quat_to_matrix(obj_pose[1])
     horizontal = [rot[:, i] for i in range(3) if abs(rot[2, i]) < 0.3]
@@ -140,7 +149,7 @@ def pivot_places(
             orn = quat_multiply(q, obj_pose[1])
             pos = pivot + rotate(q, obj_pos - pivot)
             low = float(box_corners(pos, orn, spec.size)[:, 2].min())
-            if low < bottom - 0.001:
+            if about_edge and low < bottom - 0.001:
                 continue  # turned the other way: the far edge is not what it rests on
             pos = pos + np.array([0.0, 0.0, bottom - low])
             hp, ho = pose_multiply((pos, orn), inv_grasp)
@@ -148,6 +157,20 @@ def pivot_places(
                 continue
             if clear(hp, ho):
                 yield hp, ho
+
+
+def support_friction(world: World, spec: ObjectSpec, subgoal: Pose) -> float:
+    """Friction of what the object rests on at the sub-goal: the fixture whose top face is level with the
+    object's lowest point there and under its centre, else the table."""
+    low = lowest_point_z(spec, subgoal)
+    x, y = subgoal.position[0], subgoal.position[1]
+    for fixture in world.spec.fixtures:
+        corners = box_corners(fixture.pose.position, fixture.pose.orientation, fixture.size)
+        top = float(corners[:, 2].max())
+        inside = corners[:, 0].min() <= x <= corners[:, 0].max() and corners[:, 1].min() <= y <= corners[:, 1].max()
+        if inside and abs(top - low) < 0.005:
+            return fixture.friction
+    return world.spec.table.friction
 
 
 def hand_goals(
@@ -180,7 +203,8 @@ def hand_goals(
             def clear(pp: Sequence[float], oo: Sequence[float], floor: float = need) -> bool:
                 return hand_lowest_over_table(world, arm, pp, oo) >= floor
 
-            places = list(pivot_places(spec, (obj_pos, obj_orn), inv, clear))
+            holds = spec.friction * support_friction(world, spec, subgoal) >= EDGE_HOLDS_FRICTION
+            places = list(pivot_places(spec, (obj_pos, obj_orn), inv, clear, about_edge=holds))
         if not places:
             if low < need:
                 pos = (pos[0], pos[1], pos[2] + need - low)
