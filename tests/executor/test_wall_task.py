@@ -65,10 +65,10 @@ def test_direct_grasp_of_the_flat_card_finds_no_grasp(seed: int) -> None:
         world.close()
 
 
-#: Seeds of the full oracle sequence (9/10 when measured with the target pad). Seed 2 is left out: with the
-#: target on the pad (y about -0.30 m) the finger under the card cannot withdraw after the release
-#: (ik_failure), measured at the commit that added the pad; the pipeline bench retries it.
-ORACLE_SEEDS = [s for s in SEEDS if s != 2]
+#: Seeds of the full oracle sequence: all ten reach the target (measured at 6593134). Seed 2 was left out before
+#: moveto chose a place pose the release can withdraw from: with the target on the pad (y about -0.30 m) the
+#: finger under the card could not withdraw after the release (ik_failure).
+ORACLE_SEEDS = list(SEEDS)
 
 
 @pytest.mark.slow
