@@ -18,18 +18,19 @@ Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
     minimised over the card's symmetries.
 
-Measured. Through the whole pipeline with the oracle planner (``adaptpnp bench --planner oracle --tasks
-slope --trials 10 --seed-base 1000 --workers 2``), with the target on its pad: 10/10 on seeds 1000-1009 and
-9/10 on seeds 1100-1109 (seed 1104: the released card slid to 8.2 cm off the target, and a card on the pad
-cannot be pushed back to the ramp, so its replans fail), since moveto sets a card held with a finger under
-it down tilted about its far bottom edge, at the least tilt from which the release can withdraw the hand,
-and the grasp lifts such a card up and back along its approach. Before those: 6/10 on seeds 1000-1009 (the
-carry and the release low over the pad, ``ik_failure``; a grasp whose card turned in the fingers about its
-low end on the ramp, ``slipped``; cards landing 1-2 cm short of the target, toward the hand), 5/10 with the
-pad at (0.42, -0.34), 7/10 before the pad. The oracle sequence straight through the executor with
-:func:`push_subgoal` (0.8 cm / 10 degrees): seeds 1-8 reach the target; on 0 and 9 the released card slid
-4.1 and 5.7 cm along the pad (all ten reached it at an earlier commit whose shared geometry differed in the
-last bits: the release is chaotic); before, only 0, 1, 2, 6 and 8.
+Measured. Through the whole pipeline with the oracle planner (``adaptpnp bench --planner oracle --tasks slope
+--trials 10 --seed-base 1000 --workers 2``), with the target on its pad: 9/10 on seeds 1000-1009 and 9/10 on
+seeds 1100-1109 (seeds 1004 and 1104: the card, resting on the lower finger after the fingers opened, was
+dragged about 5 cm along the pad as the finger withdrew and lifted as the hand rose, ending 8.4 and 8.5 cm
+off, and a card on the pad cannot be pushed back to the ramp, so the replans fail; the whole oracle benchmark:
+79/80 and 78/80), since moveto sets a card held with a finger under it down tilted about its far bottom edge,
+at the least tilt from which the release can withdraw the hand, the grasp lifts such a card up and back along
+its approach, and the room below the fingers is measured above the pad (not the table). Before those: 6/10 on
+seeds 1000-1009 (the carry and the release low over the pad, ``ik_failure``; a grasp whose card turned in the
+fingers about its low end on the ramp, ``slipped``; cards landing 1-2 cm short of the target, toward the
+hand), 5/10 with the pad at (0.42, -0.34), 7/10 before the pad. The oracle sequence straight through the
+executor with :func:`push_subgoal` (0.8 cm / 10 degrees): seeds 0-9 all reach the target; before, only 0, 1,
+2, 6 and 8.
 
 Deviation from the paper
     - The target lies on an 18 x 18 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -10,7 +11,7 @@ import pytest
 from adaptpnp.benchmarks import get
 from adaptpnp.geometry import box_corners, matrix_to_quat, pose_invert, pose_multiply, quat_from_yaw, quat_to_matrix
 from services.executor.arm import top_down_orientation
-from services.executor.skills.base import finger_under
+from services.executor.skills.base import finger_under, support_clearance
 from services.executor.skills.moveto import PIVOT_ANGLES_DEG, pivot_places
 from services.executor.skills.release import RETRACT_M, WITHDRAW_TRIES_M, withdrawal_poses
 
@@ -81,3 +82,21 @@ def test_withdrawal_is_empty_for_a_top_down_hold_and_drops_backs_out_and_lifts_f
     assert float(np.linalg.norm(back)) == pytest.approx(WITHDRAW_TRIES_M[1])
     assert float(back @ along) < -0.99 * WITHDRAW_TRIES_M[1]  # against the approach, away from the object
     assert up - out == pytest.approx([0.0, 0.0, RETRACT_M])
+
+
+def test_support_clearance_counts_the_target_pad_under_a_point_and_the_table_elsewhere() -> None:
+    spec = get("slope").make_scene(0)
+    pad = next(f for f in spec.fixtures if f.name == "pad")
+    top = pad.pose.position[2] + pad.size[2] / 2
+    world = SimpleNamespace(spec=spec)  # only the scene spec is read
+    px, py = pad.pose.position[0], pad.pose.position[1]
+    assert support_clearance(world, np.array([[px, py, top + 0.01]])) == pytest.approx(0.01)  # type: ignore[arg-type]
+    # a finger 1 cm above the table but over the pad is 1 cm inside the pad
+    assert support_clearance(world, np.array([[px, py, 0.01]])) == pytest.approx(0.01 - top)  # type: ignore[arg-type]
+    # beside the pad the table is what lies under it; the least clearance of several points counts
+    beside = [px, py + pad.size[1] / 2 + 0.05, 0.03]
+    assert support_clearance(world, np.array([beside])) == pytest.approx(0.03)  # type: ignore[arg-type]
+    assert support_clearance(world, np.array([beside, [px, py, top + 0.004]])) == pytest.approx(0.004)  # type: ignore[arg-type]
+    t = spec.table
+    off = [t.center[0] + t.size[0], t.center[1], 0.0]
+    assert support_clearance(world, np.array([off])) == math.inf  # type: ignore[arg-type]

@@ -71,11 +71,10 @@ def test_direct_grasp_of_the_flat_card_finds_no_grasp(seed: int) -> None:
         world.close()
 
 
-#: Seeds of the full oracle sequence that reached the target when measured at e272908 with the side-grasp placing
-#: tilted about the card's far edge and the lift up and back along the approach (before: 0, 1, 2, 6, 8 only). On
-#: seeds 0 and 9 the released card slid 4.1 and 5.7 cm along the pad; at e7aa369 (last-bit differences in shared
-#: geometry since) all ten reached it, so single seeds here are samples of a chaotic release, not fixed outcomes.
-ORACLE_SEEDS = [1, 2, 3, 4, 5, 6, 7, 8]
+#: Seeds of the full oracle sequence: all ten reach the target (measured with the side-grasp placing tilted about the
+#: card's far edge, the lift up and back along the approach and the room below the fingers measured above the
+#: target pad; before these only 0, 1, 2, 6 and 8 did; 0 and 9 slid on release while the pad was not counted).
+ORACLE_SEEDS = list(SEEDS)
 
 
 @pytest.mark.slow

@@ -62,6 +62,31 @@ def signed_yaw_error(spec: ObjectSpec, pose: Pose, target: Pose) -> float:
     return best_angle
 
 
+def support_clearance(world: World, points: np.ndarray) -> float:
+    """Least height of ``points`` (N x 3, world) above the top of what lies under each: the table, or a fixture
+    whose footprint (its axis-aligned extent in x and y) holds the point, the higher where both do. +inf when
+    nothing lies under any point; negative when a point is below such a top (inside the fixture, e.g. a finger
+    in a 2 cm target pad that the table's height alone would call clear)."""
+    pts = np.asarray(points, dtype=float)
+    t = world.spec.table
+    tops = np.full(len(pts), -np.inf)
+    over = (np.abs(pts[:, 0] - t.center[0]) <= t.size[0] / 2) & (np.abs(pts[:, 1] - t.center[1]) <= t.size[1] / 2)
+    tops[over] = t.height
+    for fixture in world.spec.fixtures:
+        c = box_corners(fixture.pose.position, fixture.pose.orientation, fixture.size)
+        inside = (
+            (pts[:, 0] >= c[:, 0].min())
+            & (pts[:, 0] <= c[:, 0].max())
+            & (pts[:, 1] >= c[:, 1].min())
+            & (pts[:, 1] <= c[:, 1].max())
+        )
+        tops[inside] = np.maximum(tops[inside], float(c[:, 2].max()))
+    has = tops > -np.inf
+    if not np.any(has):
+        return math.inf
+    return float((pts[has, 2] - tops[has]).min())
+
+
 def finger_under(orn: Sequence[float]) -> bool:
     """Whether a hand at orientation ``orn`` holds with a finger under the object: its closing axis (the hand
     frame's y) more than 30 degrees from horizontal, the object pinched across its thickness off a support."""

@@ -45,7 +45,7 @@ from adaptpnp.grasping import gripper_boxes
 from adaptpnp.sim.world import World
 from services.executor.arm import TABLE_CLEARANCE_M, VERTICAL_SPEED, Arm, MotionError
 from services.executor.motion import MotionPlanner
-from services.executor.skills.base import SkillResult, lowest_point_z
+from services.executor.skills.base import SkillResult, lowest_point_z, support_clearance
 from services.executor.skills.release import withdrawal_poses
 
 #: The object is lowered until its lowest point is this far above where the sub-goal puts it, metres.
@@ -76,20 +76,16 @@ def _held(arm: Arm, name: str) -> bool:
     return left and right
 
 
-def hand_lowest_over_table(world: World, arm: Arm, pos: Sequence[float], orn: Sequence[float]) -> float:
-    """World z of the lowest point of the hand (fingers at the current opening, palm, wrist) over the table."""
+def hand_height_over_support(world: World, arm: Arm, pos: Sequence[float], orn: Sequence[float]) -> float:
+    """Where the hand (fingers at the current opening, palm, wrist) stands against what lies under it, as a world z
+    over the table: the table top plus the hand's least height above the table or a fixture under it
+    (:func:`~services.executor.skills.base.support_clearance`; a target pad counts). +inf over nothing."""
     rot = quat_to_matrix(orn)
-    t = world.spec.table
-    low = math.inf
+    corners = []
     for _, centre, half in gripper_boxes(arm.aperture(), 0.0):
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
-        corners = (np.asarray(centre) + signs * np.asarray(half)) @ rot.T + np.asarray(pos, dtype=float)
-        over = (np.abs(corners[:, 0] - t.center[0]) <= t.size[0] / 2) & (
-            np.abs(corners[:, 1] - t.center[1]) <= t.size[1] / 2
-        )
-        if np.any(over):
-            low = min(low, float(corners[over, 2].min()))
-    return low
+        corners.append((np.asarray(centre) + signs * np.asarray(half)) @ rot.T + np.asarray(pos, dtype=float))
+    return world.spec.table.height + support_clearance(world, np.concatenate(corners))
 
 
 def pivot_place(
@@ -195,13 +191,13 @@ def hand_goals(
         lift = max(0.0, top - lowest) + PLACE_CLEARANCE_M
         obj_pos = (subgoal.position[0], subgoal.position[1], subgoal.position[2] + lift)
         pos, orn = pose_multiply((obj_pos, obj_orn), inv)
-        low = hand_lowest_over_table(world, arm, pos, orn)
+        low = hand_height_over_support(world, arm, pos, orn)
         need = top + TABLE_CLEARANCE_M + 0.002
         places: list[tuple[tuple, tuple]] = []
         if low < need - PIVOT_TRIGGER_M:
             # the hand hangs below the object (a side grasp): set the object down tilted on its far edge
             def clear(pp: Sequence[float], oo: Sequence[float], floor: float = need) -> bool:
-                return hand_lowest_over_table(world, arm, pp, oo) >= floor
+                return hand_height_over_support(world, arm, pp, oo) >= floor
 
             holds = spec.friction * support_friction(world, spec, subgoal) >= EDGE_HOLDS_FRICTION
             places = list(pivot_places(spec, (obj_pos, obj_orn), inv, clear, about_edge=holds))

@@ -20,7 +20,7 @@ from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.geometry import quat_to_matrix
 from adaptpnp.sim.world import World
 from services.executor.arm import MAX_APERTURE_M, TABLE_CLEARANCE_M, VERTICAL_SPEED, Arm, MotionError
-from services.executor.skills.base import SkillResult, finger_under, lowest_point_z
+from services.executor.skills.base import SkillResult, finger_under, lowest_point_z, support_clearance
 
 #: How far the hand retracts upward after opening, metres.
 RETRACT_M = 0.08
@@ -115,7 +115,9 @@ def release(world: World, arm: Arm) -> SkillResult:
         rot = quat_to_matrix(orn)
         if finger_under(orn):
             # open as wide as the lower finger's room above the table allows, rising to make room if needed
-            room = arm.lowest_fingertip_over_table(pos, orn) - (arm.table_top + TABLE_CLEARANCE_M + 0.002)
+            # (the room is above whatever lies under the fingers: a lower finger opening onto a 2 cm target pad
+            # met it, both fingers stayed on the card and the withdrawal dragged it 5-12 cm)
+            room = support_clearance(world, arm.finger_corners(pos, orn)) - (TABLE_CLEARANCE_M + 0.002)
             travel = (MAX_APERTURE_M - arm.aperture()) / 2 * abs(float(rot[2, 1]))
             rise = max(0.0, travel - room)
             arm._finger_target = MAX_APERTURE_M / 2
@@ -126,7 +128,7 @@ def release(world: World, arm: Arm) -> SkillResult:
             # it out horizontally and briskly (a slow drag turns the object resting on it)
             here = np.asarray(arm.fk(arm._q_cmd)[0])
             down = rot[:, 1] if rot[2, 1] < 0 else -rot[:, 1]
-            room = arm.lowest_fingertip_over_table(here, orn) - (arm.table_top + 0.006)
+            room = support_clearance(world, arm.finger_corners(here, orn)) - 0.006
             if room > 0.002 and down[2] < -0.1:
                 here = here + down * min(room / -down[2], DROP_M)
                 _move(arm, here, orn, 0.05)
