@@ -190,10 +190,10 @@ class EpisodeManager:
                     if result.success
                     else ErrorInfo(code=result.code or ErrorCode.internal_error, message=result.message)
                 )
-                success, actions, log = result.success, result.actions, result.log
+                success, actions, lines = result.success, result.actions, result.log
             except Exception as exc:  # a bug in a skill must still leave a truthful record
                 log.exception("step %s of episode %s crashed", request.step_id, episode_id)
-                success, actions, log = False, 0, []
+                success, actions, lines = False, 0, []
                 error = ErrorInfo(
                     code=ErrorCode.internal_error, message=f"the skill crashed: {type(exc).__name__}: {exc}"
                 )
@@ -208,7 +208,7 @@ class EpisodeManager:
                 orientation_error_deg=orn_err,
                 actions=actions,
                 sim_time_s=ep.driver.time_s - t0,
-                log=log[-50:],
+                log=lines[-50:],
             )
             ep.feedback[request.step_id] = feedback
             return feedback

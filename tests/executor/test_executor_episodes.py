@@ -165,3 +165,19 @@ def test_two_episodes_step_in_parallel_threads() -> None:
             assert fb.position_error_m <= 0.015  # type: ignore[attr-defined]
     finally:
         manager.close()
+
+
+def test_a_crashing_skill_is_recorded_as_an_internal_error(manager: EpisodeManager, monkeypatch) -> None:
+    import services.executor.driver as driver
+
+    def boom(*args, **kwargs):  # type: ignore[no-untyped-def]
+        raise RuntimeError("skill bug")
+
+    monkeypatch.setattr(driver, "run_step", boom)
+    manager.create(EpisodeCreate(episode_id="ep", scene=box_scene(0)))
+    fb = manager.execute("ep", short_push(box_scene(0)))
+    assert not fb.success and fb.error is not None
+    assert fb.error.code is ErrorCode.internal_error
+    assert "RuntimeError: skill bug" in fb.error.message
+    assert fb.log == []
+    assert manager.execute("ep", short_push(box_scene(0))) == fb, "the crash is stored like any feedback"
