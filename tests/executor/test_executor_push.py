@@ -136,3 +136,39 @@ def test_push_aligns_the_box_with_its_target(seed: int) -> None:
     finally:
         arm.close()
         world.close()
+
+
+def test_a_turned_over_box_lying_flat_is_flat_to_the_push() -> None:
+    """A box (or card) turned over, z axis down, lies flat: its tilt is 0, and a tilted turned-over pose leans the
+    same way as its upright twin; a carry may set a card down like that, and the push must then align its heading
+    fully (it used to count as tilted 180 degrees up a fixture and judged only within the fixture's slack)."""
+    from adaptpnp.geometry import quat_from_axis_angle, quat_multiply
+    from services.executor.skills.push import tilt, tilt_axis
+
+    over = quat_from_axis_angle((1.0, 0.0, 0.0), math.pi)
+    flat = Pose(position=(0.5, 0.0, 0.03), orientation=quat_multiply(quat_from_yaw(0.4), over))
+    assert tilt(flat) == pytest.approx(0.0, abs=1e-9)
+    lean = quat_from_axis_angle((0.0, 1.0, 0.0), math.radians(50))
+    upright = Pose(position=(0.5, 0.0, 0.03), orientation=lean)
+    turned = Pose(position=(0.5, 0.0, 0.03), orientation=quat_multiply(lean, over))
+    assert tilt(turned) == pytest.approx(math.radians(50)) == pytest.approx(tilt(upright))
+    assert np.allclose(tilt_axis(turned), tilt_axis(upright))
+
+    spec = box_scene(0)
+    box = spec.objects[0]
+    start = Pose(position=box.pose.position, orientation=quat_multiply(quat_from_yaw(0.2), over))
+    spec = spec.model_copy(update={"objects": [box.model_copy(update={"pose": start})]})
+    goal = Pose(
+        position=(start.position[0] + 0.01, start.position[1], start.position[2]),
+        orientation=quat_multiply(quat_from_yaw(0.2 + math.radians(12.0)), over),
+    )
+    world, arm = world_and_arm(spec)
+    try:
+        assert math.degrees(orientation_error(box, world.get_pose("box"), goal)) > 10.0
+        result = push(world, arm, "box", goal, seed=0)
+        assert result.success, result.message
+        assert result.actions >= 1, "a 12 degree heading error is not aligned"
+        assert math.degrees(orientation_error(box, world.get_pose("box"), goal)) <= 5.0 + 1e-9
+    finally:
+        arm.close()
+        world.close()

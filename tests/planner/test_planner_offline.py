@@ -490,6 +490,40 @@ def test_a_card_already_on_the_target_pad_may_be_pushed_into_place() -> None:
     assert labels(backend.plan(plan_request(history, d)).plan) == ["push(card, place=target, contact=alternate)"]
 
 
+def test_a_card_turned_over_on_the_target_pad_is_still_at_the_targets_level() -> None:
+    """A carry may set the card down turned over (z axis down: the description says not upright); at the target's
+    height it still lies on the target's pair of faces, so a push refines it (Edge seed 2001 ended 11.6 degrees off
+    because the planner carried it back to the table edge instead)."""
+    d = card_task("edge")
+    tp = d.target_pose
+    on_pad = [
+        b.model_copy(update={"position": (tp.position[0] + 0.01, tp.position[1], tp.position[2]), "upright": False})
+        if b.name == "card"
+        else b
+        for b in d.bodies
+    ]
+    d = d.model_copy(update={"bodies": on_pad})
+    carry = PlanSkeleton(
+        steps=[
+            PlanStep(primitive=Primitive.push, object="card", params={"place": "nearest table edge"}),
+            PlanStep(primitive=Primitive.grasp, object="card"),
+            PlanStep(primitive=Primitive.moveto, object="card", params={"place": "target"}),
+            PlanStep(primitive=Primitive.release),
+        ]
+    )
+    history = [failed(carry, 3, ErrorCode.target_not_met)]
+    assert labels(backend.plan(plan_request(history, d)).plan) == ["push(card, place=target, contact=alternate)"]
+    # a card standing on its edge at the pad (not upright, its centre 4 cm up) is not at the target's level
+    standing = [
+        b.model_copy(update={"position": (tp.position[0], tp.position[1], tp.position[2] + 0.0325), "upright": False})
+        if b.name == "card"
+        else b
+        for b in d.bodies
+    ]
+    d2 = d.model_copy(update={"bodies": standing})
+    assert labels(backend.plan(plan_request(history, d2)).plan) != ["push(card, place=target, contact=alternate)"]
+
+
 def test_reflection_on_a_flat_card_names_the_fixture_and_the_raised_target() -> None:
     d = card_task("wall")
     first = backend.plan(plan_request(description=d)).plan

@@ -51,9 +51,9 @@ from services.executor.skills.base import (
     orientation_error,
     position_error,
     signed_yaw_error,
-    tilt,
     up_axis_change,
 )
+from services.executor.skills.base import tilt as axis_tilt
 from services.executor.skills.planar import contact_samples, footprint, polygon_distance, ray_exit, rectangle
 
 #: The push speed limit the feasibility study found safe, m/s.
@@ -349,13 +349,23 @@ def plan_rise(pose: Pose, length: float) -> float:
     return length * math.tan(min(tilt(pose), math.radians(60.0)))
 
 
+def tilt(pose: Pose) -> float:
+    """How far a pose leans off lying flat, radians: the angle between the body z axis and world z, folded so that
+    an object turned over (z axis down, as a carry may set a card down) lying flat leans 0, not 180 degrees; a box
+    is the same upside down. (Unfolded, a turned-over card counted as a goal tilted up on a fixture: the push then
+    judged only its heading, within the fixture's slack, and stopped 11.6 degrees off the target.)"""
+    t = axis_tilt(pose)
+    return min(t, math.pi - t)
+
+
 def tilt_axis(pose: Pose) -> np.ndarray:
     """Unit horizontal direction in which a tilted pose leans (its up-facing side's normal, projected): the push axis.
 
     A card leaning on a wall or lying on a ramp leans along its long axis, a card standing in a slot across its
     width; the push drives the object along this axis, and the fixture sets where across it the object rests.
     """
-    up = quat_to_matrix(pose.orientation)[:2, 2]
+    m = quat_to_matrix(pose.orientation)
+    up = m[:2, 2] * (1.0 if m[2, 2] >= 0.0 else -1.0)  # the up-facing side is +z or, turned over, -z
     norm = float(np.linalg.norm(up))
     if norm < 1e-6:
         yaw = yaw_of(pose.orientation)

@@ -195,11 +195,21 @@ class Scene:
         return None
 
     def at_target_level(self) -> bool:
-        """Whether the object already rests at the target's height on the same face (e.g. on the target's pad)."""
-        if self.d.target_pose is None or self.obj.upright != self.target_upright():
+        """Whether the object already rests at the target's height on the same face (e.g. on the target's pad).
+
+        The description's ``upright`` flag says only whether the body's z axis points up: a box turned over (z axis
+        down, as a carry may set it down) rests on the same pair of faces. So when the flags differ the height
+        decides: at the target's height, the object rests on a face of the target's extent, and when no other
+        extent of the object is that tall within the tolerance, on the target's pair of faces.
+        """
+        if self.d.target_pose is None:
             return False
         half = self.target_rest_half_height()
-        return half is not None and abs(self.obj.position[2] - self.d.target_pose.position[2]) <= REST_HEIGHT_TOL_M
+        if half is None or abs(self.obj.position[2] - self.d.target_pose.position[2]) > REST_HEIGHT_TOL_M:
+            return False
+        if self.obj.upright == self.target_upright():
+            return True
+        return sum(1 for extent in self.obj.size_m if abs(extent / 2 - half) <= REST_HEIGHT_TOL_M) == 1
 
     def flat_and_thin(self) -> bool:
         """Lying flat and thinner than :data:`THIN_M`: fingers can neither get under it nor around its thickness."""
