@@ -370,7 +370,8 @@ class Arm:
             return math.inf
         return float(corners[over, 2].min())
 
-    def _check_height(self, pos: Sequence[float], orn: Sequence[float] | None = None) -> None:
+    def check_height(self, pos: Sequence[float], orn: Sequence[float] | None = None) -> None:
+        """Raise ``collision`` when the hand at this pose would put a fingertip over the table below its clearance."""
         tip = self.lowest_fingertip_over_table(pos, orn)
         if tip < self.table_top + TABLE_CLEARANCE_M - 1e-9:
             raise MotionError(
@@ -400,7 +401,7 @@ class Arm:
         start_pos, start_orn = self.fk(self._q_cmd)
         end_orn = tuple(orn) if orn is not None else start_orn
         end_pos = np.asarray(pos, dtype=float)
-        self._check_height(end_pos, end_orn)
+        self.check_height(end_pos, end_orn)
         dist = float(np.linalg.norm(end_pos - start_pos))
         ang = quat_angle(start_orn, end_orn)
         dt = STEPS_PER_WAYPOINT * self.world.time_step

@@ -10,6 +10,7 @@ from executor_scenes import box_scene, narrow_box_scene, world_and_arm
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.geometry import quat_from_yaw
+from services.executor.arm import MotionError
 from services.executor.skills import grasp, moveto, release
 from services.executor.skills.base import orientation_error
 
@@ -61,6 +62,36 @@ def test_moveto_without_a_grasp_reports_not_grasped() -> None:
     try:
         result = moveto(world, arm, "box", Pose(position=(0.4, 0.1, 0.03)))
         assert not result.success and result.code is ErrorCode.not_grasped
+    finally:
+        arm.close()
+        world.close()
+
+
+def test_a_grasp_whose_fingertips_would_pass_under_the_arms_table_clearance_is_skipped(monkeypatch) -> None:
+    """The planner's proxy clears the table by its 2 mm margin; the arm refuses fingertips under 3 mm. A grasp
+    between the two is not taken to the table (where the descent would fail): the next grasp is tried."""
+    import dataclasses
+    import importlib
+
+    grasp_module = importlib.import_module("services.executor.skills.grasp")  # the package exports the function
+
+    spec = narrow_box_scene(0)
+    world, arm = world_and_arm(spec)
+    try:
+        planned = grasp_module.plan_for(world, arm, "box", config=grasp_module.GraspConfig(), seed=0)
+        good = planned.grasps[0]
+        tip = arm.lowest_fingertip_over_table(good.position, good.orientation)
+        # the same grasp lowered so its fingertips pass 2 mm over the table
+        drop = tip - (world.spec.table.height + 0.002)
+        low = dataclasses.replace(good, position=(good.position[0], good.position[1], good.position[2] - drop))
+        with pytest.raises(MotionError, match="3 mm clearance"):
+            arm.check_height(low.position, low.orientation)
+        rigged = dataclasses.replace(planned, grasps=[low, *planned.grasps])
+        monkeypatch.setattr(grasp_module, "plan_for", lambda *a, **k: rigged)
+        result = grasp(world, arm, "box")
+        assert result.success, result.message
+        assert any("3 mm clearance" in line for line in result.log), result.log
+        assert result.actions == 2  # the second grasp (the first was skipped before its descent)
     finally:
         arm.close()
         world.close()

@@ -119,9 +119,12 @@ def grasp(
                 arm.set_aperture(min(g.width + 2 * cfg.clearance_m + 0.004, 0.08))
             _go_to_pregrasp(world, arm, g, cfg, seed + attempt)
             arm.set_aperture(min(g.width + 2 * cfg.clearance_m + 0.004, 0.08))
+            # the planner's proxy may clear the table by its 2 mm margin where the arm refuses fingertips under its
+            # 3 mm clearance: such a grasp would fail on the way down, so the next one is tried instead
+            arm.check_height(g.position, g.orientation)
         except MotionError as exc:
             errors.append(exc.message)
-            log.append(f"  cannot reach the pre-grasp pose: {exc.message}")
+            log.append(f"  cannot reach the pre-grasp pose or descend to the grasp: {exc.message}")
             continue
         return _close_and_lift(world, arm, name, g, lift_m, attempt + 1, log)
     code = ErrorCode.collision if errors else ErrorCode.no_grasp_found
