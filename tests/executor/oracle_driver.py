@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.execution import EpisodeCreate, ExecutionFeedback, StepRequest
-from adaptpnp.contracts.plan import PlanSkeleton, Primitive
+from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
 from adaptpnp.contracts.scene import SceneSpec, orientation_error_deg, position_error_m
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import yaw_of
@@ -123,3 +123,23 @@ def description_of(task: str, seed: int, manager: EpisodeManager) -> object:
 
 
 __all__ = ["Trial", "choose", "description_of", "run_oracle"]
+
+
+def card_chain(push_goal: Pose, target: Pose, obj: str = "card") -> list[StepRequest]:
+    """The card tasks' oracle chain as direct executor steps (no twin): push onto the fixture to ``push_goal``
+    (8 mm / 10 degrees), grasp, carry to the ``target`` pose, release."""
+    steps: list[tuple[Primitive, Pose | None, dict[str, float]]] = [
+        (Primitive.push, push_goal, {"position_tolerance_m": 0.008, "orientation_tolerance_deg": 10.0}),
+        (Primitive.grasp, None, {}),
+        (Primitive.moveto, target, {}),
+        (Primitive.release, None, {}),
+    ]
+    return [
+        StepRequest(
+            step_id=f"s{i}",
+            step=PlanStep(primitive=primitive, object=None if primitive is Primitive.release else obj),
+            subgoal=subgoal,
+            **kw,
+        )
+        for i, (primitive, subgoal, kw) in enumerate(steps)
+    ]

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from functools import cache
 
 import pytest
+from oracle_driver import card_chain
 
 from adaptpnp.benchmarks import get
 from adaptpnp.benchmarks.slot import (
@@ -19,8 +20,8 @@ from adaptpnp.benchmarks.slot import (
 )
 from adaptpnp.benchmarks.wall import CARD_SIZE
 from adaptpnp.contracts.common import ErrorCode, Pose
-from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
-from adaptpnp.contracts.plan import PlanStep, Primitive
+from adaptpnp.contracts.execution import EpisodeCreate
+from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
 from adaptpnp.geometry import box_corners, quat_to_matrix
 from adaptpnp.sim.render import describe
@@ -123,17 +124,9 @@ def oracle_episode(seed: int) -> Episode:
     run = Episode(seed)
     try:
         goal = push_subgoal(float(spec.object("card").pose.position[1]))
-        steps = [
-            (Primitive.push, goal, {"position_tolerance_m": 0.008, "orientation_tolerance_deg": 10.0}),
-            (Primitive.grasp, None, {}),
-            (Primitive.moveto, spec.target.pose, {}),
-            (Primitive.release, None, {}),
-        ]
-        for i, (primitive, subgoal, kw) in enumerate(steps):
-            obj = None if primitive is Primitive.release else "card"
-            fb = manager.execute(
-                eid, StepRequest(step_id=f"s{i}", step=PlanStep(primitive=primitive, object=obj), subgoal=subgoal, **kw)
-            )
+        for request in card_chain(goal, spec.target.pose):
+            primitive = request.step.primitive
+            fb = manager.execute(eid, request)
             run.steps.append((primitive, fb.success, fb.error.message if fb.error else ""))
             if primitive is Primitive.push:
                 run.pushed = manager.observation(eid, depth=False).object_poses["card"]

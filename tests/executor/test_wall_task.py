@@ -5,12 +5,13 @@ from __future__ import annotations
 import math
 
 import pytest
+from oracle_driver import card_chain
 
 from adaptpnp.benchmarks import get
 from adaptpnp.benchmarks.wall import CARD_SIZE, CHAMFER_HEIGHT_M, WALL_FACE_Y, oracle_plan, push_subgoal
 from adaptpnp.contracts.common import ErrorCode
-from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
-from adaptpnp.contracts.plan import PlanStep, Primitive
+from adaptpnp.contracts.execution import EpisodeCreate
+from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
 from adaptpnp.geometry import box_corners
 from adaptpnp.sim.render import describe
@@ -80,17 +81,9 @@ def test_push_onto_the_wall_then_grasp_carry_release_reaches_the_target(seed: in
     manager.create(EpisodeCreate(episode_id=eid, scene=spec, seed=seed))
     try:
         goal = push_subgoal(float(spec.object("card").pose.position[0]))
-        steps = [
-            (Primitive.push, goal, {"position_tolerance_m": 0.008, "orientation_tolerance_deg": 10.0}),
-            (Primitive.grasp, None, {}),
-            (Primitive.moveto, spec.target.pose, {}),
-            (Primitive.release, None, {}),
-        ]
-        for i, (primitive, subgoal, kw) in enumerate(steps):
-            obj = None if primitive is Primitive.release else "card"
-            fb = manager.execute(
-                eid, StepRequest(step_id=f"s{i}", step=PlanStep(primitive=primitive, object=obj), subgoal=subgoal, **kw)
-            )
+        for request in card_chain(goal, spec.target.pose):
+            primitive = request.step.primitive
+            fb = manager.execute(eid, request)
             assert fb.success, (primitive, fb.error)
             if primitive is Primitive.push:
                 pose = manager.observation(eid, depth=False).object_poses["card"]
