@@ -22,6 +22,10 @@ from adaptpnp.geometry import box_corners
 GRASP_FROM_END_M = 0.05
 #: A hook's shaft passes the object's side with this gap, metres (the tool skill's ``lateral_clearance_m``).
 LATERAL_CLEARANCE_M = 0.015
+#: Pre-contact gap between a tool's working face and the object before a stroke, metres.
+STROKE_GAP_M = 0.03
+#: The tool's bottom stays this far above the table while it strokes, metres.
+TOOL_LIFT_M = 0.004
 
 
 @dataclass(frozen=True)
@@ -117,4 +121,12 @@ def tool_origin_behind(
     return u * along + yv * across, math.atan2(float(f[1]), float(f[0]))
 
 
-__all__ = ["GRASP_FROM_END_M", "LATERAL_CLEARANCE_M", "ToolGeometry", "tool_geometry", "tool_origin_behind"]
+__all__ = [
+    "GRASP_FROM_END_M",
+    "LATERAL_CLEARANCE_M",
+    "STROKE_GAP_M",
+    "TOOL_LIFT_M",
+    "ToolGeometry",
+    "tool_geometry",
+    "tool_origin_behind",
+]

@@ -135,9 +135,6 @@ class Arm:
         self.upper = np.array([i[9] for i in info])
         self.max_force = np.array([i[10] for i in info])
         self.max_velocity = np.array([i[11] for i in info])
-        self._null_lower = [*self.lower, 0.0, 0.0]
-        self._null_upper = [*self.upper, 0.04, 0.04]
-        self._null_range = [u - lo for u, lo in zip(self._null_upper, self._null_lower, strict=True)]
         for j in self.finger_links:
             p.changeDynamics(self.robot_id, j, lateralFriction=1.0, spinningFriction=0.001, physicsClientId=self.client)
         gear = p.createConstraint(

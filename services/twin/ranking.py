@@ -404,11 +404,7 @@ def select_top(request: SampleRequest, ranked: list[Ranked], k: int) -> list[Ran
     for cand in ranked:
         if len(chosen) >= k:
             break
-        duplicate = any(
-            math.dist(cand.pose.position, c.pose.position) < sep_m
-            and symmetric_orientation_error(cand.pose.orientation, c.pose.orientation, symmetries) < sep_rad
-            for c in chosen
-        )
+        duplicate = any(_near(cand, c, sep_m, sep_rad, symmetries) for c in chosen)
         (skipped if duplicate else chosen).append(cand)
     chosen.extend(skipped[: max(0, k - len(chosen))])
     chosen.sort(key=order_key)

@@ -25,7 +25,7 @@ from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import box_corners, pose_multiply, yaw_of
 from adaptpnp.panda import FINGERTIP_BELOW_TCP_M, top_down_orientation
-from adaptpnp.tools import ToolGeometry, tool_geometry, tool_origin_behind
+from adaptpnp.tools import STROKE_GAP_M, TOOL_LIFT_M, ToolGeometry, tool_geometry, tool_origin_behind
 from services.twin.reach import HandPose, push_direction
 from services.twin.sampler import (
     WORLDS,
@@ -38,10 +38,6 @@ from services.twin.sampler import (
 
 #: Gaps between the tool's working face and the object tried in turn, metres.
 TOOL_GAPS_M = (0.005, 0.015)
-#: The last stroke's pre-contact gap (the tool skill's ``gap_m``).
-STROKE_GAP_M = 0.03
-#: The tool's bottom above the table while it strokes (the tool skill's ``tool_lift_m``).
-TOOL_LIFT_M = 0.004
 #: The fingertips close this far above the tool's bottom (the tool skill's grasp height).
 GRIP_ABOVE_BOTTOM_M = 0.0065
 
@@ -107,9 +103,9 @@ def tool_hand_poses(request: SampleRequest, tool_pose: Pose, pose: Pose) -> list
     bottom = float(box_corners(tool_pose.position, tool_pose.orientation, spec.size)[:, 2].min())
     z = bottom + TOOL_LIFT_M + GRIP_ABOVE_BOTTOM_M + FINGERTIP_BELOW_TCP_M
     orn = (top_down_orientation(yaw_of(tool_pose.orientation)),)
+    grip, _ = pose_multiply(tool_pose.as_tuple(), ((geometry.grasp[0], geometry.grasp[1], 0.0), (0, 0, 0, 1)))
     out = []
     for label, back in (("tool at the sub-goal", 0.0), ("tool stroke pre-contact", STROKE_GAP_M)):
-        grip, _ = pose_multiply(tool_pose.as_tuple(), ((geometry.grasp[0], geometry.grasp[1], 0.0), (0, 0, 0, 1)))
         xy = np.asarray(grip[:2], dtype=float) - back * u
         out.append(HandPose(label, (float(xy[0]), float(xy[1]), float(z)), orn))
     return out

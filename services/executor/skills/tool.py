@@ -49,7 +49,15 @@ from adaptpnp.geometry import (
     yaw_of,
 )
 from adaptpnp.sim.world import World
-from adaptpnp.tools import GRASP_FROM_END_M, ToolGeometry, tool_geometry, tool_origin_behind
+from adaptpnp.tools import (
+    GRASP_FROM_END_M,
+    LATERAL_CLEARANCE_M,
+    STROKE_GAP_M,
+    TOOL_LIFT_M,
+    ToolGeometry,
+    tool_geometry,
+    tool_origin_behind,
+)
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
     MAX_APERTURE_M,
@@ -74,14 +82,14 @@ class ToolConfig:
     """Tuning of the tool skill."""
 
     speed: float = 0.1  # m/s while the tool is in contact, at most MAX_PUSH_SPEED
-    gap_m: float = 0.03  # pre-contact gap between the working face and the object
-    lateral_clearance_m: float = 0.015  # hook: gap between the shaft and the object's side
+    gap_m: float = STROKE_GAP_M  # pre-contact gap between the working face and the object
+    lateral_clearance_m: float = LATERAL_CLEARANCE_M  # hook: gap between the shaft and the object's side
     min_stroke_m: float = 0.005
     max_stroke_m: float = 0.10
     kp: float = 0.9
     ki: float = 0.05
     kd: float = 0.05
-    tool_lift_m: float = 0.004  # tool bottom above the table while stroking
+    tool_lift_m: float = TOOL_LIFT_M  # tool bottom above the table while stroking
     safe_above_m: float = 0.04  # tool bottom above the tallest object in transit
     grasp_from_end_m: float = GRASP_FROM_END_M  # grasp point's distance from the handle's end
     stall_strokes: int = 6  # strokes without a new best distance before push_stalled
