@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
-from adaptpnp.settings_doc import settings_markdown
+from adaptpnp_cli.settings_doc import settings_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
@@ -21,4 +21,6 @@ def test_ci_runs_exactly_the_readme_test_command() -> None:
 def test_readme_embeds_the_current_settings_table() -> None:
     start, end = "<!-- settings:begin -->\n", "<!-- settings:end -->"
     embedded = README.split(start, 1)[1].split(end, 1)[0]
-    assert embedded.strip() == settings_markdown().strip(), "run `python -m adaptpnp.settings_doc` to refresh README.md"
+    assert embedded.strip() == settings_markdown().strip(), (
+        "run `python -m adaptpnp_cli.settings_doc` to refresh README.md"
+    )

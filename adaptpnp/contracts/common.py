@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-from enum import StrEnum
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
+from adaptpnp.errors import ErrorCode
 from adaptpnp.geometry import quat_normalize
 
 FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
@@ -63,27 +63,6 @@ class DepthImage(Contract):
     width: int = Field(gt=0, le=4096, description="Width in pixels.")
     height: int = Field(gt=0, le=4096, description="Height in pixels.")
     data: str = Field(description="Base64-encoded depth values in metres, row-major, height x width.")
-
-
-class ErrorCode(StrEnum):
-    """The closed set of failure codes any service reports. Each comes with a human message."""
-
-    ik_failure = "ik_failure"
-    collision = "collision"
-    out_of_reach = "out_of_reach"
-    no_grasp_found = "no_grasp_found"
-    slipped = "slipped"
-    push_stalled = "push_stalled"
-    object_fell = "object_fell"
-    not_grasped = "not_grasped"
-    timeout = "timeout"
-    no_feasible_subgoal = "no_feasible_subgoal"
-    target_not_met = "target_not_met"  # every step ran, but the final pose misses the task target
-    invalid_plan = "invalid_plan"
-    planner_error = "planner_error"
-    invalid_request = "invalid_request"
-    service_unavailable = "service_unavailable"
-    internal_error = "internal_error"
 
 
 class ErrorInfo(Contract):

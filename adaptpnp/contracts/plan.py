@@ -25,6 +25,8 @@ class Primitive(StrEnum):
 
 #: Primitives that act on no object.
 OBJECTLESS = frozenset({Primitive.release})
+#: Primitives whose step needs a sub-goal pose, sampled in the twin and selected by the planner.
+NEEDS_SUBGOAL = frozenset({Primitive.push, Primitive.rotate, Primitive.moveto})
 
 
 class PlanStep(Contract):

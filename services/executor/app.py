@@ -13,7 +13,7 @@ from adaptpnp.contracts.common import ErrorCode, Problem
 from adaptpnp.contracts.execution import EpisodeCreate, EpisodeInfo, ExecutionFeedback, StepRequest
 from adaptpnp.contracts.jobs import Health
 from adaptpnp.contracts.observation import Observation
-from adaptpnp.service import ServiceError, create_service_app
+from services.common.http import ServiceError, create_service_app
 from services.executor.episodes import CapacityError, EpisodeManager, EpisodeNotFoundError
 from services.executor.settings import ExecutorSettings
 from services.executor.skills import StepRequestError

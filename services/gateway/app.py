@@ -26,7 +26,6 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, StreamingResponse
 
-from adaptpnp.clients import Clients, ServiceCallError
 from adaptpnp.contracts import (
     BenchmarkInfo,
     BenchmarkList,
@@ -43,7 +42,8 @@ from adaptpnp.contracts import (
     TaskAccepted,
     TaskCreate,
 )
-from adaptpnp.service import ServiceError, _json_safe_errors, _problem, create_service_app
+from services.common.clients import Clients, ServiceCallError
+from services.common.http import ServiceError, _json_safe_errors, _problem, create_service_app
 from services.gateway.loop import JobRunner, first_job
 from services.gateway.queue import CeleryQueue, JobQueue
 from services.gateway.settings import GatewaySettings

@@ -66,7 +66,6 @@ from typing import Any
 import numpy as np
 
 from adaptpnp.camera import decode_depth, decode_png, deproject, encode_png, pixel_to_world
-from adaptpnp.clients import Clients, ServiceCallError
 from adaptpnp.contracts import (
     AttemptRecord,
     Candidate,
@@ -97,8 +96,11 @@ from adaptpnp.contracts import (
     check_plan,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from adaptpnp.contracts.plan import NEEDS_SUBGOAL
 from adaptpnp.contracts.scene import CameraSpec, ObjectSpec, orientation_error_deg, position_error_m
+from adaptpnp.errors import REFLECTABLE
 from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, quat_to_matrix, yaw_of
+from services.common.clients import Clients, ServiceCallError
 from services.gateway.queue import JobQueue
 from services.gateway.store import Store, TaskUpdate, utcnow
 
@@ -107,26 +109,6 @@ log = logging.getLogger("adaptpnp.gateway.loop")
 #: Namespace of the deterministic job ids.
 JOB_NAMESPACE = uuid.UUID("5d6b1d2e-7f0a-4c1e-9a51-3b1f0c2d9e47")
 
-#: Primitives whose sub-goal is sampled in the twin and selected by the planner.
-SAMPLED_PRIMITIVES = frozenset({Primitive.push, Primitive.rotate, Primitive.moveto})
-
-#: Failures the reflector can reason about; anything else ends the task.
-REFLECTABLE = frozenset(
-    {
-        ErrorCode.ik_failure,
-        ErrorCode.collision,
-        ErrorCode.out_of_reach,
-        ErrorCode.no_grasp_found,
-        ErrorCode.slipped,
-        ErrorCode.push_stalled,
-        ErrorCode.object_fell,
-        ErrorCode.not_grasped,
-        ErrorCode.timeout,
-        ErrorCode.no_feasible_subgoal,
-        ErrorCode.target_not_met,
-        ErrorCode.invalid_plan,
-    }
-)
 
 #: The place word the gateway resolves itself, to the scene's target pose or region; others are grounded.
 TARGET_PLACE = "target"
@@ -199,7 +181,7 @@ class GroundingError(Exception):
 def needs_grounding(step: PlanStep) -> bool:
     """Whether the step's sub-goal anchor comes from grounding: a sampled step with a place other than the target."""
     place = step.params.get("place")
-    return step.primitive in SAMPLED_PRIMITIVES and place is not None and place != TARGET_PLACE
+    return step.primitive in NEEDS_SUBGOAL and place is not None and place != TARGET_PLACE
 
 
 #: Neighbouring depths further apart than this (metres) are a discontinuity: no interpolation across it.
@@ -355,7 +337,7 @@ class JobRunner:
     """Runs one episode job by id: loads its records, calls the services, commits the outcome.
 
     ``store`` holds the records, ``queue`` receives the successors, ``clients`` are the planner,
-    twin and executor clients (``adaptpnp.clients.Clients`` or objects with the same methods),
+    twin and executor clients (``services.common.clients.Clients`` or objects with the same methods),
     ``artifact_dir`` is where images are written (``<artifact_dir>/<task_id>/<name>.png``).
     ``planning_budget_s`` is the wall time all planner calls of one task may take together (None: unbounded),
     measured with ``clock`` (seconds, monotonic).
@@ -539,7 +521,7 @@ class JobRunner:
         return sorted(records, key=lambda r: r.attempt)[-16:]
 
     def _step_job(self, parent: Job, plan: PlanSkeleton, index: int) -> Job:
-        kind = JobKind.sample if plan.steps[index].primitive in SAMPLED_PRIMITIVES else JobKind.execute
+        kind = JobKind.sample if plan.steps[index].primitive in NEEDS_SUBGOAL else JobKind.execute
         return new_job(parent.task_id, kind, parent.attempt, step_index=index, parent_id=parent.id)
 
     def _observe(self, task_id: str, *, depth: bool = False) -> Observation:
@@ -856,7 +838,7 @@ class JobRunner:
         )
 
     def _subgoal(self, job: Job, task: Task, step: PlanStep) -> Pose | None:
-        if step.primitive in SAMPLED_PRIMITIVES:
+        if step.primitive in NEEDS_SUBGOAL:
             chosen = self.store.get_output(job.parent_id or "")
             if not chosen or "pose" not in chosen:
                 raise RuntimeError(f"execute job {job.id} finds no chosen sub-goal from its select job {job.parent_id}")

@@ -18,7 +18,7 @@ import threading
 
 from celery import Celery
 
-from adaptpnp.queueing import reliable_celery_conf
+from services.common.queueing import reliable_celery_conf
 from services.gateway.loop import JobRunner
 from services.gateway.queue import EPISODES_QUEUE, CeleryQueue
 from services.gateway.settings import GatewaySettings
@@ -60,7 +60,7 @@ def get_runner() -> JobRunner:
         if _runner is None:
             import redis
 
-            from adaptpnp.clients import Clients
+            from services.common.clients import Clients
             from services.gateway.store import Store
 
             s = GatewaySettings()

@@ -24,7 +24,7 @@ from adaptpnp.contracts import (
     SelectResponse,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
-from adaptpnp.service import ServiceError, create_service_app
+from services.common.http import ServiceError, create_service_app
 from services.planner.backends import PlannerBackend, PlannerError, make_backend
 from services.planner.backends.offline import offline_ground
 from services.planner.settings import PlannerSettings
@@ -70,6 +70,7 @@ def _call(fn: Callable[[], T]) -> T:
     try:
         return fn()
     except PlannerError as exc:
+        # the planner answers for its upstream (the VLM): a failure there is a bad gateway, not ours
         status = 422 if exc.code is ErrorCode.invalid_request else 502
         raise ServiceError(status, exc.code, exc.message) from exc
 

@@ -16,7 +16,7 @@ from fastapi.responses import JSONResponse
 from adaptpnp.contracts.common import Problem
 from adaptpnp.contracts.jobs import Health
 from adaptpnp.contracts.twin import SampleRequest, SampleResult
-from adaptpnp.service import ServiceError, create_service_app
+from services.common.http import ServiceError, create_service_app
 from services.twin.sampler import InlineRunner, Runner, TwinError, WorldCache, sample
 from services.twin.settings import TwinSettings
 

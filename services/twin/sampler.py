@@ -63,6 +63,7 @@ from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest, SampleResult
+from adaptpnp.errors import http_status
 from adaptpnp.geometry import (
     box_corners,
     matrix_to_quat,
@@ -76,26 +77,18 @@ from adaptpnp.sim.world import World
 
 # -- errors ---------------------------------------------------------------------------------------
 
-_STATUS = {
-    ErrorCode.invalid_request: 422,
-    ErrorCode.no_feasible_subgoal: 422,
-    ErrorCode.timeout: 504,
-    ErrorCode.service_unavailable: 503,
-    ErrorCode.internal_error: 500,
-}
-
 
 class TwinError(Exception):
     """A sampling failure with a closed-set code, an HTTP status and a message that says what to do.
 
-    The HTTP app maps it one to one onto :class:`adaptpnp.service.ServiceError`.
+    The HTTP app maps it one to one onto :class:`services.common.http.ServiceError`.
     """
 
     def __init__(self, code: ErrorCode, message: str, status: int | None = None) -> None:
         super().__init__(message)
         self.code = code
         self.message = message
-        self.status = status if status is not None else _STATUS.get(code, 500)
+        self.status = status if status is not None else http_status(code)
 
 
 # -- feasibility parameters -----------------------------------------------------------------------

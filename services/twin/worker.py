@@ -34,7 +34,7 @@ from kombu.exceptions import OperationalError
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.queueing import reliable_celery_conf
+from services.common.queueing import reliable_celery_conf
 from services.twin.sampler import ChunkResult, TwinError, WorldCache, evaluate_chunk
 from services.twin.settings import TwinSettings
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import yaml
 
-from adaptpnp.cli import SERVICES, main, openapi_documents
+from adaptpnp_cli.cli import SERVICES, main, openapi_documents
 
 ROOT = Path(__file__).resolve().parents[2]
 

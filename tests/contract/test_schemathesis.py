@@ -41,8 +41,8 @@ def _planner_app():
 
 
 def _gateway_app():
-    from adaptpnp.clients import Clients
-    from adaptpnp.transport import InProcessTransport
+    from services.common.clients import Clients
+    from services.common.transport import InProcessTransport
     from services.gateway.app import create_app
     from services.gateway.queue import InlineQueue
     from services.gateway.settings import GatewaySettings

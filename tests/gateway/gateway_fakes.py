@@ -1,6 +1,6 @@
 """Fakes of the gateway tests: fakeredis, an inline queue and scripted downstream clients.
 
-The ``Scripted*Client`` classes implement the same methods as ``adaptpnp.clients`` and answer with
+The ``Scripted*Client`` classes implement the same methods as ``services.common.clients`` and answer with
 valid contracts following a script. They exist only to test the gateway's control flow (replans,
 redelivery, idempotency); the real planner, twin and executor are exercised by the integration
 tests. The scripted executor is honest about the one property the loop relies on: a successful
@@ -18,7 +18,6 @@ import fakeredis
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from adaptpnp.clients import Clients, ServiceCallError
 from adaptpnp.contracts import (
     CameraInfo,
     CameraIntrinsics,
@@ -50,6 +49,7 @@ from adaptpnp.contracts import (
     StepRequest,
 )
 from adaptpnp.geometry import quat_from_yaw, yaw_of
+from services.common.clients import Clients, ServiceCallError
 from services.gateway.app import create_app
 from services.gateway.queue import InlineQueue
 from services.gateway.settings import GatewaySettings

@@ -8,8 +8,8 @@ import httpx
 import pytest
 from gateway_fakes import ScriptedExecutorClient, make_scene
 
-from adaptpnp.clients import ExecutorClient, PlannerClient, ServiceCallError, TwinClient
 from adaptpnp.contracts import ErrorCode, PlanStep, StepRequest
+from services.common.clients import ExecutorClient, PlannerClient, ServiceCallError, TwinClient
 
 
 def test_client_sends_the_contract_and_parses_the_answer() -> None:

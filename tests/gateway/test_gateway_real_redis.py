@@ -11,8 +11,8 @@ import pytest
 import redis
 from gateway_fakes import ScriptedExecutorClient, ScriptedPlannerClient, ScriptedTwinClient, make_scene
 
-from adaptpnp.clients import Clients
 from adaptpnp.contracts import ErrorCode, Status
+from services.common.clients import Clients
 from services.gateway.app import create_app
 from services.gateway.queue import InlineQueue
 from services.gateway.settings import GatewaySettings

@@ -18,12 +18,12 @@ from gateway_fakes import ScriptedExecutorClient, ScriptedPlannerClient, scene_d
 
 from adaptpnp.benchmarks.common import default_camera
 from adaptpnp.camera import look_at, project
-from adaptpnp.clients import PlannerClient
 from adaptpnp.contracts import ErrorCode, JobKind, Observation, PlanSkeleton, PlanStep, SceneSpec, Status
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
+from services.common.clients import PlannerClient
 from services.gateway.loop import back_project
 from services.planner.app import create_app as create_planner_app
 from services.planner.backends.offline import EDGE_INSET_M
@@ -219,7 +219,7 @@ def test_back_projection_needs_depth() -> None:
 
 def test_real_twin_samples_an_overhang_at_the_grounded_edge(harness_factory) -> None:  # type: ignore[no-untyped-def]
     """Planner grounding, the real executor's observation (depth) and the real twin, over HTTP in process."""
-    from adaptpnp.clients import ExecutorClient, TwinClient
+    from services.common.clients import ExecutorClient, TwinClient
     from services.executor.app import create_app as create_executor_app
     from services.twin.app import create_app as create_twin_app
     from services.twin.settings import TwinSettings

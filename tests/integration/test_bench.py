@@ -11,9 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from adaptpnp import bench
 from adaptpnp.benchmarks import REGISTRY
-from adaptpnp.cli import main as cli_main
+from adaptpnp_cli import bench
+from adaptpnp_cli.cli import main as cli_main
 
 ROOT = Path(__file__).resolve().parents[2]
 TRIAL_KEYS = {"task", "seed", "success", "position_error_m", "orientation_error_deg", "replans", "errors", "wall_s"}
@@ -22,7 +22,7 @@ TRIAL_KEYS = {"task", "seed", "success", "position_error_m", "orientation_error_
 @pytest.mark.slow
 def test_tiny_real_bench_writes_results_that_match_its_trials(tmp_path: Path) -> None:
     out = tmp_path / "bench"
-    cmd = [sys.executable, "-m", "adaptpnp.cli", "bench", "--planner", "oracle", "--tasks", "box"]
+    cmd = [sys.executable, "-m", "adaptpnp_cli.cli", "bench", "--planner", "oracle", "--tasks", "box"]
     cmd += ["--trials", "2", "--seed-base", "500", "--workers", "2", "--out", str(out)]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=400, cwd=ROOT)
     assert proc.returncode == 0, proc.stdout + proc.stderr
@@ -180,7 +180,7 @@ def test_benchmarks_doc_task_section_is_current() -> None:
     text = (ROOT / "docs" / "benchmarks.md").read_text()
     embedded = text.split(bench.DOCS_BEGIN, 1)[1].split(bench.DOCS_END, 1)[0]
     assert embedded == bench.tasks_markdown(), (
-        "run `python -m adaptpnp.bench --refresh-docs` and commit docs/benchmarks.md"
+        "run `python -m adaptpnp_cli.bench --refresh-docs` and commit docs/benchmarks.md"
     )
 
 

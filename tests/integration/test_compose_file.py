@@ -14,7 +14,7 @@ import yaml
 from pydantic import AliasChoices
 from pydantic_settings import BaseSettings
 
-from adaptpnp.cli import SERVICES, build_parser
+from adaptpnp_cli.cli import SERVICES, build_parser
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPOSE = yaml.safe_load((ROOT / "docker-compose.yml").read_text())

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from adaptpnp.embedded import run_demo
+from adaptpnp_cli.embedded import run_demo
 
 pytestmark = pytest.mark.slow
 
@@ -17,7 +17,7 @@ pytestmark = pytest.mark.slow
 def test_demo_command_succeeds_on_box_and_writes_the_report(tmp_path: Path) -> None:
     out = tmp_path / "box-0"
     proc = subprocess.run(
-        [sys.executable, "-m", "adaptpnp.cli", "demo", "--task", "box", "--seed", "0", "--out", str(out)],
+        [sys.executable, "-m", "adaptpnp_cli.cli", "demo", "--task", "box", "--seed", "0", "--out", str(out)],
         capture_output=True,
         text=True,
         timeout=300,

@@ -57,7 +57,7 @@ def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningStack]:
             "TWIN_KEY_PREFIX": prefix,
             "GATEWAY_ARTIFACT_DIR": str(artifacts),
         }
-        cmd = [sys.executable, "-m", "adaptpnp.cli", "up", "--twin-workers", "2", "--log-dir", str(log_dir)]
+        cmd = [sys.executable, "-m", "adaptpnp_cli.cli", "up", "--twin-workers", "2", "--log-dir", str(log_dir)]
         for name, port in ports.items():
             cmd += [f"--{name}-port", str(port)]
         proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)

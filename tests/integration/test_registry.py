@@ -21,11 +21,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from adaptpnp import bench
 from adaptpnp.benchmarks import REGISTRY
-from adaptpnp.cli import main as cli_main
 from adaptpnp.contracts import SceneSpec
 from adaptpnp.geometry import quat_to_matrix
+from adaptpnp_cli import bench
+from adaptpnp_cli.cli import main as cli_main
 
 TASKS = sorted(REGISTRY)
 ROOT = Path(__file__).resolve().parents[2]
@@ -143,7 +143,7 @@ def test_scene_export_prints_the_tasks_spec(task: str, tmp_path: Path) -> None:
 def test_scene_export_command_prints_json_to_stdout() -> None:
     task = TASKS[0]
     proc = subprocess.run(
-        [sys.executable, "-m", "adaptpnp.cli", "scene", "export", task, "--seed", "3"],
+        [sys.executable, "-m", "adaptpnp_cli.cli", "scene", "export", task, "--seed", "3"],
         capture_output=True,
         text=True,
         timeout=120,
@@ -156,7 +156,7 @@ def test_scene_export_command_prints_json_to_stdout() -> None:
 
 @pytest.fixture(scope="module")
 def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[object]:
-    from adaptpnp.embedded import EmbeddedStack
+    from adaptpnp_cli.embedded import EmbeddedStack
 
     with EmbeddedStack(tmp_path_factory.mktemp("registry-artifacts"), planner_backend="oracle") as s:
         yield s

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from adaptpnp.cli import main
-from services.twin.bench import REQUIRED_KEYS
+from adaptpnp_cli.bench_twin import REQUIRED_KEYS
+from adaptpnp_cli.cli import main
 
 pytestmark = pytest.mark.slow
 

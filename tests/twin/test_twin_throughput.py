@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.twin import bench
+from adaptpnp_cli import bench_twin as bench
 
 
 def test_throughput_figures_are_measured(capsys) -> None:

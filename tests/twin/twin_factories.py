@@ -6,7 +6,7 @@ from typing import Any
 
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts import FixtureSpec, ObjectSpec, PlanStep, Pose, SampleRequest, SceneSpec
-from services.twin import bench
+from adaptpnp_cli import bench_twin as bench
 
 #: The walking skeleton's lying box, which these tests' numbers are written for (the Box benchmark's box grew).
 SKELETON_BOX_SIZE = (0.16, 0.12, 0.06)

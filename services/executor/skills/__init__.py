@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.execution import StepRequest
-from adaptpnp.contracts.plan import Primitive
+from adaptpnp.contracts.plan import NEEDS_SUBGOAL, OBJECTLESS, Primitive
 from adaptpnp.sim.world import World
 from services.executor.arm import Arm
 from services.executor.skills.base import SkillResult
@@ -21,11 +21,6 @@ from services.executor.skills.push import PushConfig, push
 from services.executor.skills.release import release
 from services.executor.skills.rotate import rotate
 from services.executor.skills.tool import tool_push
-
-#: Primitives that need a sub-goal pose.
-NEEDS_SUBGOAL = frozenset({Primitive.push, Primitive.moveto, Primitive.rotate})
-#: Primitives that act on no object.
-OBJECTLESS = frozenset({Primitive.release})
 
 
 class StepRequestError(ValueError):

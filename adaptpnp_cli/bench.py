@@ -1,7 +1,7 @@
 """``adaptpnp bench``: run benchmark episodes in parallel and compare them with the paper's Table II.
 
 Each trial is one full episode (plan -> sample -> select -> execute -> reflect -> replan) through the
-embedded stack (:class:`adaptpnp.embedded.EmbeddedStack`: the real four apps in one process) with the
+embedded stack (:class:`adaptpnp_cli.embedded.EmbeddedStack`: the real four apps in one process) with the
 planner backend given. Trials run in a pool of worker processes started with the ``spawn`` context
 (pybullet state must never cross a fork); each process builds its stack once and reuses it for all the
 trials it is handed. Trial ``i`` of a task uses seed ``seed_base + i``.
@@ -21,12 +21,12 @@ plus depth sub-goals with a fixed orientation, no twin sampling or selection), t
 Every trial records its seed, success, errors, replans, wall time and its artefacts (the images of
 its plan, grounding, candidate and reflection steps under ``DIR/artifacts/<task id>/``).
 
-``python -m adaptpnp.bench --combine R1/results.json R2/results.json ...`` prints one markdown table
+``python -m adaptpnp_cli.bench --combine R1/results.json R2/results.json ...`` prints one markdown table
 with the paper's Table II and Table IV rows and a row for each run (e.g. the full loop and its ablations).
 
-``python -m adaptpnp.bench --refresh-docs`` rewrites the task section of ``docs/benchmarks.md``
+``python -m adaptpnp_cli.bench --refresh-docs`` rewrites the task section of ``docs/benchmarks.md``
 from the registry's docstrings (:func:`tasks_markdown`); a test checks the doc is current.
-``python -m adaptpnp.bench --embed-results DIR/results.json`` puts a run's table, command and times
+``python -m adaptpnp_cli.bench --embed-results DIR/results.json`` puts a run's table, command and times
 into the doc's measured-results section unedited.
 """
 
@@ -240,7 +240,7 @@ def _init_worker(planner: str, artifact_dir: str) -> None:
     global _STACK, _STACK_PLANNER
     import logging
 
-    from adaptpnp.embedded import EmbeddedStack
+    from adaptpnp_cli.embedded import EmbeddedStack
 
     logging.basicConfig(level=logging.WARNING)
     _STACK = EmbeddedStack(Path(artifact_dir), planner_backend=planner)
@@ -279,14 +279,14 @@ def trial_errors(stack: Any, task: Any) -> list[dict[str, Any]]:
 def run_trial_on(stack: Any, spec: TrialSpec) -> dict[str, Any]:
     """Run one trial as a full episode on an embedded stack; the trial's record for ``results.json``."""
     from adaptpnp.benchmarks import get
-    from adaptpnp.embedded import INFRASTRUCTURE_ERRORS
+    from adaptpnp.errors import INFRASTRUCTURE
 
     started = time.monotonic()
     body = task_body(spec, get(spec.task).instruction)
     task_id = stack.submit(body)
     task = stack.run(task_id)
     result = task.result
-    infra = bool(task.error and task.error.code in INFRASTRUCTURE_ERRORS) or not task.status.terminal
+    infra = bool(task.error and task.error.code in INFRASTRUCTURE) or not task.status.terminal
     folder = Path(stack.artifact_dir) / task.id
     return {
         "task": spec.task,
@@ -773,7 +773,7 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m adaptpnp.bench --refresh-docs`` (or the benchmark's own options)."""
+    """``python -m adaptpnp_cli.bench --refresh-docs`` (or the benchmark's own options)."""
     argv = sys.argv[1:] if argv is None else argv
     if argv == ["--refresh-docs"]:
         changed = refresh_docs()

@@ -19,7 +19,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from adaptpnp.contracts.common import ErrorCode, Problem
 
-log = logging.getLogger("adaptpnp.service")
+log = logging.getLogger("services.common.http")
 
 #: Default cap on request bodies, bytes (a scene spec with images is far below this).
 DEFAULT_MAX_BODY_BYTES = 4 * 1024 * 1024

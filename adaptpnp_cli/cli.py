@@ -69,7 +69,7 @@ def cmd_scene_export(args: argparse.Namespace) -> int:
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    from adaptpnp.embedded import run_demo
+    from adaptpnp_cli.embedded import run_demo
 
     return run_demo(
         task=args.task,
@@ -95,7 +95,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def cmd_up(args: argparse.Namespace) -> int:
-    from adaptpnp.stack import Stack, StackConfig
+    from adaptpnp_cli.supervisor import Stack, StackConfig
 
     config = StackConfig(
         redis_url=args.redis_url,
@@ -112,7 +112,7 @@ def cmd_up(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from adaptpnp.stack import StackConfig
+    from adaptpnp_cli.supervisor import StackConfig
 
     defaults = StackConfig.from_env()
     parser = argparse.ArgumentParser(prog="adaptpnp", description=__doc__)
@@ -170,13 +170,13 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("benchmarks", help="list the benchmark tasks")
     bench.set_defaults(func=cmd_benchmarks)
 
-    from adaptpnp.bench import add_arguments as add_bench_arguments
+    from adaptpnp_cli.bench import add_arguments as add_bench_arguments
 
     run_bench = sub.add_parser("bench", help="run benchmark trials in parallel and compare with the paper's table")
     add_bench_arguments(run_bench)
     run_bench.set_defaults(func=cmd_bench)
 
-    from services.twin.bench import add_arguments as add_bench_twin_arguments
+    from adaptpnp_cli.bench_twin import add_arguments as add_bench_twin_arguments
 
     bench_twin = sub.add_parser(
         "bench-twin",
@@ -189,19 +189,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
-    from adaptpnp.bench import run_command
+    from adaptpnp_cli.bench import run_command
 
     return run_command(args)
 
 
 def cmd_bench_twin(args: argparse.Namespace) -> int:
-    from services.twin.bench import run_command
+    from adaptpnp_cli.bench_twin import run_command
 
     return run_command(args)
 
 
 def cmd_settings(_: argparse.Namespace) -> int:
-    from adaptpnp.settings_doc import settings_markdown
+    from adaptpnp_cli.settings_doc import settings_markdown
 
     print(settings_markdown())
     return 0

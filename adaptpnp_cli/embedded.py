@@ -18,12 +18,10 @@ from typing import Any
 import fakeredis
 import httpx
 
-from adaptpnp.clients import Clients
-from adaptpnp.contracts import ErrorCode, Event, Job, JobKind, Task, TaskCreate
-from adaptpnp.transport import InProcessTransport
-
-#: Task errors that mean the system could not run the task (exit 2), not that the task failed (exit 1).
-INFRASTRUCTURE_ERRORS = frozenset({ErrorCode.internal_error, ErrorCode.service_unavailable, ErrorCode.invalid_request})
+from adaptpnp.contracts import Event, Job, JobKind, Task, TaskCreate
+from adaptpnp.errors import INFRASTRUCTURE
+from services.common.clients import Clients
+from services.common.transport import InProcessTransport
 
 
 class EmbeddedStack:
@@ -136,7 +134,7 @@ def build_report(stack: EmbeddedStack, task: Task, benchmark: str, seed: int, wa
         "replans": result.replans if result else task.attempt,
         "message": result.message if result else (task.error.message if task.error else ""),
         "wall_s": round(wall_s, 2),
-        "infrastructure_error": bool(task.error and task.error.code in INFRASTRUCTURE_ERRORS),
+        "infrastructure_error": bool(task.error and task.error.code in INFRASTRUCTURE),
         "attempts": [attempts[k] for k in sorted(attempts)],
         "images": sorted({f"artifacts/{task.id}/{name}" for name in images}),
     }

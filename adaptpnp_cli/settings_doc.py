@@ -13,7 +13,7 @@ SETTINGS_CLASSES = (
     ("Planner", "services.planner.settings", "PlannerSettings"),
     ("Twin", "services.twin.settings", "TwinSettings"),
     ("Executor", "services.executor.settings", "ExecutorSettings"),
-    ("`adaptpnp up`", "adaptpnp.stack", "StackConfig"),
+    ("`adaptpnp up`", "adaptpnp_cli.supervisor", "StackConfig"),
 )
 
 

@@ -27,7 +27,7 @@ Figures (``--json FILE`` writes them, plus context such as the machine's load):
   rate of one world with sleeping bystanders and without (:func:`settle_rate`).
 
 The rates are what the machine gave at that moment: the two cores are shared, so the load average
-before and after is recorded beside them. ``python -m services.twin.bench`` runs the same command.
+before and after is recorded beside them. ``python -m adaptpnp_cli.bench_twin`` runs the same command.
 """
 
 from __future__ import annotations
@@ -565,7 +565,7 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m services.twin.bench``: the same as ``adaptpnp bench-twin``."""
+    """``python -m adaptpnp_cli.bench_twin``: the same as ``adaptpnp bench-twin``."""
     parser = argparse.ArgumentParser(prog="adaptpnp bench-twin", description=__doc__.split("\n\n")[0])
     add_arguments(parser)
     return run_command(parser.parse_args(argv))
