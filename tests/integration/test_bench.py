@@ -98,7 +98,7 @@ def test_trial_seeds_and_command_line() -> None:
 
 def test_a_trial_that_cannot_run_is_an_error_not_a_failure(tmp_path: Path) -> None:
     spec = bench.TrialSpec(task="box", seed=1)
-    record = bench._run_trial(spec)  # this process built no stack: the trial cannot run
+    record = bench.runner._run_trial(spec)  # this process built no stack: the trial cannot run
     assert record["infrastructure_error"] is True and record["success"] is False
     assert record["errors"][0]["code"] == "internal_error" and "no embedded stack" in record["errors"][0]["message"]
     run = bench.BenchRun(

@@ -1,0 +1,112 @@
+"""``adaptpnp bench`` and ``python -m adaptpnp_cli.bench``: the command line over the runner and the reports."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from adaptpnp_cli.bench.paper import ABLATIONS
+from adaptpnp_cli.bench.reports import combined_table_markdown, results_text_table, write_results
+from adaptpnp_cli.bench.runner import PLANNERS, BenchConfig, BenchError, resolve_tasks, run_benchmark
+from adaptpnp_cli.bench.task_docs import DOCS_PATH, embed_results, refresh_docs
+
+# ------------------------------------------------------------------------------ command line
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The ``adaptpnp bench`` options."""
+    p.add_argument("--planner", default="oracle", choices=PLANNERS, help="planner backend of every episode")
+    p.add_argument("--tasks", default="all", help="'all' or a comma list of task names, e.g. box,edge")
+    p.add_argument("--trials", type=int, default=10, help="trials per task (trial i uses seed seed-base + i)")
+    p.add_argument("--seed-base", type=int, default=1000, help="seed of each task's first trial")
+    p.add_argument("--workers", type=int, default=2, help="worker processes (each runs whole episodes)")
+    p.add_argument("--out", required=True, help="directory for results.json, results.md and the artifacts")
+    p.add_argument("--max-replans", type=int, default=3, help="replans allowed per episode (the paper: 3)")
+    p.add_argument(
+        "--ablation",
+        choices=list(ABLATIONS),
+        default=None,
+        help="run an ablation of the paper's Table IV: "
+        + "; ".join(f"'{k}': {v}" for k, v in ABLATIONS.items())
+        + " (no-reflection sets --max-replans 0)",
+    )
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``adaptpnp bench``: exit 0 when every trial ran (whatever the success rate), 2 on errors running it."""
+    ablation = getattr(args, "ablation", None)
+    try:
+        if args.trials < 1 or args.workers < 1 or args.max_replans < 0 or args.seed_base < 0:
+            raise BenchError("--trials and --workers must be at least 1, --max-replans and --seed-base at least 0")
+        if ablation is not None and ablation not in ABLATIONS:
+            raise BenchError(f"unknown ablation {ablation!r}; known: {', '.join(ABLATIONS) or 'none'}")
+        tasks = resolve_tasks(args.tasks, args.planner)
+    except BenchError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    config = BenchConfig(
+        planner=args.planner,
+        tasks=tasks,
+        trials=args.trials,
+        seed_base=args.seed_base,
+        workers=args.workers,
+        out=Path(args.out),
+        max_replans=0 if ablation == "no-reflection" else args.max_replans,
+        ablation=ablation,
+        tasks_arg=args.tasks,
+    )
+    print(
+        f"AdaptPNP bench: {len(tasks)} task(s) x {args.trials} trials, planner {args.planner}"
+        + (f", ablation {ablation}" if ablation else "")
+        + ", "
+        f"seeds {args.seed_base}..{args.seed_base + args.trials - 1}, {args.workers} workers -> {config.out}",
+        flush=True,
+    )
+    try:
+        run = run_benchmark(config, echo=lambda line: print(line, flush=True))
+        results = write_results(run)
+    except Exception as exc:
+        print(f"error: the benchmark could not run: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 2
+    print()
+    print(results_text_table(results))
+    med = results["median_episode_wall_s"]
+    print(
+        f"total wall time {results['total_wall_s']:.1f} s, median episode {med if med is not None else '-'} s; "
+        f"results: {config.out / 'results.json'}, {config.out / 'results.md'}",
+        flush=True,
+    )
+    if not run.ok():
+        bad = sum(1 for r in run.trials if r["infrastructure_error"])
+        print(
+            f"error: {bad} trial(s) ended in a system error (internal_error, service_unavailable, invalid_request "
+            "or a crash), "
+            "not a task failure; see 'errors' in results.json",
+            file=sys.stderr,
+        )
+        return 2
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m adaptpnp_cli.bench --refresh-docs`` (or the benchmark's own options)."""
+    argv = sys.argv[1:] if argv is None else argv
+    if argv == ["--refresh-docs"]:
+        changed = refresh_docs()
+        print(f"{DOCS_PATH}: {'refreshed' if changed else 'already current'}")
+        return 0
+    if len(argv) == 2 and argv[0] == "--embed-results":
+        embed_results(Path(argv[1]))
+        print(f"{DOCS_PATH}: measured results from {argv[1]}")
+        return 0
+    if len(argv) >= 2 and argv[0] == "--combine":
+        print(combined_table_markdown([json.loads(Path(a).read_text()) for a in argv[1:]]))
+        return 0
+    p = argparse.ArgumentParser(
+        prog="adaptpnp bench", description="Run benchmark episodes and compare them with the paper."
+    )
+    add_arguments(p)
+    args = p.parse_args(argv)
+    return run_command(args)
