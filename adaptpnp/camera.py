@@ -1,4 +1,5 @@
-"""Pinhole camera math (numpy only): OpenCV intrinsics and extrinsics, OpenGL matrices, projection.
+"""Pinhole camera math (numpy; PIL for PNG): OpenCV intrinsics and extrinsics, OpenGL matrices, projection,
+back-projection of a pixel through a depth image, and the image codecs of the contracts.
 
 Conventions:
 - Extrinsics are the camera-to-world pose in the OpenCV camera frame (x right, y down, z forward).
@@ -11,11 +12,13 @@ from __future__ import annotations
 
 import base64
 import io
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
 from adaptpnp.contracts.common import DepthImage, EncodedImage, Pose
+from adaptpnp.contracts.observation import Observation
 from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec
 from adaptpnp.geometry import matrix_to_quat, quat_to_matrix
 
@@ -139,3 +142,55 @@ def decode_depth(depth: DepthImage) -> np.ndarray:
     """The HxW float32 array (metres) of a depth contract."""
     raw = base64.b64decode(depth.data)
     return np.frombuffer(raw, dtype="<f4").reshape(depth.height, depth.width)
+
+
+#: Neighbouring depths further apart than this (metres) are a discontinuity: no interpolation across it.
+DEPTH_EDGE_M = 0.01
+
+
+def interpolated_depth(depth: np.ndarray, u: float, v: float, far: float) -> float | None:
+    """Bilinear depth at a fractional pixel, or None where a neighbour is background or across a depth edge."""
+    h, w = depth.shape
+    u0, v0 = min(max(math.floor(u), 0), w - 1), min(max(math.floor(v), 0), h - 1)
+    u1, v1 = min(u0 + 1, w - 1), min(v0 + 1, h - 1)
+    quad = np.array([[depth[v0, u0], depth[v0, u1]], [depth[v1, u0], depth[v1, u1]]], dtype=float)
+    if not np.all(np.isfinite(quad)) or quad.max() >= far * 0.999 or quad.max() - quad.min() > DEPTH_EDGE_M:
+        return None
+    fu, fv = min(max(u - u0, 0.0), 1.0), min(max(v - v0, 0.0), 1.0)
+    top = quad[0, 0] * (1 - fu) + quad[0, 1] * fu
+    bottom = quad[1, 0] * (1 - fu) + quad[1, 1] * fu
+    return float(top * (1 - fv) + bottom * fv)
+
+
+def back_project(observation: Observation, pixel: tuple[float, float]) -> np.ndarray:
+    """World point (metres) of an image pixel (u, v) through the observation's depth image and camera.
+
+    :func:`pixel_to_world` checks the pixel and reads the nearest pixel's depth; where the four neighbouring
+    depths lie on one surface the depth is interpolated bilinearly instead (seen obliquely, a surface's depth
+    changes by millimetres across half a pixel). ``ValueError`` when the observation has no depth image, the
+    pixel is outside the image, or it has no depth (the background).
+    """
+    if observation.depth is None:
+        raise ValueError("the observation has no depth image; fetch it with depth=true to back-project a pixel")
+    k = observation.camera.intrinsics
+    depth = decode_depth(observation.depth)
+    if depth.shape != (k.height, k.width):
+        raise ValueError(
+            f"the depth image is {depth.shape[1]}x{depth.shape[0]} but the camera's is {k.width}x{k.height}"
+        )
+    camera = CameraSpec(intrinsics=k, extrinsics=observation.camera.extrinsics)
+    u, v = float(pixel[0]), float(pixel[1])
+    point = pixel_to_world(u, v, depth, camera)
+    d = interpolated_depth(depth, u, v, k.far)
+    return point if d is None else deproject(u, v, d, camera)
+
+
+def mark_pixel(image: EncodedImage, pixel: tuple[float, float], radius: int = 6) -> EncodedImage:
+    """The image with a magenta crosshair at ``pixel`` (how a grounded pixel is shown)."""
+    rgb = np.array(decode_png(image))
+    h, w = rgb.shape[:2]
+    u, v = round(pixel[0]), round(pixel[1])
+    color = np.array([255, 0, 255], dtype=np.uint8)
+    rgb[max(0, v - 1) : v + 2, max(0, u - radius) : u + radius + 1] = color
+    rgb[max(0, v - radius) : v + radius + 1, max(0, u - 1) : u + 2] = color
+    return encode_png(rgb[:h, :w])

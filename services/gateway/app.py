@@ -2,7 +2,7 @@
 
 Routes are thin: they parse the contracts, call the :class:`~services.gateway.store.Store` and the
 queue, and map domain errors to ``Problem`` answers. The episode loop itself runs in jobs
-(:mod:`services.gateway.loop`), inline (embedded mode) or in Celery workers (distributed mode).
+(:mod:`services.gateway.jobs`), inline (embedded mode) or in Celery workers (distributed mode).
 
 An unknown benchmark name in ``POST /v1/tasks`` is answered ``404`` (the named benchmark is a
 resource that does not exist; the body itself is schema-valid, so a 422 would claim it is
@@ -44,7 +44,8 @@ from adaptpnp.contracts import (
 )
 from services.common.clients import Clients, ServiceCallError
 from services.common.http import ServiceError, _json_safe_errors, _problem, create_service_app
-from services.gateway.loop import JobRunner, first_job
+from services.gateway.jobs.chain import first_job
+from services.gateway.jobs.runner import JobRunner
 from services.gateway.queue import CeleryQueue, JobQueue
 from services.gateway.settings import GatewaySettings
 from services.gateway.store import (

@@ -1,6 +1,6 @@
 """Celery worker of the gateway's episode jobs: ``celery -A services.gateway.worker worker -Q episodes``.
 
-A thin adapter: the task ``run_job(job_id)`` hands the id to :class:`~services.gateway.loop.JobRunner`,
+A thin adapter: the task ``run_job(job_id)`` hands the id to :class:`~services.gateway.jobs.runner.JobRunner`,
 built once per worker process from :class:`~services.gateway.settings.GatewaySettings` (after the
 fork, so no Redis or HTTP connection is shared between processes).
 
@@ -19,7 +19,7 @@ import threading
 from celery import Celery
 
 from services.common.queueing import reliable_celery_conf
-from services.gateway.loop import JobRunner
+from services.gateway.jobs.runner import JobRunner
 from services.gateway.queue import EPISODES_QUEUE, CeleryQueue
 from services.gateway.settings import GatewaySettings
 

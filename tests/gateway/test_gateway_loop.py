@@ -13,7 +13,7 @@ from gateway_fakes import PUSH_PLAN, SCRIPTED_GRASP, ScriptedPlannerClient, Scri
 
 from adaptpnp.contracts import ErrorCode, ErrorInfo, JobKind, PlanSkeleton, PlanStep, Pose, Status, StepRequest
 from adaptpnp.geometry import quat_from_yaw
-from services.gateway.loop import derive_seed, job_id_for
+from services.gateway.jobs.chain import derive_seed, job_id_for
 
 
 def kinds(h, task_id: str) -> list[tuple[str, int, int | None, str]]:

@@ -10,7 +10,7 @@ import pytest
 from gateway_fakes import make_scene
 
 from adaptpnp.contracts import ErrorCode, ErrorInfo, JobKind, Status, Task, TaskOptions
-from services.gateway.loop import first_job, new_job
+from services.gateway.jobs.chain import first_job, new_job
 from services.gateway.store import (
     IdempotencyConflictError,
     Store,

@@ -17,14 +17,13 @@ from fastapi.testclient import TestClient
 from gateway_fakes import ScriptedExecutorClient, ScriptedPlannerClient, scene_dict
 
 from adaptpnp.benchmarks.common import default_camera
-from adaptpnp.camera import look_at, project
+from adaptpnp.camera import back_project, look_at, project
 from adaptpnp.contracts import ErrorCode, JobKind, Observation, PlanSkeleton, PlanStep, SceneSpec, Status
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
 from services.common.clients import PlannerClient
-from services.gateway.loop import back_project
 from services.planner.app import create_app as create_planner_app
 from services.planner.backends.offline import EDGE_INSET_M
 
@@ -283,7 +282,7 @@ def test_keypoint_subgoals_ground_the_target_and_skip_the_twin(harness_factory) 
 def test_keypoint_rotate_is_a_fixed_tip_toward_the_keypoint() -> None:
     from adaptpnp.contracts import Pose, Primitive
     from adaptpnp.geometry import quat_to_matrix
-    from services.gateway.loop import keypoint_subgoal
+    from services.gateway.jobs.keypoint import keypoint_subgoal
 
     scene = SceneSpec.model_validate(scene_dict())
     box = scene.objects[0]  # 0.2 x 0.12 x 0.06 m lying flat

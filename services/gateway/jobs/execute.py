@@ -1,0 +1,97 @@
+"""The ``execute`` job: the executor runs one step toward its sub-goal.
+
+The executor dedupes by ``step_id`` = the job id, so a redelivered job never moves the arm twice. The
+sub-goal is the pose chosen before (``select``, or the keypoint ablation's ``sample``) for a step that
+needs one; grasp's is the object's current pose; release has none. After the last step the task is
+evaluated against the scene target (:mod:`.evaluation`); a miss is a failure of the last step
+(``target_not_met``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from adaptpnp.contracts import (
+    ErrorCode,
+    ErrorInfo,
+    ExecutionFeedback,
+    Job,
+    PlanStep,
+    Pose,
+    Primitive,
+    SceneSpec,
+    Status,
+    StepRequest,
+    Task,
+)
+from adaptpnp.contracts.plan import NEEDS_SUBGOAL
+from services.gateway.jobs.chain import step_job
+from services.gateway.jobs.context import JobContext, Outcome, failed, pose_brief
+from services.gateway.jobs.evaluation import evaluate_target
+from services.gateway.store import TaskUpdate
+
+
+def subgoal_of(ctx: JobContext, job: Job, task: Task, step: PlanStep) -> Pose | None:
+    """The pose the step drives its object to: the parent job's chosen pose, the current pose, or None."""
+    if step.primitive in NEEDS_SUBGOAL:
+        chosen = ctx.store.get_output(job.parent_id or "")
+        if not chosen or "pose" not in chosen:
+            raise RuntimeError(f"execute job {job.id} finds no chosen sub-goal from its select job {job.parent_id}")
+        return Pose.model_validate(chosen["pose"])
+    if step.primitive is Primitive.release or step.object is None:
+        return None
+    return ctx.observe(task.id).object_poses.get(step.object)
+
+
+def run_execute(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+    """Execute step ``job.step_index``; the next step's job follows, or after the last one the task's verdict."""
+    plan = ctx.require_plan(job)
+    index = job.step_index or 0
+    step = plan.steps[index]
+    subgoal = subgoal_of(ctx, job, task, step)
+    feedback: ExecutionFeedback = ctx.clients.executor.step(
+        task.id, StepRequest(step_id=job.id, step=step, subgoal=subgoal)
+    )
+    summary: dict[str, Any] = {
+        "step": step.label(),
+        "subgoal": None if subgoal is None else pose_brief(subgoal),
+        "success": feedback.success,
+        "position_error_m": feedback.position_error_m,
+        "orientation_error_deg": feedback.orientation_error_deg,
+        "actions": feedback.actions,
+        "sim_time_s": round(feedback.sim_time_s, 3),
+    }
+    output = {"feedback": feedback.model_dump(mode="json")}
+    if not feedback.success:
+        error = feedback.error or ErrorInfo(
+            code=ErrorCode.internal_error, message=f"the executor reported step {index} failed without a reason"
+        )
+        return failed(error, summary=summary, output=output)
+    if index + 1 < len(plan.steps):
+        return Outcome(
+            Status.succeeded,
+            summary=summary,
+            output=output,
+            successors=[step_job(job, plan, index + 1)],
+            progress=[f"attempt {job.attempt} step {index}: {step.label()} done"],
+        )
+    verdict = evaluate_target(scene, feedback.object_poses)
+    summary["target"] = verdict.message
+    if not verdict.success:
+        error = ErrorInfo(
+            code=ErrorCode.target_not_met,
+            message=f"every step of attempt {job.attempt} ran, but the target is not met: {verdict.message}",
+        )
+        return failed(error, summary=summary, output=output)
+    message = f"target reached in attempt {job.attempt}: {verdict.message}"
+    return Outcome(
+        Status.succeeded,
+        summary=summary,
+        output=output,
+        task_update=TaskUpdate(
+            status=Status.succeeded,
+            result=verdict.result(success=True, replans=job.attempt, message=message),
+            message=message,
+        ),
+        progress=[message],
+    )

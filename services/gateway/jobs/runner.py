@@ -1,0 +1,167 @@
+"""The job runner: runs one episode job by id and commits what its handler decided (top of the jobs package).
+
+It dispatches by job kind (a ``sample`` job of a task with ``subgoals="keypoint"`` runs the keypoint
+ablation), decides what follows a failed job (the reflector when it can help, else the end of the task),
+and commits the outcome, its successors and the task update in one store transaction, then enqueues
+the successors.
+
+At-least-once safety: a job whose record is terminal is never run again (an executed step is never
+re-sent), only its still-queued successors are enqueued again; a job found ``running`` is a redelivery
+after a lost worker and runs again (its downstream calls are idempotent: same seed, same ``step_id``).
+
+Errors from downstream services fail the job with their ``ErrorInfo``. Failures the reflector can reason
+about (``adaptpnp.errors.REFLECTABLE``: skill errors, timeouts, no feasible sub-goal, an invalid plan, a
+missed target) lead to a ``reflect`` job once the attempt has a plan; any other error, a spent planning
+budget and a crash of the gateway's own code end the task ``failed``.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from adaptpnp.contracts import ErrorCode, ErrorInfo, Job, JobKind, SceneSpec, Status, Task, TaskResult
+from adaptpnp.errors import REFLECTABLE
+from services.common.clients import Clients, ServiceCallError
+from services.gateway.jobs.chain import new_job
+from services.gateway.jobs.context import PLANNING_S_KEY, JobContext, Outcome, PlanningBudgetError, failed
+from services.gateway.jobs.execute import run_execute
+from services.gateway.jobs.keypoint import run_keypoint
+from services.gateway.jobs.plan import run_plan
+from services.gateway.jobs.reflect import run_reflect
+from services.gateway.jobs.sample import run_sample
+from services.gateway.jobs.select import run_select
+from services.gateway.queue import JobQueue
+from services.gateway.store import Store, TaskUpdate
+
+log = logging.getLogger("adaptpnp.gateway.loop")
+
+
+class JobRunner(JobContext):
+    """Runs one episode job by id: loads its records, calls the services, commits the outcome.
+
+    ``queue`` receives the successors; ``cleanup_episodes`` deletes the executor episode when the task ends;
+    the other arguments are the :class:`JobContext`'s.
+    """
+
+    def __init__(
+        self,
+        store: Store,
+        queue: JobQueue,
+        clients: Clients,
+        artifact_dir: str | Path,
+        *,
+        cleanup_episodes: bool = True,
+        planning_budget_s: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        super().__init__(store, clients, artifact_dir, planning_budget_s=planning_budget_s, clock=clock)
+        self.queue = queue
+        self.cleanup_episodes = cleanup_episodes
+
+    def run(self, job_id: str) -> Job | None:
+        """Run the job ``job_id`` (at-least-once safe); returns its record afterwards, None if unknown."""
+        job = self.store.get_job(job_id)
+        if job is None:
+            log.warning("job %s is unknown; dropping it", job_id)
+            return None
+        if job.status.terminal:
+            # Already done: a redelivery. Make sure its successors were enqueued (a crash may have
+            # happened between the commit and the enqueue), run nothing.
+            for succ in self.store.successors(job_id):
+                if succ.status is Status.queued:
+                    self.queue.enqueue(succ.id)
+            return job
+        started = self.store.start_job(job_id)
+        if started is None:
+            return self.store.get_job(job_id)
+        task = self.store.require_task(started.task_id)
+        scene = self.store.get_scene(started.task_id)
+        self._local.planning_s = 0.0
+        try:
+            if scene is None:
+                raise RuntimeError(f"task {task.id} has no scene record")
+            outcome = self._dispatch(started, task, scene)
+        except PlanningBudgetError as exc:
+            log.info("job %s (%s): %s", job_id, started.kind.value, exc)
+            outcome = self._end_task(started, task, exc.error, Outcome(Status.failed, error=exc.error))
+        except ServiceCallError as exc:
+            log.info("job %s (%s) failed: %s", job_id, started.kind.value, exc)
+            outcome = self._after_failure(
+                started, task, failed(exc.error, summary={"service": exc.service, "status": exc.status})
+            )
+        except Exception as exc:
+            log.exception("job %s (%s) crashed", job_id, started.kind.value)
+            error = ErrorInfo(
+                code=ErrorCode.internal_error,
+                message=f"the gateway's {started.kind.value} job crashed: {type(exc).__name__}: {exc}",
+            )
+            outcome = self._end_task(started, task, error, Outcome(Status.failed, error=error))
+        if self._local.planning_s > 0.0:
+            outcome.summary[PLANNING_S_KEY] = round(self._local.planning_s, 4)
+        result = self.store.finish_job(
+            job_id,
+            status=outcome.status,
+            summary=outcome.summary,
+            error=outcome.error,
+            output=outcome.output,
+            successors=outcome.successors,
+            task_update=outcome.task_update,
+            progress=outcome.progress,
+        )
+        for succ_id in result.enqueue:
+            self.queue.enqueue(succ_id)
+        if result.applied and result.task is not None and result.task.status.terminal:
+            self._cleanup(result.task)
+        return result.job
+
+    def _dispatch(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+        """Run the job kind's handler; a failed outcome gets its successor or task update here."""
+        sample = run_keypoint if task.options.subgoals == "keypoint" else run_sample
+        handlers = {
+            JobKind.plan: run_plan,
+            JobKind.sample: sample,
+            JobKind.select: run_select,
+            JobKind.execute: run_execute,
+            JobKind.reflect: run_reflect,
+        }
+        outcome = handlers[job.kind](self, job, task, scene)
+        if outcome.status is Status.failed:
+            return self._after_failure(job, task, outcome)
+        return outcome
+
+    def _cleanup(self, task: Task) -> None:
+        if not self.cleanup_episodes:
+            return
+        try:
+            self.clients.executor.delete_episode(task.id)
+        except ServiceCallError as exc:
+            log.info("could not delete executor episode %s: %s", task.id, exc)
+
+    def _after_failure(self, job: Job, task: Task, outcome: Outcome) -> Outcome:
+        """A failed job: reflect on it when the reflector can help and a plan exists, else end the task."""
+        error = outcome.error
+        assert error is not None
+        reflectable = (
+            job.kind is not JobKind.reflect
+            and error.code in REFLECTABLE
+            and (self.plan_of(job.task_id, job.attempt) is not None or (outcome.output or {}).get("plan"))
+        )
+        if reflectable:
+            where = f"step {job.step_index}" if job.step_index is not None else "planning"
+            outcome.progress.append(f"attempt {job.attempt}: {where} failed ({error.code.value}): {error.message}")
+            outcome.successors.append(new_job(task.id, JobKind.reflect, job.attempt, parent_id=job.id))
+            return outcome
+        return self._end_task(job, task, error, outcome)
+
+    def _end_task(self, job: Job, task: Task, error: ErrorInfo, outcome: Outcome) -> Outcome:
+        message = f"task failed in attempt {job.attempt} ({job.kind.value} job): {error.code.value}: {error.message}"
+        outcome.task_update = TaskUpdate(
+            status=Status.failed,
+            error=error,
+            result=TaskResult(success=False, replans=job.attempt, message=message),
+            message=message,
+        )
+        return outcome
