@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from executor_scenes import box_scene
 from fastapi.testclient import TestClient
 
 from adaptpnp.camera import decode_depth, decode_png
@@ -12,6 +11,7 @@ from adaptpnp.contracts.common import DepthImage, EncodedImage
 from services.executor.app import create_app
 from services.executor.episodes import EpisodeManager
 from services.executor.settings import ExecutorSettings
+from tests.executor.executor_scenes import box_scene
 
 
 @pytest.fixture

@@ -7,12 +7,12 @@ import math
 import numpy as np
 import pybullet as p
 import pytest
-from executor_scenes import box_scene, world_and_arm
 
 from adaptpnp.camera import deproject
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.sim.render import render
 from services.executor.arm import FINGERTIP_BELOW_TCP_M, MAX_APERTURE_M, MotionError, top_down_orientation
+from tests.executor.executor_scenes import box_scene, world_and_arm
 
 
 @pytest.fixture

@@ -5,7 +5,6 @@ from __future__ import annotations
 import threading
 
 import pytest
-from executor_scenes import box_scene, narrow_box_scene
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
@@ -13,6 +12,7 @@ from adaptpnp.contracts.plan import PlanStep, Primitive
 from adaptpnp.geometry import pose_multiply, yaw_of
 from services.executor.episodes import EpisodeManager, EpisodeNotFoundError
 from services.executor.skills import StepRequestError
+from tests.executor.executor_scenes import box_scene, narrow_box_scene
 
 
 def short_push(spec, step_id: str = "push-1") -> StepRequest:

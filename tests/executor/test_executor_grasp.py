@@ -6,13 +6,13 @@ import math
 
 import numpy as np
 import pytest
-from executor_scenes import box_scene, narrow_box_scene, world_and_arm
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.geometry import quat_from_yaw
 from services.executor.arm import MotionError
 from services.executor.skills import grasp, moveto, release
 from services.executor.skills.base import orientation_error
+from tests.executor.executor_scenes import box_scene, narrow_box_scene, world_and_arm
 
 
 @pytest.mark.parametrize("seed", range(5))

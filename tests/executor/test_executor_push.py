@@ -7,7 +7,6 @@ import time
 
 import numpy as np
 import pytest
-from executor_scenes import box_scene, world_and_arm
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import FixtureSpec, ObjectSpec
@@ -16,6 +15,7 @@ from services.executor.skills import push
 from services.executor.skills.base import orientation_error, position_error, signed_yaw_error
 from services.executor.skills.planar import contact_samples, footprint, ray_exit
 from services.executor.skills.push import PushConfig, plan_translation, rotation_candidates
+from tests.executor.executor_scenes import box_scene, world_and_arm
 
 BOX = ObjectSpec(name="box", size=(0.16, 0.12, 0.06), mass=0.5, pose=Pose(position=(0.5, 0.0, 0.03)))
 

@@ -6,7 +6,6 @@ import itertools
 
 import numpy as np
 import pytest
-from executor_scenes import narrow_box_scene, world_and_arm
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import FixtureSpec, SceneSpec
@@ -14,6 +13,7 @@ from adaptpnp.geometry import quat_from_yaw
 from services.executor.arm import MotionError, top_down_orientation
 from services.executor.motion import MotionPlanner
 from services.executor.skills import grasp, moveto, release
+from tests.executor.executor_scenes import narrow_box_scene, world_and_arm
 
 WALL = FixtureSpec(name="wall", size=(0.3, 0.02, 0.4), pose=Pose(position=(0.5, 0.05, 0.2)))
 

@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from executor_scenes import stop_scene, world_and_arm
 
 from adaptpnp.benchmarks import box as box_task
 from adaptpnp.benchmarks import get
@@ -17,7 +16,8 @@ from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply
 from adaptpnp.pivot import find_stop, stood_up_center
 from services.executor.skills import run_step
 from services.executor.skills.base import lowest_point_z
-from services.executor.skills.rotate import face_error, tip_plans
+from services.executor.skills.tipping import face_error, tip_plans
+from tests.executor.executor_scenes import stop_scene, world_and_arm
 
 BOX = ObjectSpec(name="box", size=(0.18, 0.12, 0.09), mass=0.6, friction=1.0, pose=Pose(position=(0.5, 0.0, 0.09)))
 LYING = quat_from_yaw(0.0)

@@ -12,8 +12,6 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "executor"))
-from executor_scenes import stop_scene, world_and_arm
-
 from adaptpnp.contracts import PlanStep, Pose
 from adaptpnp.contracts.execution import StepRequest
 from adaptpnp.contracts.plan import Primitive
@@ -21,8 +19,9 @@ from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import quat_from_axis_angle, quat_multiply
 from adaptpnp.pivot import find_stop, stood_up_center
 from services.executor.skills import run_step
-from services.executor.skills.rotate import face_error
+from services.executor.skills.tipping import face_error
 from services.twin.sampler import sample
+from tests.executor.executor_scenes import stop_scene, world_and_arm
 
 
 @pytest.mark.parametrize(("kind", "seed"), [("lying", 0), ("lying", 1), ("book", 2)])

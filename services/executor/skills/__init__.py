@@ -9,6 +9,8 @@ requests that cannot be executed as written (an unknown object, a missing sub-go
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.execution import StepRequest
 from adaptpnp.contracts.plan import NEEDS_SUBGOAL, OBJECTLESS, Primitive
@@ -46,12 +48,10 @@ def validate_step(world: World, request: StepRequest) -> None:
         )
 
 
-def run_step(world: World, arm: Arm, request: StepRequest, *, seed: int = 0) -> SkillResult:
-    """Execute one plan step with the matching skill (validates the request first)."""
-    validate_step(world, request)
+def _push(world: World, arm: Arm, request: StepRequest, seed: int) -> SkillResult:
     step = request.step
-    if step.primitive is Primitive.push and step.params.get("tool"):
-        assert step.object is not None and request.subgoal is not None
+    assert step.object is not None and request.subgoal is not None
+    if step.params.get("tool"):
         return tool_push(
             world,
             arm,
@@ -61,38 +61,66 @@ def run_step(world: World, arm: Arm, request: StepRequest, *, seed: int = 0) -> 
             position_tolerance_m=request.position_tolerance_m,
             time_budget_s=request.time_budget_s,
         )
-    if step.primitive is Primitive.push:
-        assert step.object is not None and request.subgoal is not None
-        return push(
-            world,
-            arm,
-            step.object,
-            request.subgoal,
-            position_tolerance_m=request.position_tolerance_m,
-            orientation_tolerance_deg=request.orientation_tolerance_deg,
-            time_budget_s=request.time_budget_s,
-            seed=seed,
-        )
-    if step.primitive is Primitive.grasp:
-        assert step.object is not None
-        return grasp(world, arm, step.object)
-    if step.primitive is Primitive.moveto:
-        assert step.object is not None and request.subgoal is not None
-        return moveto(world, arm, step.object, request.subgoal)
-    if step.primitive is Primitive.release:
-        return release(world, arm)
-    if step.primitive is Primitive.rotate:
-        assert step.object is not None and request.subgoal is not None
-        return rotate(world, arm, step.object, request.subgoal, time_budget_s=request.time_budget_s, seed=seed)
-    return SkillResult.fail(
-        ErrorCode.invalid_plan,
-        f"this executor has no {step.primitive.value} skill yet; plan with push, grasp, moveto and release",
+    return push(
+        world,
+        arm,
+        step.object,
+        request.subgoal,
+        position_tolerance_m=request.position_tolerance_m,
+        orientation_tolerance_deg=request.orientation_tolerance_deg,
+        time_budget_s=request.time_budget_s,
+        seed=seed,
     )
 
 
+def _grasp(world: World, arm: Arm, request: StepRequest, seed: int) -> SkillResult:
+    assert request.step.object is not None
+    return grasp(world, arm, request.step.object)
+
+
+def _moveto(world: World, arm: Arm, request: StepRequest, seed: int) -> SkillResult:
+    assert request.step.object is not None and request.subgoal is not None
+    return moveto(world, arm, request.step.object, request.subgoal)
+
+
+def _release(world: World, arm: Arm, request: StepRequest, seed: int) -> SkillResult:
+    return release(world, arm)
+
+
+def _rotate(world: World, arm: Arm, request: StepRequest, seed: int) -> SkillResult:
+    assert request.step.object is not None and request.subgoal is not None
+    return rotate(world, arm, request.step.object, request.subgoal, time_budget_s=request.time_budget_s, seed=seed)
+
+
+#: A skill: runs one validated step on the arm; ``seed`` seeds whatever the skill draws at random.
+Skill = Callable[[World, Arm, StepRequest, int], SkillResult]
+
+#: The skill of each primitive (a push with ``params.tool`` is a tool stroke). A new skill registers here.
+SKILLS: dict[Primitive, Skill] = {
+    Primitive.push: _push,
+    Primitive.rotate: _rotate,
+    Primitive.grasp: _grasp,
+    Primitive.moveto: _moveto,
+    Primitive.release: _release,
+}
+
+
+def run_step(world: World, arm: Arm, request: StepRequest, *, seed: int = 0) -> SkillResult:
+    """Execute one plan step with the primitive's registered skill (validates the request first)."""
+    validate_step(world, request)
+    skill = SKILLS.get(request.step.primitive)
+    if skill is None:
+        return SkillResult.fail(
+            ErrorCode.invalid_plan,
+            f"this executor has no {request.step.primitive.value} skill; it has {', '.join(SKILLS)}",
+        )
+    return skill(world, arm, request, seed)
+
+
 __all__ = [
-    "NEEDS_SUBGOAL",
+    "SKILLS",
     "PushConfig",
+    "Skill",
     "SkillResult",
     "StepRequestError",
     "grasp",

@@ -105,8 +105,8 @@ def lift_direction(orn: Sequence[float]) -> np.ndarray:
     return d / float(np.linalg.norm(d))
 
 
-def tilt(pose: Pose) -> float:
-    """Angle between the body z axis and world z, radians."""
+def axis_tilt(pose: Pose) -> float:
+    """Angle between the body z axis and world z, radians (unfolded: a pose turned over tilts 180 degrees)."""
     return math.acos(float(np.clip(quat_to_matrix(pose.orientation)[2, 2], -1.0, 1.0)))
 
 

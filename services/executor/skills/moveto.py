@@ -63,7 +63,7 @@ PLAN_BUDGET_S = 3.0
 #: Random IK restarts for the pre-place and the place pose of each symmetric equivalent.
 IK_RESTARTS = 5
 #: Friction (object times support, as pybullet combines them) at which a tilted object's far edge holds when it
-#: falls flat (measured: 0.6 holds, 0.25 slides).
+#: falls flat (docs/executor.md: 0.6 held, 0.25 slid).
 EDGE_HOLDS_FRICTION = 0.4
 #: A descent to the place pose whose straight line fails may turn no joint more than this as a joint move, radians.
 MAX_DESCENT_JUMP_RAD = 0.8
@@ -113,10 +113,8 @@ def pivot_places(
     Released there, the object falls flat onto its far edge. Where that edge holds (``about_edge``: the
     support's friction times the object's at least ``EDGE_HOLDS_FRICTION``) the object falls back about it,
     so the tilt is the flat sub-goal pose turned about its far bottom edge; where it slides (friction 0.25)
-    the centre drops almost straight down, so the tilt is about the object's centre above the sub-goal.
-    Measured: Slope's card (1.2) on its target pad (0.5) tilted about the centre landed 1.1-2.1 cm short,
-    toward the hand (restored states of seeds 0-4 and 1000-1009), 0.0-0.7 cm about the edge; Edge's card
-    (0.5) on its pad (0.5) tilted about the edge landed 1.2-2.3 cm long (seeds 1000-1004). Yields, least
+    the centre drops almost straight down, so the tilt is about the object's centre above the sub-goal
+    (docs/executor.md has the landing errors that chose this). Yields, least
     tilt first (``PIVOT_ANGLES_DEG``), every hand pose ``clear`` accepts.
     """
     obj_pos = np.asarray(obj_pose[0], dtype=float)

@@ -46,6 +46,7 @@ from services.executor.arm import (
 )
 from services.executor.skills.base import (
     SkillResult,
+    axis_tilt,
     fell_message,
     lowest_point_z,
     orientation_error,
@@ -53,7 +54,6 @@ from services.executor.skills.base import (
     signed_yaw_error,
     up_axis_change,
 )
-from services.executor.skills.base import tilt as axis_tilt
 from services.executor.skills.planar import contact_samples, footprint, polygon_distance, ray_exit, rectangle
 
 #: The push speed limit the feasibility study found safe, m/s.
@@ -352,8 +352,7 @@ def plan_rise(pose: Pose, length: float) -> float:
 def tilt(pose: Pose) -> float:
     """How far a pose leans off lying flat, radians: the angle between the body z axis and world z, folded so that
     an object turned over (z axis down, as a carry may set a card down) lying flat leans 0, not 180 degrees; a box
-    is the same upside down. (Unfolded, a turned-over card counted as a goal tilted up on a fixture: the push then
-    judged only its heading, within the fixture's slack, and stopped 11.6 degrees off the target.)"""
+    is the same upside down (unfolded, a turned-over card would count as a goal tilted up on a fixture)."""
     t = axis_tilt(pose)
     return min(t, math.pi - t)
 

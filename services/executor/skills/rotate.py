@@ -12,8 +12,7 @@ that edge, aligning the object's orientation with the target's".
    Among the directions whose predicted orientation rests on the sub-goal's face (symmetry-aware),
    the skill takes the one whose support edge (the bottom edge on the ``u`` side) is closest to the
    sub-goal's position: the paper's "support edge closest to the target".
-2. **Push on the opposite side, high** ("poke high on the side", the design the feasibility study
-   measured 10/10 with table x object friction near 0.5): the closed fingertips, hand pointing down,
+2. **Push on the opposite side, high** ("poke high on the side"): the closed fingertips, hand pointing down,
    touch the face opposite the support edge a few centimetres below the object's top and push along
    ``u``. A narrow face (the back of a book between its neighbours) is pushed with one finger's
    narrow side so the pusher never touches what stands beside it. The stroke's speed is regulated by
@@ -58,8 +57,8 @@ import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
-from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, quat_to_matrix
-from adaptpnp.pivot import MAX_LANDING_TILT_RAD, MAX_STOP_GAP_M, Stop, find_stop, tips_without_stop
+from adaptpnp.geometry import box_corners, quat_to_matrix
+from adaptpnp.pivot import MAX_LANDING_TILT_RAD, MAX_STOP_GAP_M, find_stop, tips_without_stop
 from adaptpnp.sim.world import World
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
@@ -71,6 +70,7 @@ from services.executor.arm import (
     top_down_orientation,
 )
 from services.executor.skills.base import SkillResult, lowest_point_z, position_error
+from services.executor.skills.tipping import TipPlan, face_error, tilt_from, tip_plans
 
 #: The push speed limit the feasibility study found safe, m/s.
 MAX_PUSH_SPEED = 0.15
@@ -111,105 +111,6 @@ class RotateConfig:
     def __post_init__(self) -> None:
         if not 0 < self.speed <= MAX_PUSH_SPEED:
             raise ValueError(f"rotate push speed {self.speed} m/s must be in (0, {MAX_PUSH_SPEED}]")
-
-
-@dataclass(frozen=True)
-class TipPlan:
-    """One tipping move: toward ``direction`` about the support edge at ``edge_point``."""
-
-    direction: np.ndarray  # unit xy direction the object tips toward
-    axis: int  # body axis that ends pointing down (either sign, for symmetric boxes)
-    edge_point: np.ndarray  # middle of the support edge, xy
-    push_point: np.ndarray  # middle of the opposite face, xy
-    face_width: float  # extent of the pushed face along the edge, metres
-    width: float  # extent along the tipping direction (the lever of gravity is half of it), metres
-    height: float  # current height of the object, metres
-    new_height: float  # height after the rotation, metres
-    predicted: tuple[float, float, float, float]  # orientation after tipping 90 degrees
-    edge_distance: float  # support edge to the sub-goal position, metres
-    stop: Stop | None = None  # standing up: the fixture that holds the support edge (see adaptpnp.pivot)
-    free_pivot: bool = False  # standing up: friction alone holds the support edge (no stop needed)
-
-    @property
-    def balance_angle(self) -> float:
-        """Tilt (radians) at which the centre of mass passes over the pivot (the support edge, or a stop's top edge)."""
-        if self.stands_up and self.stop is not None:
-            return self.stop.balance_angle(self.width, self.height)
-        return math.atan2(self.width / 2, self.height / 2)
-
-    @property
-    def supported(self) -> bool:
-        """Whether the move can be made: tipping down always; standing up with a stop or enough friction."""
-        return not self.stands_up or self.stop is not None or self.free_pivot
-
-    @property
-    def stands_up(self) -> bool:
-        """Whether the rotation raises the centre of mass (needs a support to pivot against)."""
-        return self.new_height > self.height + 1e-3
-
-
-def up_in_body(q: tuple[float, ...] | list[float]) -> np.ndarray:
-    """World up expressed in the body frame."""
-    return quat_to_matrix(q)[2, :]
-
-
-def face_error(spec: ObjectSpec, q: tuple[float, ...], q_goal: tuple[float, ...]) -> float:
-    """Angle (radians) between the body-frame up directions of two orientations, minimised over symmetries.
-
-    0 when both rest on the same face (or symmetric equivalents), whatever their headings.
-    """
-    goal_up = up_in_body(q_goal)
-    best = math.pi
-    for g in spec.symmetries():
-        up = up_in_body(quat_multiply(q, g))
-        best = min(best, math.acos(float(np.clip(up @ goal_up, -1.0, 1.0))))
-    return best
-
-
-def tilt_from(q: tuple[float, ...], q0: tuple[float, ...]) -> float:
-    """How far (radians) the body's up direction turned since ``q0``."""
-    return math.acos(float(np.clip(up_in_body(q) @ up_in_body(q0), -1.0, 1.0)))
-
-
-def tip_plans(spec: ObjectSpec, pose: Pose, subgoal: Pose, tolerance: float) -> list[TipPlan]:
-    """Tipping moves that put the object on the sub-goal's face, support edge closest to the sub-goal first."""
-    m = quat_to_matrix(pose.orientation)
-    center = np.asarray(pose.position[:2], dtype=float)
-    goal_xy = np.asarray(subgoal.position[:2], dtype=float)
-    down_axis = int(np.argmax(np.abs(m[2, :])))
-    height = float(spec.size[down_axis])
-    out = []
-    for axis in range(3):
-        if axis == down_axis:
-            continue
-        horizontal = m[:2, axis]
-        if np.linalg.norm(horizontal) < 0.7:
-            continue
-        for sign in (1.0, -1.0):
-            u = sign * horizontal / np.linalg.norm(horizontal)
-            tip_axis = np.array([-u[1], u[0], 0.0])  # z x u: tipping toward u
-            predicted = quat_multiply(quat_from_axis_angle(tip_axis, math.pi / 2), pose.orientation)
-            if face_error(spec, predicted, subgoal.orientation) > tolerance:
-                continue
-            width = float(spec.size[axis])
-            edge_dir_axis = 3 - axis - down_axis
-            edge = center + u * width / 2
-            out.append(
-                TipPlan(
-                    direction=u,
-                    axis=axis,
-                    edge_point=edge,
-                    push_point=center - u * width / 2,
-                    face_width=float(spec.size[edge_dir_axis]),
-                    width=width,
-                    height=height,
-                    new_height=width,
-                    predicted=predicted,
-                    edge_distance=float(np.linalg.norm(edge - goal_xy)),
-                )
-            )
-    out.sort(key=lambda t: t.edge_distance)
-    return out
 
 
 def _object_top(spec: ObjectSpec, pose: Pose) -> float:
@@ -390,18 +291,16 @@ def _stroke_up(
        edge and the pivot is the stop's near top edge.
     2. **Pivot.** A push that advances along the face cannot stand a flat box up: the touched point of its
        back face rises (about the pivot) faster than it advances, the pusher slides *down* the face
-       relative to it, and that friction (fingertips 1.0 x box 1.0) holds the face down. Measured on the
-       9 cm tall, 18 cm wide Box: 68 N of horizontal push without a degree of tilt, and carrying the
-       contact round the circle stalled at 3.5 degrees. So the fingertips' bottom front edge is placed on
+       relative to it, and that friction (fingertips 1.0 x box 1.0) holds the face down (docs/executor.md
+       has the measurements). So the fingertips' bottom front edge is placed on
        the face from the measured pose every tick, at a contact height ``t_face`` that climbs from where the
        push began to ``stand_contact_high_m`` under the face's top edge in proportion to the tilt (and at
        ``stand_slip_speed`` while the tilt does not grow): sliding *up* the face, the pads' friction lifts
-       it, with a lever of the whole width. (A contact that stops climbing is wedged by that friction: one
-       that reached the top at 63 degrees of a 71-degree balance angle held the box there at 4 N.) The press
+       it, with a lever of the whole width (a contact that stops climbing is wedged by that friction). The press
        into the face along its normal is an admittance on the contact force toward ``stand_force_n`` (zero
        while the tilt rate exceeds ``stand_rate_deg_s``, and scaled to a quarter over the last
        ``stand_ramp_deg`` before the balance angle plus the margin), so the object arrives slowly and
-       gravity lays it on the new face without going over it (at 8 N it went over, 180 degrees).
+       gravity lays it on the new face without going over it.
 
     Outcomes as :func:`_stroke`: ``"tipped"``; ``"blocked"`` (the pusher touched a fixture, the force sat
     above the cap, or the tilt stopped growing under the regulated force); ``"slid"`` (the object slid past

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from oracle_driver import description_of, run_oracle
 
 from adaptpnp.benchmarks import book as book_task
 from adaptpnp.benchmarks import get, names
@@ -17,6 +16,7 @@ from adaptpnp.geometry import quat_to_matrix, rotate, yaw_of
 from services.executor.arm import MAX_APERTURE_M
 from services.executor.episodes import EpisodeManager
 from services.twin.sampler import WorldCache, heading_of
+from tests.benchmarks.oracle_driver import description_of, run_oracle
 
 
 def _grasp(spec, seed: int):  # type: ignore[no-untyped-def]

@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from oracle_driver import description_of, run_oracle
 
 from adaptpnp.benchmarks import box as box_task
 from adaptpnp.benchmarks import get
@@ -17,6 +16,7 @@ from adaptpnp.geometry import box_corners, quat_to_matrix
 from services.executor.arm import MAX_APERTURE_M
 from services.executor.episodes import EpisodeManager
 from services.twin.sampler import WorldCache
+from tests.benchmarks.oracle_driver import description_of, run_oracle
 
 
 def _horizontal_extents(spec, pose) -> list[float]:  # type: ignore[no-untyped-def]

@@ -7,7 +7,6 @@ from dataclasses import dataclass, field
 from functools import cache
 
 import pytest
-from oracle_driver import card_chain
 
 from adaptpnp.benchmarks import get
 from adaptpnp.benchmarks.slot import (
@@ -29,7 +28,8 @@ from adaptpnp.sim.world import World
 from services.executor.arm import Arm
 from services.executor.episodes import EpisodeManager
 from services.executor.skills import grasp
-from services.executor.skills.base import tilt
+from services.executor.skills.base import axis_tilt as tilt
+from tests.benchmarks.oracle_driver import card_chain
 
 SEEDS = range(10)
 

@@ -1,0 +1,118 @@
+"""The tipping geometry of the rotate skill: which support edge to tip about, toward which face.
+
+Tipping 90 degrees toward a horizontal direction ``u`` puts the face that now looks along ``u`` down, so
+each resting face adjacent to the current one has one (or, for a symmetric box, two opposite) tipping
+directions; :func:`tip_plans` lists those that land on the sub-goal's face (symmetry-aware), the support
+edge closest to the sub-goal first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from adaptpnp.contracts.common import Pose
+from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.geometry import quat_from_axis_angle, quat_multiply, quat_to_matrix
+from adaptpnp.pivot import Stop
+
+
+@dataclass(frozen=True)
+class TipPlan:
+    """One tipping move: toward ``direction`` about the support edge at ``edge_point``."""
+
+    direction: np.ndarray  # unit xy direction the object tips toward
+    axis: int  # body axis that ends pointing down (either sign, for symmetric boxes)
+    edge_point: np.ndarray  # middle of the support edge, xy
+    push_point: np.ndarray  # middle of the opposite face, xy
+    face_width: float  # extent of the pushed face along the edge, metres
+    width: float  # extent along the tipping direction (the lever of gravity is half of it), metres
+    height: float  # current height of the object, metres
+    new_height: float  # height after the rotation, metres
+    predicted: tuple[float, float, float, float]  # orientation after tipping 90 degrees
+    edge_distance: float  # support edge to the sub-goal position, metres
+    stop: Stop | None = None  # standing up: the fixture that holds the support edge (see adaptpnp.pivot)
+    free_pivot: bool = False  # standing up: friction alone holds the support edge (no stop needed)
+
+    @property
+    def balance_angle(self) -> float:
+        """Tilt (radians) at which the centre of mass passes over the pivot (the support edge, or a stop's top edge)."""
+        if self.stands_up and self.stop is not None:
+            return self.stop.balance_angle(self.width, self.height)
+        return math.atan2(self.width / 2, self.height / 2)
+
+    @property
+    def supported(self) -> bool:
+        """Whether the move can be made: tipping down always; standing up with a stop or enough friction."""
+        return not self.stands_up or self.stop is not None or self.free_pivot
+
+    @property
+    def stands_up(self) -> bool:
+        """Whether the rotation raises the centre of mass (needs a support to pivot against)."""
+        return self.new_height > self.height + 1e-3
+
+
+def up_in_body(q: tuple[float, ...] | list[float]) -> np.ndarray:
+    """World up expressed in the body frame."""
+    return quat_to_matrix(q)[2, :]
+
+
+def face_error(spec: ObjectSpec, q: tuple[float, ...], q_goal: tuple[float, ...]) -> float:
+    """Angle (radians) between the body-frame up directions of two orientations, minimised over symmetries.
+
+    0 when both rest on the same face (or symmetric equivalents), whatever their headings.
+    """
+    goal_up = up_in_body(q_goal)
+    best = math.pi
+    for g in spec.symmetries():
+        up = up_in_body(quat_multiply(q, g))
+        best = min(best, math.acos(float(np.clip(up @ goal_up, -1.0, 1.0))))
+    return best
+
+
+def tilt_from(q: tuple[float, ...], q0: tuple[float, ...]) -> float:
+    """How far (radians) the body's up direction turned since ``q0``."""
+    return math.acos(float(np.clip(up_in_body(q) @ up_in_body(q0), -1.0, 1.0)))
+
+
+def tip_plans(spec: ObjectSpec, pose: Pose, subgoal: Pose, tolerance: float) -> list[TipPlan]:
+    """Tipping moves that put the object on the sub-goal's face, support edge closest to the sub-goal first."""
+    m = quat_to_matrix(pose.orientation)
+    center = np.asarray(pose.position[:2], dtype=float)
+    goal_xy = np.asarray(subgoal.position[:2], dtype=float)
+    down_axis = int(np.argmax(np.abs(m[2, :])))
+    height = float(spec.size[down_axis])
+    out = []
+    for axis in range(3):
+        if axis == down_axis:
+            continue
+        horizontal = m[:2, axis]
+        if np.linalg.norm(horizontal) < 0.7:
+            continue
+        for sign in (1.0, -1.0):
+            u = sign * horizontal / np.linalg.norm(horizontal)
+            tip_axis = np.array([-u[1], u[0], 0.0])  # z x u: tipping toward u
+            predicted = quat_multiply(quat_from_axis_angle(tip_axis, math.pi / 2), pose.orientation)
+            if face_error(spec, predicted, subgoal.orientation) > tolerance:
+                continue
+            width = float(spec.size[axis])
+            edge_dir_axis = 3 - axis - down_axis
+            edge = center + u * width / 2
+            out.append(
+                TipPlan(
+                    direction=u,
+                    axis=axis,
+                    edge_point=edge,
+                    push_point=center - u * width / 2,
+                    face_width=float(spec.size[edge_dir_axis]),
+                    width=width,
+                    height=height,
+                    new_height=width,
+                    predicted=predicted,
+                    edge_distance=float(np.linalg.norm(edge - goal_xy)),
+                )
+            )
+    out.sort(key=lambda t: t.edge_distance)
+    return out
