@@ -46,7 +46,7 @@ from services.common.clients import Clients, ServiceCallError
 from services.common.http import ServiceError, _json_safe_errors, _problem, create_service_app
 from services.gateway.jobs.chain import first_job
 from services.gateway.jobs.runner import JobRunner
-from services.gateway.queue import CeleryQueue, JobQueue
+from services.gateway.queue import JobQueue
 from services.gateway.settings import GatewaySettings
 from services.gateway.store import (
     TERMINAL_TASK_EVENTS,
@@ -122,17 +122,24 @@ def create_app(
 ) -> FastAPI:
     """The gateway app.
 
-    Defaults (distributed mode): a Redis client from ``settings.redis_url``, a :class:`CeleryQueue`
-    and HTTP clients of the three services from the settings' URLs. Embedded mode and tests inject
-    ``redis`` (e.g. ``fakeredis.FakeRedis()``), ``queue`` (an :class:`InlineQueue`, which is bound to
-    this app's runner if it has no handler yet) and ``clients``. The store, queue, runner and
-    clients are on ``app.state`` (``store``, ``queue``, ``runner``, ``clients``, ``settings``).
+    Defaults (distributed mode): a Redis client from ``settings.redis_url``, the Celery adapter
+    :class:`~services.gateway.worker.CeleryQueue` and HTTP clients of the three services from the
+    settings' URLs. Embedded mode and tests inject ``redis`` (e.g. ``fakeredis.FakeRedis()``), ``queue``
+    (an :class:`~services.gateway.queue.InlineQueue`, which is bound to this app's runner if it has no
+    handler yet) and ``clients``. The store, queue, runner and clients are on ``app.state`` (``store``,
+    ``queue``, ``runner``, ``clients``, ``settings``).
     """
     s = settings or GatewaySettings()
     own_clients = clients is None
     r = redis if redis is not None else redis_lib.Redis.from_url(s.redis_url)
     store = Store(r, s.key_prefix, event_ttl_s=s.event_ttl_s, idempotency_ttl_s=s.idempotency_ttl_s)
-    q: JobQueue = queue if queue is not None else CeleryQueue()
+    q: JobQueue
+    if queue is not None:
+        q = queue
+    else:  # distributed mode: the Celery adapter, imported only when it is used
+        from services.gateway.worker import CeleryQueue
+
+        q = CeleryQueue()
     cl = clients if clients is not None else Clients.from_urls(s.planner_url, s.twin_url, s.executor_url)
     runner = JobRunner(
         store, q, cl, s.artifact_dir, cleanup_episodes=s.cleanup_episodes, planning_budget_s=s.planning_budget_s

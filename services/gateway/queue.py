@@ -1,8 +1,9 @@
-"""Job queues: how a job id reaches the runner (domain side; Celery is imported only when used).
+"""Job queues: how a job id reaches the runner (domain code: no Celery, no FastAPI).
 
-``InlineQueue`` runs jobs in the caller's thread (embedded mode and tests); ``CeleryQueue`` sends
-them to the ``episodes`` queue of the Celery workers (distributed mode). Both only carry the job
-id: everything else lives in the store, so a redelivered message is harmless.
+:class:`JobQueue` is what the runner and the app enqueue to. ``InlineQueue`` runs jobs in the caller's
+thread (embedded mode and tests); the Celery adapter, ``services.gateway.worker.CeleryQueue``, sends
+them to the ``episodes`` queue of the Celery workers (distributed mode). Both only carry the job id:
+everything else lives in the store, so a redelivered message is harmless.
 """
 
 from __future__ import annotations
@@ -14,9 +15,6 @@ from collections.abc import Callable
 from typing import Any, Protocol, runtime_checkable
 
 log = logging.getLogger("adaptpnp.gateway.queue")
-
-#: Celery queue the gateway's episode jobs go to.
-EPISODES_QUEUE = "episodes"
 
 
 @runtime_checkable
@@ -86,24 +84,3 @@ class InlineQueue:
             finally:
                 self._draining = False
         return ran
-
-
-class CeleryQueue:
-    """Sends job ids to the Celery ``episodes`` queue (``services.gateway.worker.run_job``).
-
-    The Celery task id is the job id, so the queue message and the job record share one id.
-    """
-
-    def __init__(self, task: Any | None = None, *, queue: str = EPISODES_QUEUE) -> None:
-        self._task = task
-        self.queue = queue
-
-    def _celery_task(self) -> Any:
-        if self._task is None:
-            from services.gateway.worker import run_job
-
-            self._task = run_job
-        return self._task
-
-    def enqueue(self, job_id: str) -> None:
-        self._celery_task().apply_async(args=[job_id], task_id=job_id, queue=self.queue)

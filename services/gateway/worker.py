@@ -1,6 +1,8 @@
 """Celery worker of the gateway's episode jobs: ``celery -A services.gateway.worker worker -Q episodes``.
 
-A thin adapter: the task ``run_job(job_id)`` hands the id to :class:`~services.gateway.jobs.runner.JobRunner`,
+The Celery adapters of the episode jobs. :class:`CeleryQueue` is the
+:class:`~services.gateway.queue.JobQueue` of distributed mode (the gateway app and the runner enqueue
+to it). The task ``run_job(job_id)`` hands the id to :class:`~services.gateway.jobs.runner.JobRunner`,
 built once per worker process from :class:`~services.gateway.settings.GatewaySettings` (after the
 fork, so no Redis or HTTP connection is shared between processes).
 
@@ -15,15 +17,37 @@ from __future__ import annotations
 
 import logging
 import threading
+from typing import Any
 
 from celery import Celery
 
 from services.common.queueing import reliable_celery_conf
 from services.gateway.jobs.runner import JobRunner
-from services.gateway.queue import EPISODES_QUEUE, CeleryQueue
 from services.gateway.settings import GatewaySettings
 
 log = logging.getLogger("adaptpnp.gateway.worker")
+
+#: Celery queue the gateway's episode jobs go to.
+EPISODES_QUEUE = "episodes"
+
+
+class CeleryQueue:
+    """Sends job ids to the Celery ``episodes`` queue (:func:`run_job`).
+
+    The Celery task id is the job id, so the queue message and the job record share one id.
+    """
+
+    def __init__(self, task: Any | None = None, *, queue: str = EPISODES_QUEUE) -> None:
+        self._task = task
+        self.queue = queue
+
+    def _celery_task(self) -> Any:
+        if self._task is None:
+            self._task = run_job
+        return self._task
+
+    def enqueue(self, job_id: str) -> None:
+        self._celery_task().apply_async(args=[job_id], task_id=job_id, queue=self.queue)
 
 
 def make_celery(settings: GatewaySettings | None = None) -> Celery:

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import pytest
 
-from services.gateway.queue import CeleryQueue, InlineQueue, JobQueue
+from services.gateway.queue import InlineQueue, JobQueue
 from services.gateway.settings import GatewaySettings
-from services.gateway.worker import make_celery, run_job
+from services.gateway.worker import CeleryQueue, make_celery, run_job
 
 
 def test_celery_is_json_only_acks_late_and_times_out_before_redelivery() -> None:
