@@ -1,7 +1,7 @@
 """HTTP adapter of the twin: ``POST /v1/sample``, ``/healthz``, ``/readyz``.
 
-Routes parse the contract, call :func:`services.twin.sampler.sample` and map
-:class:`~services.twin.sampler.TwinError` onto a ``Problem`` answer.
+Routes parse the contract, call :func:`services.twin.pipeline.sample` and map
+:class:`~services.twin.types.TwinError` onto a ``Problem`` answer.
 Run with ``uvicorn --factory services.twin.app:create_app --port 8002``.
 """
 
@@ -17,8 +17,10 @@ from adaptpnp.contracts.common import Problem
 from adaptpnp.contracts.jobs import Health
 from adaptpnp.contracts.twin import SampleRequest, SampleResult
 from services.common.http import ServiceError, create_service_app
-from services.twin.sampler import InlineRunner, Runner, TwinError, WorldCache, sample
+from services.twin.pipeline import InlineRunner, Runner, sample
 from services.twin.settings import TwinSettings
+from services.twin.types import TwinError
+from services.twin.world_cache import WorldCache
 
 DESCRIPTION = """Digital twin of AdaptPNP: samples sub-goal object poses for a plan step around an anchor point,
 settles each candidate in pybullet (the scene without the arm), drops the infeasible ones (toppled, fallen off,

@@ -4,7 +4,7 @@ A step like ``push(card, place="wall")`` names a fixture. Pushing a thin object 
 leave it lying on the table at the anchor: its front edge rides up the fixture's face (a wall's chamfer, a
 ramp) or it tips over an edge against it (a slot's backstop), and it comes to rest *on that face*. The
 candidates here are drawn in that family, then settled like any other candidate
-(:meth:`services.twin.sampler.TwinWorld.evaluate`):
+(:meth:`services.twin.settle.TwinWorld.evaluate`):
 
 1. **Faces.** Every face of every box fixture joined to the named one (:func:`fixture_group`) that a push
    along the table can bring the object onto: not facing down (normal z > -0.1), not horizontal (normal
@@ -41,6 +41,9 @@ from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.scene import FixtureSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import box_corners, matrix_to_quat, quat_from_axis_angle, quat_to_matrix
+from services.twin.candidates import candidate_rng
+from services.twin.scene import current_poses, supports_under
+from services.twin.types import Placement
 
 #: A face farther than this from the anchor (distance to the face's rectangle) is not the one meant.
 FACE_REACH_M = 0.10
@@ -189,8 +192,6 @@ def _segment_hits_box(start: np.ndarray, direction: np.ndarray, length: float, b
 
 def _support_below(request: SampleRequest, face: Face, x: float, y: float) -> float | None:
     """Top of the highest support under ``(x, y)`` below the face's top edge, other than the face's own body."""
-    from services.twin.sampler import supports_under
-
     top_edge = float(face.centre[2] + face.half_up * face.up[2])
     tops = [top for name, top in supports_under(request.scene, x, y) if name != face.fixture and top < top_edge - 0.005]
     return max(tops) if tops else None
@@ -242,8 +243,6 @@ def _place_on(
 
 def generate_against(request: SampleRequest, sample_ids: Sequence[int], fixture: str) -> list | None:
     """Placements of the step's object resting on the faces of ``fixture`` (None when no face qualifies)."""
-    from services.twin.sampler import Placement, candidate_rng, current_poses
-
     assert request.step.object is not None and request.step.primitive is Primitive.push
     obj = request.scene.object(request.step.object)
     current = current_poses(request)[obj.name]

@@ -71,10 +71,13 @@ from adaptpnp.contracts.twin import Candidate, SampleRequest
 from adaptpnp.geometry import Quat, box_corners, quat_to_matrix, symmetric_orientation_error, wrap_angle
 from adaptpnp.grasping import GraspConfig, SceneCollider, plan_grasps
 from adaptpnp.sim.render import PANDA_MAX_APERTURE_M
+from services.twin.candidates import anchor_heading, heading_of, with_heading
 from services.twin.fixtures import fixture_group, place_fixture
 from services.twin.reach import grasp_ik, hand_poses, kinematics, reach_rng, reachable
-from services.twin.sampler import Outcome, WorldCache, anchor_heading, current_poses, heading_of, with_heading
+from services.twin.scene import current_poses
 from services.twin.tools import place_tool, tool_hand_poses, tool_of
+from services.twin.types import Outcome
+from services.twin.world_cache import WorldCache
 
 #: Weights of the score terms (they sum to 1).
 WEIGHTS: dict[str, float] = {"reach": 0.35, "anchor": 0.35, "current": 0.10, "next_skill": 0.20}

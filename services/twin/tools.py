@@ -1,7 +1,7 @@
 """Tool steps: where the tool stands at the sub-goal, sampled and settled with the object's candidate pose.
 
 A tool step is a ``push`` with ``params["tool"]`` (``push(block, place="target", tool="hook")``). The object's
-candidate poses are sampled and settled like any push (:func:`services.twin.sampler.generate_se2`); for the
+candidate poses are sampled and settled like any push (:func:`services.twin.se2_sampler.generate_se2`); for the
 candidates the ranking checks (:func:`services.twin.ranking.check_reach`), the tool's pose at the sub-goal is
 sampled too (:func:`place_tool`): the end of the tool skill's last stroke, the working face just behind the
 object at the candidate along the push (``candidate - current``; a hook's shaft beside it, a pusher's face across
@@ -26,15 +26,11 @@ from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import box_corners, pose_multiply, yaw_of
 from adaptpnp.panda import FINGERTIP_BELOW_TCP_M, top_down_orientation
 from adaptpnp.tools import STROKE_GAP_M, TOOL_LIFT_M, ToolGeometry, tool_geometry, tool_origin_behind
+from services.twin.candidates import resting_offset, with_heading
 from services.twin.reach import HandPose, push_direction
-from services.twin.sampler import (
-    WORLDS,
-    Placement,
-    WorldCache,
-    current_poses,
-    resting_offset,
-    with_heading,
-)
+from services.twin.scene import current_poses
+from services.twin.types import Placement
+from services.twin.world_cache import WORLDS, WorldCache
 
 #: Gaps between the tool's working face and the object tried in turn, metres.
 TOOL_GAPS_M = (0.005, 0.015)

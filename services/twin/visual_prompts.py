@@ -14,7 +14,8 @@ from adaptpnp.camera import encode_png
 from adaptpnp.contracts.common import EncodedImage
 from adaptpnp.contracts.twin import Candidate, SampleRequest
 from adaptpnp.sim.render import draw_target, overlay_ghost, render
-from services.twin.sampler import WORLDS, WorldCache, current_poses
+from services.twin.scene import current_poses
+from services.twin.world_cache import WORLDS, WorldCache
 
 #: Colour of the candidate ghost (cyan: distinct from the target's green and the table's wood).
 CANDIDATE_COLOR = (40, 200, 255)

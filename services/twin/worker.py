@@ -28,15 +28,17 @@ from typing import Any
 from urllib.parse import urlsplit, urlunsplit
 
 import redis
-from celery import Celery, Task
+from celery import Celery, Task, group
 from celery.exceptions import TimeoutError as CeleryTimeoutError
 from kombu.exceptions import OperationalError
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.twin import SampleRequest
 from services.common.queueing import reliable_celery_conf
-from services.twin.sampler import ChunkResult, TwinError, WorldCache, evaluate_chunk
+from services.twin.pipeline import evaluate_chunk
 from services.twin.settings import TwinSettings
+from services.twin.types import ChunkResult, TwinError
+from services.twin.world_cache import WorldCache
 
 log = logging.getLogger("adaptpnp.twin.worker")
 
@@ -170,8 +172,6 @@ class CeleryRunner:
 
     def run(self, request: SampleRequest, chunks: list[list[int]]) -> list[ChunkResult]:
         """Send one task per chunk, wait for all, return their results in chunk order."""
-        from celery import group
-
         self._check_broker()
         payload = request.model_dump(mode="json")
         sigs = [self.app.signature(TASK_NAME, args=(payload, ids), queue=self.queue) for ids in chunks]

@@ -22,18 +22,12 @@ from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
 from services.gateway.loop import back_project
 from services.planner.backends.offline import offline_ground
+from services.twin.candidates import _angle_between, _up_in_body
 from services.twin.fixtures import against_orientation, faces_for, fixture_group, generate_against
-from services.twin.sampler import (
-    TwinError,
-    _angle_between,
-    _up_in_body,
-    evaluate_chunk,
-    generate_push,
-    make_chunks,
-    merge,
-    sample,
-    validate_request,
-)
+from services.twin.generators import generate_push
+from services.twin.pipeline import evaluate_chunk, make_chunks, merge, sample
+from services.twin.types import TwinError
+from services.twin.validation import validate_request
 
 PLACES = {"wall": "wall", "slope": "ramp", "slot": "slot"}
 

@@ -13,7 +13,9 @@ from adaptpnp.contracts.plan import PlanStep, Primitive
 from adaptpnp.contracts.scene import ObjectSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import box_corners, yaw_of
-from services.twin.sampler import _angle_between, _up_in_body, generate_moveto, resting_orientations, sample
+from services.twin.candidates import _angle_between, _up_in_body
+from services.twin.moveto_sampler import generate_moveto, resting_orientations
+from services.twin.pipeline import sample
 
 
 def _request(card_pose, seed: int = 0, n: int = 16) -> SampleRequest:

@@ -10,8 +10,9 @@ from twin_factories import edge_scene, push_request
 
 from adaptpnp.contracts import Health, PlanStep, Problem, SampleRequest, SampleResult
 from services.twin.app import create_app
-from services.twin.sampler import ChunkResult, InlineRunner
+from services.twin.pipeline import InlineRunner
 from services.twin.settings import TwinSettings
+from services.twin.types import ChunkResult
 from tests.helpers import free_port
 
 

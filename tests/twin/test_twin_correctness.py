@@ -23,19 +23,13 @@ from twin_factories import box_scene, clutter_scene, push_request
 from adaptpnp.contracts import ErrorCode, PlanStep, SampleRequest
 from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply
 from adaptpnp.sim.world import World
-from services.twin.sampler import (
-    InlineRunner,
-    Outcome,
-    Placement,
-    TwinError,
-    TwinWorld,
-    WorldCache,
-    _quat_angle,
-    current_poses,
-    evaluate_all,
-    generate,
-    sample,
-)
+from services.twin.candidates import _quat_angle
+from services.twin.generators import generate
+from services.twin.pipeline import InlineRunner, evaluate_all, sample
+from services.twin.scene import current_poses
+from services.twin.settle import TwinWorld
+from services.twin.types import Outcome, Placement, TwinError
+from services.twin.world_cache import WorldCache
 
 #: Re-simulated for this many steps (one second at 240 Hz).
 RESIM_STEPS = 240

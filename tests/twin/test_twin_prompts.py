@@ -7,8 +7,8 @@ from twin_factories import push_request
 
 from adaptpnp.camera import decode_png, project
 from adaptpnp.geometry import box_corners
-from services.twin.prompts import CANDIDATE_ALPHA, CANDIDATE_COLOR, scene_image
-from services.twin.sampler import sample
+from services.twin.pipeline import sample
+from services.twin.visual_prompts import CANDIDATE_ALPHA, CANDIDATE_COLOR, scene_image
 
 
 def test_prompts_are_renders_with_the_candidate_where_it_projects() -> None:

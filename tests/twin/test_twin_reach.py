@@ -15,8 +15,10 @@ from adaptpnp.panda import MotionError, top_down_orientation
 from adaptpnp.sim.world import World
 from services.executor.arm import Arm
 from services.twin import ranking, reach
+from services.twin.pipeline import sample
 from services.twin.ranking import WEIGHTS, rank
-from services.twin.sampler import Outcome, WorldCache, sample
+from services.twin.types import Outcome
+from services.twin.world_cache import WorldCache
 
 
 def _block_request(**overrides: object) -> SampleRequest:

@@ -11,21 +11,14 @@ from twin_factories import box_scene, clutter_scene, edge_scene, push_request
 from adaptpnp.contracts import ErrorCode, PlanStep, Pose
 from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply, quat_to_matrix, yaw_of
 from adaptpnp.sim.world import World
-from services.twin import sampler
+from services.twin.candidates import heading_of
+from services.twin.generators import generate
+from services.twin.pipeline import InlineRunner, evaluate_all, evaluate_chunk, make_chunks, merge, sample
 from services.twin.ranking import WEIGHTS, anchor_score, next_skill_score, rank, reach_score
-from services.twin.sampler import (
-    InlineRunner,
-    Placement,
-    TwinError,
-    TwinWorld,
-    WorldCache,
-    evaluate_all,
-    evaluate_chunk,
-    generate,
-    heading_of,
-    make_chunks,
-    sample,
-)
+from services.twin.scene import current_poses
+from services.twin.settle import TwinWorld
+from services.twin.types import Evaluation, Outcome, Placement, TwinError
+from services.twin.world_cache import WorldCache
 
 POSITION_TOL_M = 1e-6
 ANGLE_TOL_RAD = 1e-6
@@ -106,7 +99,7 @@ def test_moveto_samples_stable_placements_on_the_current_face() -> None:
 # -- determinism -----------------------------------------------------------------------------------
 
 
-def _assert_same_outcomes(a: sampler.Evaluation, b: sampler.Evaluation) -> None:
+def _assert_same_outcomes(a: Evaluation, b: Evaluation) -> None:
     assert [o.sample_id for o in a.outcomes] == [o.sample_id for o in b.outcomes]
     for x, y in zip(a.outcomes, b.outcomes, strict=True):
         assert x.reason == y.reason
@@ -146,7 +139,7 @@ def test_feasible_candidates_stay_put_when_resimulated_from_scratch() -> None:
     evaluation = evaluate_all(req)
     feasible = evaluation.feasible
     assert len(feasible) >= 40
-    current = sampler.current_poses(req)
+    current = current_poses(req)
     with World(spec) as world:  # a fresh world, not the sampler's cached one
         for o in feasible:
             assert o.pose is not None
@@ -240,7 +233,7 @@ def test_reach_falls_off_outside_the_panda_band() -> None:
 def test_anchor_term_is_symmetry_aware() -> None:
     req = push_request(anchor_yaw=0.2)
     obj = req.scene.object("box")
-    current = sampler.current_poses(req)["box"]
+    current = current_poses(req)["box"]
     pos = req.anchor
     aligned = anchor_score(req, obj, current, Pose(position=pos, orientation=quat_from_yaw(0.2)))
     flipped = anchor_score(req, obj, current, Pose(position=pos, orientation=quat_from_yaw(0.2 + math.pi)))
@@ -259,7 +252,7 @@ def test_next_skill_hook_favours_an_overhang_before_a_grasp() -> None:
     assert next_skill_score(req, obj, on_table) == 0.0
     assert next_skill_score(req, obj, overhanging) == pytest.approx(0.75)
     assert next_skill_score(push_request(spec), obj, on_table) == 1.0
-    ranked = rank(req, [sampler.Outcome(sample_id=0, pose=on_table), sampler.Outcome(sample_id=1, pose=overhanging)])
+    ranked = rank(req, [Outcome(sample_id=0, pose=on_table), Outcome(sample_id=1, pose=overhanging)])
     by_id = {r.sample_id: r for r in ranked}
     assert by_id[0].scores["next_skill"] == 0.0
     assert by_id[1].scores["next_skill"] == pytest.approx(0.75)
@@ -314,6 +307,6 @@ def test_chunks_cover_every_id_once() -> None:
     req = push_request(n_candidates=10)
     results = InlineRunner().run(req, chunks)
     with pytest.raises(TwinError, match="exactly once"):
-        sampler.merge(req, [*results, results[0]])
+        merge(req, [*results, results[0]])
     with pytest.raises(TwinError, match="missing"):
-        sampler.merge(req, results[1:])
+        merge(req, results[1:])

@@ -13,7 +13,10 @@ from adaptpnp.contracts.scene import FixtureSpec, SceneSpec
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import quat_from_yaw, quat_to_matrix
 from adaptpnp.pivot import find_stop, stood_up_center
-from services.twin.sampler import edge_rotations, evaluate_all, generate, resting_offset, stand_up_landings
+from services.twin.candidates import resting_offset
+from services.twin.generators import generate
+from services.twin.pipeline import evaluate_all
+from services.twin.rotate_sampler import edge_rotations, stand_up_landings
 
 
 def _scene(seed: int, with_step: bool = True) -> tuple[SceneSpec, np.ndarray]:

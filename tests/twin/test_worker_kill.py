@@ -27,8 +27,9 @@ from twin_factories import clutter_scene, push_request
 
 from adaptpnp.contracts import ErrorCode, Health
 from services.twin.app import create_app
-from services.twin.sampler import InlineRunner, TwinError, evaluate_all, finish, make_chunks, sample
+from services.twin.pipeline import InlineRunner, evaluate_all, finish, make_chunks, sample
 from services.twin.settings import TwinSettings
+from services.twin.types import TwinError
 from services.twin.worker import CeleryRunner, ping_workers, running_pattern
 from tests.helpers import private_redis
 
