@@ -42,6 +42,7 @@ from adaptpnp.contracts import (
     TaskAccepted,
     TaskCreate,
 )
+from adaptpnp.errors import http_status
 from services.common.clients import Clients, ServiceCallError
 from services.common.http import ServiceError, _json_safe_errors, _problem, create_service_app
 from services.gateway.jobs.chain import first_job
@@ -239,7 +240,9 @@ def create_app(
                 "check the Redis broker and retry with a new request",
             )
             store.fail_task(task_id, error)
-            raise ServiceError(503, ErrorCode.service_unavailable, error.message) from exc
+            raise ServiceError(
+                http_status(ErrorCode.service_unavailable), ErrorCode.service_unavailable, error.message
+            ) from exc
         return TaskAccepted(task_id=task_id)
 
     @app.get("/v1/tasks/{task_id}", response_model=Task, summary="Read a task")

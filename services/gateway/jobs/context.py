@@ -2,7 +2,7 @@
 
 :class:`JobContext` holds the records (the store), the planner, twin and executor clients, the artefact
 folder and the task's planning budget; every job kind's handler is a function of a context and the job's
-records that returns a :class:`Outcome`, which the runner commits.
+records that returns a :class:`JobOutcome`, which the runner commits.
 
 Planning budget: every planner call of a task (plan, reflect, select, ground) goes through
 :meth:`JobContext.ask`, which times it; each job records its planner time in its summary (``planning_s``).
@@ -57,8 +57,11 @@ class PlanningBudgetError(Exception):
 
 
 @dataclass
-class Outcome:
-    """What a job handler decided; the runner commits it in one store transaction."""
+class JobOutcome:
+    """What one job decided: its status, summary, output, successor jobs, task update and progress lines.
+
+    The runner commits it in one store transaction (``Store.finish_job``).
+    """
 
     status: Status
     summary: dict[str, Any] = field(default_factory=dict)
@@ -69,9 +72,11 @@ class Outcome:
     progress: list[str] = field(default_factory=list)
 
 
-def failed(error: ErrorInfo, *, summary: dict[str, Any] | None = None, output: dict[str, Any] | None = None) -> Outcome:
+def failed(
+    error: ErrorInfo, *, summary: dict[str, Any] | None = None, output: dict[str, Any] | None = None
+) -> JobOutcome:
     """The job failed with ``error``; the runner decides whether the reflector hears it or the task ends."""
-    return Outcome(Status.failed, summary=summary or {}, error=error, output=output, progress=[])
+    return JobOutcome(Status.failed, summary=summary or {}, error=error, output=output, progress=[])
 
 
 def short(text: str, limit: int = SUMMARY_TEXT_CHARS) -> str:

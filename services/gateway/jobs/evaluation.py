@@ -14,8 +14,8 @@ from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
 
 
 @dataclass
-class Evaluation:
-    """The final object pose against the scene target."""
+class TargetEvaluation:
+    """The target object's final pose against the scene target: met or not, by how much, and why."""
 
     success: bool
     position_error_m: float | None = None
@@ -35,16 +35,16 @@ class Evaluation:
         )
 
 
-def evaluate_target(scene: SceneSpec, poses: dict[str, Pose]) -> Evaluation:
+def evaluate_target(scene: SceneSpec, poses: dict[str, Pose]) -> TargetEvaluation:
     """Whether the target object meets the scene target (pose within tolerances, or inside the region)."""
     target = scene.target
     pose = poses.get(target.object)
     if pose is None:
-        return Evaluation(False, message=f"no pose of target object {target.object!r} was observed")
+        return TargetEvaluation(False, message=f"no pose of target object {target.object!r} was observed")
     if target.region is not None:
         inside = target.region.contains(pose.position)
         where = "inside" if inside else "outside"
-        return Evaluation(inside, in_region=inside, message=f"{target.object} is {where} the target region")
+        return TargetEvaluation(inside, in_region=inside, message=f"{target.object} is {where} the target region")
     assert target.pose is not None
     spec = scene.object(target.object)
     pe = position_error_m(pose.position, target.pose.position)
@@ -55,4 +55,4 @@ def evaluate_target(scene: SceneSpec, poses: dict[str, Pose]) -> Evaluation:
         f"{target.object} is {100 * pe:.1f} cm and {oe:.1f} deg from the target "
         f"(tolerance {100 * tol.position_m:.1f} cm, {tol.orientation_deg:.1f} deg)"
     )
-    return Evaluation(ok, pe, oe, message=message)
+    return TargetEvaluation(ok, pe, oe, message=message)

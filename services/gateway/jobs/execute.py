@@ -18,15 +18,14 @@ from adaptpnp.contracts import (
     Job,
     PlanStep,
     Pose,
-    Primitive,
     SceneSpec,
     Status,
     StepRequest,
     Task,
 )
-from adaptpnp.contracts.plan import NEEDS_SUBGOAL
+from adaptpnp.contracts.plan import NEEDS_SUBGOAL, OBJECTLESS
 from services.gateway.jobs.chain import step_job
-from services.gateway.jobs.context import JobContext, Outcome, failed, pose_brief
+from services.gateway.jobs.context import JobContext, JobOutcome, failed, pose_brief
 from services.gateway.jobs.evaluation import evaluate_target
 from services.gateway.store import TaskUpdate
 
@@ -38,12 +37,12 @@ def subgoal_of(ctx: JobContext, job: Job, task: Task, step: PlanStep) -> Pose | 
         if not chosen or "pose" not in chosen:
             raise RuntimeError(f"execute job {job.id} finds no chosen sub-goal from its select job {job.parent_id}")
         return Pose.model_validate(chosen["pose"])
-    if step.primitive is Primitive.release or step.object is None:
+    if step.primitive in OBJECTLESS or step.object is None:
         return None
     return ctx.observe(task.id).object_poses.get(step.object)
 
 
-def run_execute(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+def run_execute(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
     """Execute step ``job.step_index``; the next step's job follows, or after the last one the task's verdict."""
     plan = ctx.require_plan(job)
     index = job.step_index or 0
@@ -68,7 +67,7 @@ def run_execute(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outc
         )
         return failed(error, summary=summary, output=output)
     if index + 1 < len(plan.steps):
-        return Outcome(
+        return JobOutcome(
             Status.succeeded,
             summary=summary,
             output=output,
@@ -84,7 +83,7 @@ def run_execute(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outc
         )
         return failed(error, summary=summary, output=output)
     message = f"target reached in attempt {job.attempt}: {verdict.message}"
-    return Outcome(
+    return JobOutcome(
         Status.succeeded,
         summary=summary,
         output=output,

@@ -17,7 +17,7 @@ from adaptpnp.contracts import Job, JobKind, Pose, Primitive, SceneSpec, Status,
 from adaptpnp.contracts.scene import ObjectSpec
 from adaptpnp.geometry import box_corners, quat_from_axis_angle, quat_multiply, quat_to_matrix
 from services.gateway.jobs.chain import new_job
-from services.gateway.jobs.context import JobContext, Outcome, failed, pose_brief
+from services.gateway.jobs.context import JobContext, JobOutcome, failed, pose_brief
 from services.gateway.jobs.grounding import GroundingError, ground
 
 #: Below this horizontal distance (metres) from the object, a keypoint gives no direction to tip toward.
@@ -48,7 +48,7 @@ def keypoint_subgoal(obj: ObjectSpec, current: Pose, point: tuple[float, float, 
     return Pose(position=(float(point[0]), float(point[1]), float(point[2]) + offset), orientation=orientation)
 
 
-def run_keypoint(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+def run_keypoint(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
     """The keypoint sub-goal of step ``job.step_index`` (a ``sample`` job under ``subgoals="keypoint"``).
 
     A step without a place keeps the object's current position as its keypoint.
@@ -79,7 +79,7 @@ def run_keypoint(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Out
         **({"grounding": grounding} if grounding is not None else {}),
         "pose": pose_brief(pose),
     }
-    return Outcome(
+    return JobOutcome(
         Status.succeeded,
         summary=summary,
         output={"pose": pose.model_dump(mode="json")},

@@ -22,10 +22,10 @@ from adaptpnp.contracts import (
     check_plan,
 )
 from services.gateway.jobs.chain import derive_seed, step_job
-from services.gateway.jobs.context import JobContext, Outcome, failed, short
+from services.gateway.jobs.context import JobContext, JobOutcome, failed, short
 
 
-def run_plan(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+def run_plan(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
     """Plan attempt ``job.attempt``; the first step's job follows."""
     executor = ctx.clients.executor
     if job.attempt == 0:
@@ -60,7 +60,7 @@ def run_plan(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outcome
     except InvalidPlanError as exc:
         error = ErrorInfo(code=ErrorCode.invalid_plan, message=f"the planner's plan is invalid: {exc}")
         return failed(error, summary=summary, output=output)
-    return Outcome(
+    return JobOutcome(
         Status.succeeded,
         summary=summary,
         output=output,

@@ -27,7 +27,7 @@ from adaptpnp.contracts import (
 )
 from services.common.clients import ServiceCallError
 from services.gateway.jobs.chain import new_job
-from services.gateway.jobs.context import JobContext, Outcome, short
+from services.gateway.jobs.context import JobContext, JobOutcome, short
 from services.gateway.jobs.evaluation import evaluate_target
 from services.gateway.store import TaskUpdate
 
@@ -74,7 +74,7 @@ def release_held(ctx: JobContext, job: Job, task: Task, plan: PlanSkeleton) -> d
     return out
 
 
-def run_reflect(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+def run_reflect(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
     """Reflect on the failed parent job; the next attempt's ``plan`` job follows while replans are left."""
     failed = ctx.store.get_job(job.parent_id or "")
     if failed is None or failed.error is None:
@@ -123,7 +123,7 @@ def run_reflect(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outc
         ]
         if released is not None:
             progress.insert(0, f"attempt {job.attempt}: released {released['held']!r} before replanning")
-        return Outcome(
+        return JobOutcome(
             Status.succeeded,
             summary=summary,
             output=output,
@@ -133,7 +133,7 @@ def run_reflect(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outc
     verdict = evaluate_target(scene, obs.object_poses)
     errors = [f"attempt {r.attempt}: {r.error.code.value}: {r.error.message}" for r in [*history, record] if r.error]
     message = f"failed after {job.attempt} replans (max {max_replans}); " + "; ".join(errors)
-    return Outcome(
+    return JobOutcome(
         Status.succeeded,
         summary=summary,
         output=output,

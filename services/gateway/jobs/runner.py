@@ -26,7 +26,7 @@ from adaptpnp.contracts import ErrorCode, ErrorInfo, Job, JobKind, SceneSpec, St
 from adaptpnp.errors import REFLECTABLE
 from services.common.clients import Clients, ServiceCallError
 from services.gateway.jobs.chain import new_job
-from services.gateway.jobs.context import PLANNING_S_KEY, JobContext, Outcome, PlanningBudgetError, failed
+from services.gateway.jobs.context import PLANNING_S_KEY, JobContext, JobOutcome, PlanningBudgetError, failed
 from services.gateway.jobs.execute import run_execute
 from services.gateway.jobs.keypoint import run_keypoint
 from services.gateway.jobs.plan import run_plan
@@ -86,7 +86,7 @@ class JobRunner(JobContext):
             outcome = self._dispatch(started, task, scene)
         except PlanningBudgetError as exc:
             log.info("job %s (%s): %s", job_id, started.kind.value, exc)
-            outcome = self._end_task(started, task, exc.error, Outcome(Status.failed, error=exc.error))
+            outcome = self._end_task(started, task, exc.error, JobOutcome(Status.failed, error=exc.error))
         except ServiceCallError as exc:
             log.info("job %s (%s) failed: %s", job_id, started.kind.value, exc)
             outcome = self._after_failure(
@@ -98,7 +98,7 @@ class JobRunner(JobContext):
                 code=ErrorCode.internal_error,
                 message=f"the gateway's {started.kind.value} job crashed: {type(exc).__name__}: {exc}",
             )
-            outcome = self._end_task(started, task, error, Outcome(Status.failed, error=error))
+            outcome = self._end_task(started, task, error, JobOutcome(Status.failed, error=error))
         if self._local.planning_s > 0.0:
             outcome.summary[PLANNING_S_KEY] = round(self._local.planning_s, 4)
         result = self.store.finish_job(
@@ -117,7 +117,7 @@ class JobRunner(JobContext):
             self._cleanup(result.task)
         return result.job
 
-    def _dispatch(self, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+    def _dispatch(self, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
         """Run the job kind's handler; a failed outcome gets its successor or task update here."""
         sample = run_keypoint if task.options.subgoals == "keypoint" else run_sample
         handlers = {
@@ -140,7 +140,7 @@ class JobRunner(JobContext):
         except ServiceCallError as exc:
             log.info("could not delete executor episode %s: %s", task.id, exc)
 
-    def _after_failure(self, job: Job, task: Task, outcome: Outcome) -> Outcome:
+    def _after_failure(self, job: Job, task: Task, outcome: JobOutcome) -> JobOutcome:
         """A failed job: reflect on it when the reflector can help and a plan exists, else end the task."""
         error = outcome.error
         assert error is not None
@@ -156,7 +156,7 @@ class JobRunner(JobContext):
             return outcome
         return self._end_task(job, task, error, outcome)
 
-    def _end_task(self, job: Job, task: Task, error: ErrorInfo, outcome: Outcome) -> Outcome:
+    def _end_task(self, job: Job, task: Task, error: ErrorInfo, outcome: JobOutcome) -> JobOutcome:
         message = f"task failed in attempt {job.attempt} ({job.kind.value} job): {error.code.value}: {error.message}"
         outcome.task_update = TaskUpdate(
             status=Status.failed,

@@ -28,7 +28,7 @@ from adaptpnp.contracts import (
 )
 from adaptpnp.geometry import yaw_of
 from services.gateway.jobs.chain import derive_seed, new_job
-from services.gateway.jobs.context import JobContext, Outcome, failed, pose_brief
+from services.gateway.jobs.context import JobContext, JobOutcome, failed, pose_brief
 from services.gateway.jobs.grounding import TARGET_PLACE, GroundingError, ground, needs_grounding
 
 
@@ -77,7 +77,7 @@ def anchor_of(
     return tuple(pose.position), None, None  # type: ignore[return-value]
 
 
-def run_sample(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+def run_sample(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
     """Sample step ``job.step_index``'s sub-goal candidates; the ``select`` job follows."""
     plan = ctx.require_plan(job)
     index = job.step_index or 0
@@ -136,7 +136,7 @@ def run_sample(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outco
         "candidates": [c.model_dump(mode="json") for c in result.candidates],
         "description": obs.description.model_dump(mode="json"),
     }
-    return Outcome(
+    return JobOutcome(
         Status.succeeded,
         summary=summary,
         output=output,

@@ -21,10 +21,10 @@ from adaptpnp.contracts import (
     Task,
 )
 from services.gateway.jobs.chain import new_job
-from services.gateway.jobs.context import JobContext, Outcome, failed, pose_brief, short
+from services.gateway.jobs.context import JobContext, JobOutcome, failed, pose_brief, short
 
 
-def run_select(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outcome:
+def run_select(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
     """Select the sub-goal of step ``job.step_index`` among its sampled candidates."""
     plan = ctx.require_plan(job)
     index = job.step_index or 0
@@ -62,7 +62,7 @@ def run_select(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> Outco
         "reasoning": short(response.reasoning),
         "backend": response.backend,
     }
-    return Outcome(
+    return JobOutcome(
         Status.succeeded,
         summary=summary,
         output={"index": chosen.index, "pose": chosen.pose.model_dump(mode="json")},
