@@ -1,4 +1,4 @@
-"""What a job handler runs with and what it returns (the bottom of the jobs package).
+"""What a job handler runs with and what it returns (below every job kind).
 
 :class:`JobContext` holds the records (the store), the planner, twin and executor clients, the artefact
 folder and the task's planning budget; every job kind's handler is a function of a context and the job's
@@ -6,9 +6,11 @@ records that returns a :class:`JobOutcome`, which the runner commits.
 
 Planning budget: every planner call of a task (plan, reflect, select, ground) goes through
 :meth:`JobContext.ask`, which times it; each job records its planner time in its summary (``planning_s``).
-A task's planner calls share one budget (``planning_budget_s``): a call that starts with the budget spent,
-or whose answer arrives after it ran out, raises :class:`PlanningBudgetError`, and the runner ends the
-task ``failed`` with error code ``timeout`` and no reflection (a reflection would be one more planner call).
+A task's planner calls share one budget (``planning_budget_s``, the gateway setting
+``GATEWAY_PLANNING_BUDGET_S``; the planner's own ``PLANNER_BUDGET_S`` bounds a single call): a call that
+starts with the budget spent, or whose answer arrives after it ran out, raises :class:`PlanningBudgetError`
+with a ``timeout`` error saying how much was spent over how many jobs, and the runner ends the task
+``failed`` with no reflection (a reflection would be one more planner call).
 """
 
 from __future__ import annotations
