@@ -13,7 +13,7 @@ from adaptpnp.contracts.twin import SampleRequest, SampleResult
 from services.twin.generators import generate
 from services.twin.ranking import rank, select_top
 from services.twin.scene import current_poses
-from services.twin.types import DEFAULT_SETTLE, ChunkResult, Evaluation, Outcome, SettleParams, TwinError
+from services.twin.types import DEFAULT_SETTLE, ChunkResult, SampleEvaluation, SettleOutcome, SettleParams, TwinError
 from services.twin.validation import validate_request
 from services.twin.visual_prompts import render_prompts
 from services.twin.world_cache import WORLDS, WorldCache
@@ -74,9 +74,9 @@ def make_chunks(n: int, size: int) -> list[list[int]]:
     return [list(range(i, min(i + size, n))) for i in range(0, n, size)]
 
 
-def merge(request: SampleRequest, results: Sequence[ChunkResult]) -> Evaluation:
+def merge(request: SampleRequest, results: Sequence[ChunkResult]) -> SampleEvaluation:
     """Merge chunk results, checking that every sample id was evaluated exactly once."""
-    seen: dict[int, Outcome] = {}
+    seen: dict[int, SettleOutcome] = {}
     dupes: set[int] = set()
     for result in results:
         for o in result.outcomes:
@@ -92,10 +92,10 @@ def merge(request: SampleRequest, results: Sequence[ChunkResult]) -> Evaluation:
             f"chunk results do not cover the {request.n_candidates} sample ids exactly once "
             f"(duplicated: {sorted(dupes)[:10]}, missing: {missing[:10]}, unexpected: {extra[:10]})",
         )
-    return Evaluation(outcomes=[seen[k] for k in range(request.n_candidates)], chunks=list(results))
+    return SampleEvaluation(outcomes=[seen[k] for k in range(request.n_candidates)], chunks=list(results))
 
 
-def evaluate_all(request: SampleRequest, runner: Runner | None = None) -> Evaluation:
+def evaluate_all(request: SampleRequest, runner: Runner | None = None) -> SampleEvaluation:
     """Validate, chunk, run and merge: every candidate of a request evaluated once."""
     validate_request(request)
     chunks = make_chunks(request.n_candidates, request.chunk_size)
@@ -107,7 +107,7 @@ def evaluate_all(request: SampleRequest, runner: Runner | None = None) -> Evalua
     return merge(request, results)
 
 
-def no_feasible_message(request: SampleRequest, evaluation: Evaluation) -> str:
+def no_feasible_message(request: SampleRequest, evaluation: SampleEvaluation) -> str:
     """Why no candidate survived, with the rejection counts and what to try."""
     ax, ay, az = request.anchor
     counts = ", ".join(f"{reason}: {n}" for reason, n in evaluation.rejected.items())
@@ -132,7 +132,7 @@ def sample(request: SampleRequest, runner: Runner | None = None, *, cache: World
 
 def finish(
     request: SampleRequest,
-    evaluation: Evaluation,
+    evaluation: SampleEvaluation,
     *,
     cache: WorldCache | None = None,
     started: float | None = None,

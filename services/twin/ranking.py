@@ -76,7 +76,7 @@ from services.twin.fixtures import fixture_group, place_fixture
 from services.twin.reach import grasp_ik, hand_poses, kinematics, reach_rng, reachable
 from services.twin.scene import current_poses
 from services.twin.tools import place_tool, tool_hand_poses, tool_of
-from services.twin.types import Outcome
+from services.twin.types import SettleOutcome
 from services.twin.world_cache import WorldCache
 
 #: Weights of the score terms (they sum to 1).
@@ -234,7 +234,7 @@ TABLE_LEVEL_M = 0.005
 FIXTURE_TILT_DEG = 10.0
 
 
-def fixture_score(spec: SceneSpec, obj: ObjectSpec, current: Pose, outcome: Outcome, group: set[str]) -> float:
+def fixture_score(spec: SceneSpec, obj: ObjectSpec, current: Pose, outcome: SettleOutcome, group: set[str]) -> float:
     """Rests against the place fixture, tilted by it: 1; touches it at table level but lies as before (a corner
     against it): 0.75; touches it lying as before up on top of it: 0.5; else 0."""
     assert outcome.pose is not None
@@ -249,7 +249,7 @@ def fixture_score(spec: SceneSpec, obj: ObjectSpec, current: Pose, outcome: Outc
     return 0.5 if lowest > spec.table.height + TABLE_LEVEL_M else 0.75
 
 
-def rank(request: SampleRequest, feasible: list[Outcome], *, cache: WorldCache | None = None) -> list[Ranked]:
+def rank(request: SampleRequest, feasible: list[SettleOutcome], *, cache: WorldCache | None = None) -> list[Ranked]:
     """Feasible outcomes scored and sorted best first (ties: lower sample id first), see the module docstring.
 
     ``cache`` holds the twin world a tool step's tool poses are settled in (default: the process's).

@@ -2,7 +2,7 @@
 
 The sampler was split into modules named after what they do (see :mod:`services.twin`); import from those instead.
 Nothing inside the twin imports this module. Kept only for: ``adaptpnp_cli/bench_twin.py``,
-``tests/executor/`` and ``tests/integration/test_stand_up.py``.
+``tests/benchmarks/`` and ``tests/integration/test_stand_up.py``.
 """
 
 from __future__ import annotations
@@ -12,13 +12,17 @@ from services.twin.generators import generate
 from services.twin.pipeline import InlineRunner, evaluate_all, sample
 from services.twin.scene import current_poses
 from services.twin.settle import TwinWorld
-from services.twin.types import Evaluation
+from services.twin.types import SampleEvaluation
 from services.twin.validation import validate_request
 from services.twin.world_cache import WorldCache
+
+#: The old name of :class:`~services.twin.types.SampleEvaluation` (``adaptpnp_cli/bench_twin.py`` still uses it).
+Evaluation = SampleEvaluation
 
 __all__ = [
     "Evaluation",
     "InlineRunner",
+    "SampleEvaluation",
     "TwinWorld",
     "WorldCache",
     "current_poses",

@@ -14,7 +14,7 @@ from adaptpnp.contracts.scene import SceneSpec
 from adaptpnp.sim.world import World
 from services.twin.candidates import _angle_between, _quat_angle, _up_in_body
 from services.twin.scene import fixture_footprints, table_bounds
-from services.twin.types import DEFAULT_SETTLE, Outcome, Placement, SettleParams
+from services.twin.types import DEFAULT_SETTLE, Placement, SettleOutcome, SettleParams
 
 # Parking spot of bodies during a reset: far below the table and far apart from each other.
 _PARK_ORIGIN = (0.0, 0.0, -1000.0)
@@ -193,7 +193,7 @@ class TwinWorld:
         placement: Placement,
         current: dict[str, Pose],
         params: SettleParams = DEFAULT_SETTLE,
-    ) -> Outcome:
+    ) -> SettleOutcome:
         """Place one candidate among the other objects at their current poses, settle and classify it.
 
         With :attr:`sleeping`, the bystanders sleep; a candidate that set one moving is simulated again
@@ -218,14 +218,14 @@ class TwinWorld:
         params: SettleParams,
         *,
         asleep: bool,
-    ) -> tuple[Outcome, bool]:
+    ) -> tuple[SettleOutcome, bool]:
         """One simulation of a candidate: its outcome, and whether a sleeping bystander was woken (moved)."""
         cid = self.client
         self.place_all(poses, active=name, asleep=asleep)
         sid = placement.sample_id
         lift = self.lift_clear(name, placement, params)
         if lift is None:
-            return Outcome(sample_id=sid, reason="interpenetrating"), False
+            return SettleOutcome(sample_id=sid, reason="interpenetrating"), False
         bystanders = [b for n, b in self.object_ids.items() if n != name]
         sleep = asleep and self.sleeping
         placed = [p.getBasePositionAndOrientation(b, physicsClientId=cid) for b in bystanders] if sleep else []
@@ -266,22 +266,22 @@ class TwinWorld:
             p.getBasePositionAndOrientation(b, physicsClientId=cid) != q
             for b, q in zip(bystanders, placed, strict=True)
         ):
-            return Outcome(sample_id=sid, reason="unsettled"), True
+            return SettleOutcome(sample_id=sid, reason="unsettled"), True
         pos, orn = p.getBasePositionAndOrientation(bid, physicsClientId=cid)
         x0, x1, y0, y1 = self.bounds
         contacts = self.fixture_contacts(name, params)
         below_table = pos[2] < self.top
         if fell or pos[2] < self.lowest_top or (below_table and not contacts):
-            return Outcome(sample_id=sid, reason="fell_off", steps=steps, lift_m=lift), False
+            return SettleOutcome(sample_id=sid, reason="fell_off", steps=steps, lift_m=lift), False
         if not settled:
-            return Outcome(sample_id=sid, reason="unsettled", steps=steps, lift_m=lift), False
+            return SettleOutcome(sample_id=sid, reason="unsettled", steps=steps, lift_m=lift), False
         on_table = x0 <= pos[0] <= x1 and y0 <= pos[1] <= y1
         over_fixture = any(self.footprints[f].covers(pos[0], pos[1], params.contact_m) for f in contacts)
         if not (on_table or over_fixture):
-            return Outcome(sample_id=sid, reason="outside_workspace", steps=steps, lift_m=lift), False
+            return SettleOutcome(sample_id=sid, reason="outside_workspace", steps=steps, lift_m=lift), False
         tilt = _angle_between(_up_in_body(orn), _up_in_body(placement.orientation))
         if math.degrees(tilt) > params.topple_deg and not contacts:
-            return Outcome(sample_id=sid, reason="toppled", steps=steps, lift_m=lift), False
+            return SettleOutcome(sample_id=sid, reason="toppled", steps=steps, lift_m=lift), False
         for other, other_bid in self.object_ids.items():
             if other == name:
                 continue
@@ -290,8 +290,8 @@ class TwinWorld:
             moved = math.dist(opos, ref_pos)
             turned = math.degrees(_quat_angle(oorn, ref_orn))
             if moved > params.disturb_m or turned > params.disturb_deg:
-                return Outcome(sample_id=sid, reason="disturbed", steps=steps, lift_m=lift), False
-        outcome = Outcome(
+                return SettleOutcome(sample_id=sid, reason="disturbed", steps=steps, lift_m=lift), False
+        outcome = SettleOutcome(
             sample_id=sid, pose=Pose(position=pos, orientation=orn), steps=steps, contacts=contacts, lift_m=lift
         )
         return outcome, False

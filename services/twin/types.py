@@ -73,7 +73,7 @@ class Placement:
 # -- chunk results (the wire format between workers and the orchestrator) -----------------------
 
 
-class Outcome(BaseModel):
+class SettleOutcome(BaseModel):
     """What happened to one candidate: feasible with its settled pose, or rejected with a reason."""
 
     model_config = ConfigDict(extra="forbid")
@@ -102,7 +102,7 @@ class ChunkResult(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    outcomes: list[Outcome] = Field(description="One outcome per sample id of the chunk, in request order.")
+    outcomes: list[SettleOutcome] = Field(description="One outcome per sample id of the chunk, in request order.")
     pid: int = Field(description="Process id that evaluated the chunk.")
     elapsed_s: float = Field(description="Wall time of the chunk, seconds.")
     task_id: str | None = Field(default=None, description="Celery task id, when a worker ran the chunk.")
@@ -115,14 +115,14 @@ class ChunkResult(BaseModel):
 
 
 @dataclass
-class Evaluation:
+class SampleEvaluation:
     """Merged outcomes of a whole request, one per sample id, in id order."""
 
-    outcomes: list[Outcome]
+    outcomes: list[SettleOutcome]
     chunks: list[ChunkResult] = field(default_factory=list)
 
     @property
-    def feasible(self) -> list[Outcome]:
+    def feasible(self) -> list[SettleOutcome]:
         """Feasible outcomes, in id order."""
         return [o for o in self.outcomes if o.feasible]
 

@@ -28,7 +28,7 @@ from services.twin.generators import generate
 from services.twin.pipeline import InlineRunner, evaluate_all, sample
 from services.twin.scene import current_poses
 from services.twin.settle import TwinWorld
-from services.twin.types import Outcome, Placement, TwinError
+from services.twin.types import Placement, SettleOutcome, TwinError
 from services.twin.world_cache import WorldCache
 
 #: Re-simulated for this many steps (one second at 240 Hz).
@@ -89,7 +89,7 @@ def _task_request(task_name: str, **overrides: object) -> SampleRequest:
     return SampleRequest(**fields)
 
 
-def _resimulate(request: SampleRequest, feasible: list[Outcome]) -> list[str]:
+def _resimulate(request: SampleRequest, feasible: list[SettleOutcome]) -> list[str]:
     """Failures of the from-scratch check, one line per candidate that drifted or did not reproduce."""
     assert request.step.object is not None
     name = request.step.object
@@ -163,12 +163,12 @@ def test_sleeping_bystanders_change_no_outcome_in_any_order() -> None:
     dropped = [Placement(16 + pl.sample_id, pl.position, pl.orientation) for pl in _dropped_placements(24, seed=0)]
     placements = resting + dropped
 
-    def run(sleeping: bool, order: list[Placement]) -> tuple[dict[int, Outcome], int]:
+    def run(sleeping: bool, order: list[Placement]) -> tuple[dict[int, SettleOutcome], int]:
         world = TwinWorld(spec, sleeping=sleeping)
         woke = 0
         simulate = world._evaluate
 
-        def counting(*args: object, **kwargs: object) -> tuple[Outcome, bool]:
+        def counting(*args: object, **kwargs: object) -> tuple[SettleOutcome, bool]:
             nonlocal woke
             outcome, moved = simulate(*args, **kwargs)  # type: ignore[arg-type]
             woke += moved

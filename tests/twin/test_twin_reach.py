@@ -17,7 +17,7 @@ from services.executor.arm import Arm
 from services.twin import ranking, reach
 from services.twin.pipeline import sample
 from services.twin.ranking import WEIGHTS, rank
-from services.twin.types import Outcome
+from services.twin.types import SettleOutcome
 from services.twin.world_cache import WorldCache
 
 
@@ -39,8 +39,8 @@ def _block_request(**overrides: object) -> SampleRequest:
     return SampleRequest(**fields)
 
 
-def _outcome(sample_id: int, xy: tuple[float, float], yaw: float = 0.0) -> Outcome:
-    return Outcome(sample_id=sample_id, pose=Pose(position=(xy[0], xy[1], 0.025), orientation=quat_from_yaw(yaw)))
+def _outcome(sample_id: int, xy: tuple[float, float], yaw: float = 0.0) -> SettleOutcome:
+    return SettleOutcome(sample_id=sample_id, pose=Pose(position=(xy[0], xy[1], 0.025), orientation=quat_from_yaw(yaw)))
 
 
 def test_twin_ik_agrees_with_the_executor_arm() -> None:

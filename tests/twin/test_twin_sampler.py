@@ -17,7 +17,7 @@ from services.twin.pipeline import InlineRunner, evaluate_all, evaluate_chunk, m
 from services.twin.ranking import WEIGHTS, anchor_score, next_skill_score, rank, reach_score
 from services.twin.scene import current_poses
 from services.twin.settle import TwinWorld
-from services.twin.types import Evaluation, Outcome, Placement, TwinError
+from services.twin.types import Placement, SampleEvaluation, SettleOutcome, TwinError
 from services.twin.world_cache import WorldCache
 
 POSITION_TOL_M = 1e-6
@@ -99,7 +99,7 @@ def test_moveto_samples_stable_placements_on_the_current_face() -> None:
 # -- determinism -----------------------------------------------------------------------------------
 
 
-def _assert_same_outcomes(a: Evaluation, b: Evaluation) -> None:
+def _assert_same_outcomes(a: SampleEvaluation, b: SampleEvaluation) -> None:
     assert [o.sample_id for o in a.outcomes] == [o.sample_id for o in b.outcomes]
     for x, y in zip(a.outcomes, b.outcomes, strict=True):
         assert x.reason == y.reason
@@ -252,7 +252,7 @@ def test_next_skill_hook_favours_an_overhang_before_a_grasp() -> None:
     assert next_skill_score(req, obj, on_table) == 0.0
     assert next_skill_score(req, obj, overhanging) == pytest.approx(0.75)
     assert next_skill_score(push_request(spec), obj, on_table) == 1.0
-    ranked = rank(req, [Outcome(sample_id=0, pose=on_table), Outcome(sample_id=1, pose=overhanging)])
+    ranked = rank(req, [SettleOutcome(sample_id=0, pose=on_table), SettleOutcome(sample_id=1, pose=overhanging)])
     by_id = {r.sample_id: r for r in ranked}
     assert by_id[0].scores["next_skill"] == 0.0
     assert by_id[1].scores["next_skill"] == pytest.approx(0.75)
