@@ -30,7 +30,6 @@ from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.geometry import quat_from_yaw
 from services.planner.app import create_app
-from services.planner.backends.base import GENERIC_PLACES, PlannerError, known_places
 from services.planner.backends.offline import (
     EDGE_INSET_M,
     FIXTURE_CLEARANCE_M,
@@ -41,6 +40,7 @@ from services.planner.backends.offline import (
     offline_ground,
 )
 from services.planner.backends.openai import OpenAIBackend
+from services.planner.base import GENERIC_PLACES, PlannerError, known_places
 from services.planner.settings import PlannerSettings
 
 CAMERA = default_camera()

@@ -30,8 +30,8 @@ from adaptpnp.contracts import (
     check_plan,
 )
 from adaptpnp.geometry import quat_from_yaw
-from services.planner.backends.base import PlannerError
 from services.planner.backends.offline import REPLAN_RULES, STRATEGIES, OfflineBackend
+from services.planner.base import PlannerError
 
 backend = OfflineBackend()
 

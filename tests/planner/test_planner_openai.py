@@ -22,8 +22,8 @@ from adaptpnp.contracts import (
 from services.planner import prompts
 from services.planner.app import create_app
 from services.planner.backends import make_backend
-from services.planner.backends.base import PlannerError
 from services.planner.backends.openai import OpenAIBackend
+from services.planner.base import PlannerError
 from services.planner.settings import PlannerSettings
 
 GOOD_PLAN = {

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from services.planner.backends.base import PlannerBackend, PlannerError
+from services.planner.base import PlannerBackend, PlannerError
 from services.planner.settings import PlannerSettings
 
 

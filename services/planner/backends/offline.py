@@ -74,7 +74,7 @@ from adaptpnp.geometry import (
     wrap_angle,
     yaw_of,
 )
-from services.planner.backends.base import (
+from services.planner.base import (
     PlannerError,
     check_candidates,
     check_place,

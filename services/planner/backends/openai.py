@@ -59,7 +59,7 @@ from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.geometry import yaw_of
 from services.planner import prompts
-from services.planner.backends.base import (
+from services.planner.base import (
     GENERIC_PLACES,
     PlannerError,
     check_candidates,

@@ -33,8 +33,8 @@ from adaptpnp.contracts import (
     SelectResponse,
     check_plan,
 )
-from services.planner.backends.base import PlannerError, movable_object_names
 from services.planner.backends.offline import OfflineBackend
+from services.planner.base import PlannerError, movable_object_names
 
 _SCENE_NAME = re.compile(r"^(?P<task>.+)-(?P<seed>\d+)$")
 

@@ -1,6 +1,8 @@
 """What every planner backend offers, and how it fails.
 
-A backend is plain Python (no FastAPI): the HTTP app and any in-process caller use it alike.
+A backend is plain Python (no FastAPI): the HTTP app and any in-process caller use it alike. This
+module is shared by every backend (``services.planner.backends``, ``services.planner.offline``), so
+it sits below them and imports none of them.
 """
 
 from __future__ import annotations
