@@ -295,3 +295,8 @@ class Harness:
 
     def keys(self) -> set[str]:
         return {k.decode() for k in self.redis.keys("*")}
+
+
+def kinds(h: Harness, task_id: str) -> list[tuple[str, int, int | None, str]]:
+    """The task's jobs as (kind, attempt, step, status), in creation order."""
+    return [(j.kind.value, j.attempt, j.step_index, j.status.value) for j in h.store.list_jobs(task_id)]

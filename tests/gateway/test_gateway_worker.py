@@ -1,4 +1,4 @@
-"""Celery configuration of the episode jobs and the queues' contracts."""
+"""The Celery adapters of the episode jobs: the worker's configuration and the Celery queue."""
 
 from __future__ import annotations
 
@@ -38,22 +38,3 @@ def test_celery_queue_sends_the_job_id_as_task_id_to_the_episodes_queue() -> Non
     assert sent == [{"args": ["job-1"], "task_id": "job-1", "queue": "episodes"}]
     assert run_job.name == "services.gateway.worker.run_job"
     assert isinstance(CeleryQueue(), JobQueue) and isinstance(InlineQueue(), JobQueue)
-
-
-def test_inline_queue_runs_jobs_enqueued_during_a_drain() -> None:
-    ran = []
-    queue = InlineQueue()
-
-    def handler(job_id: str) -> None:
-        ran.append(job_id)
-        if job_id == "a":
-            queue.enqueue("b")
-            assert ran == ["a"]  # not run re-entrantly: appended, picked up after this job
-
-    queue.bind(handler)
-    queue.enqueue("a")
-    assert ran == []
-    assert queue.drain() == 2 and ran == ["a", "b"] and len(queue) == 0
-    auto = InlineQueue(ran.append, auto_drain=True)
-    auto.enqueue("c")
-    assert ran[-1] == "c"

@@ -1,86 +1,28 @@
 """The gateway grounds place words: planner ``/v1/ground`` -> pixel -> back-projection through depth -> twin anchor.
 
-The planner's grounding is the real planner app (offline backend) over HTTP; the executor renders
-real observations (pybullet TinyRenderer: colour, depth, camera, description) of the scripted
-poses; the twin is the scripted one, so the anchor it is asked to sample around can be checked.
+The fakes (``grounding_fakes``): the real planner app grounds over HTTP, the executor renders real
+observations of the scripted poses, the twin is scripted so the anchor it is asked for can be checked.
+Also the back-projection itself (``adaptpnp.camera.back_project``).
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
-from gateway_fakes import ScriptedExecutorClient, ScriptedPlannerClient, scene_dict
+from gateway_fakes import scene_dict
+from grounding_fakes import TOLERANCE_M, GroundingPlanner, edge_scene, harness, plan, sample_jobs
 
 from adaptpnp.benchmarks.common import default_camera
 from adaptpnp.camera import back_project, look_at, project
-from adaptpnp.contracts import ErrorCode, JobKind, Observation, PlanSkeleton, PlanStep, SceneSpec, Status
-from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from adaptpnp.contracts import ErrorCode, JobKind, PlanSkeleton, PlanStep, SceneSpec, Status
 from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
-from services.common.clients import PlannerClient
-from services.planner.app import create_app as create_planner_app
 from services.planner.backends.offline import EDGE_INSET_M
-
-TOLERANCE_M = 0.005
-
-
-def edge_scene(**overrides: Any) -> dict[str, Any]:
-    """The gateway test box, 0.25 m from the table's -y edge, seen by the benchmark camera."""
-    spec = scene_dict(**{"camera": default_camera().model_dump(mode="json"), **overrides})
-    spec["objects"][0]["pose"]["position"] = [0.5, -0.35, 0.03]
-    return spec
-
-
-def plan(place: str, primitive: str = "push") -> PlanSkeleton:
-    return PlanSkeleton(steps=[PlanStep(primitive=primitive, object="box", params={"place": place})])
-
-
-class RenderingExecutor(ScriptedExecutorClient):
-    """The scripted executor, observing through a real render of its current poses (with depth on request)."""
-
-    def __init__(self, scene: SceneSpec, outcomes: list[ErrorCode | None] | None = None) -> None:
-        super().__init__(scene, outcomes)
-        self.depth_requests: list[bool] = []
-
-    def observation(self, episode_id: str, *, depth: bool = False) -> Observation:
-        self.observations += 1
-        self.depth_requests.append(depth)
-        with World(self.scene) as world:
-            world.set_object_poses(self.poses)
-            return observe(world, with_depth=depth)
-
-
-class GroundingPlanner(ScriptedPlannerClient):
-    """Scripted plans and choices; grounding by the real planner app over HTTP, or a fixed pixel."""
-
-    def __init__(self, plans: list[PlanSkeleton], pixel: tuple[float, float] | None = None) -> None:
-        super().__init__(plans)
-        self.pixel = pixel
-        self.http = PlannerClient(
-            "http://planner", client=TestClient(create_planner_app(), raise_server_exceptions=False)
-        )
-        self.ground_requests: list[GroundRequest] = []
-
-    def ground(self, request: GroundRequest) -> GroundResponse:
-        self.ground_requests.append(request)
-        if self.pixel is not None:
-            return GroundResponse(place="x", region="a spot picked by hand", pixel=self.pixel, backend="scripted")
-        return self.http.ground(request)
-
-
-def harness(factory, spec: dict[str, Any], planner: GroundingPlanner, outcomes=None):  # type: ignore[no-untyped-def]
-    scene = SceneSpec.model_validate(spec)
-    return factory(scene, planner=planner, executor=RenderingExecutor(scene, outcomes))
-
-
-def sample_jobs(h, task_id: str) -> list:  # type: ignore[no-untyped-def]
-    return [j for j in h.store.list_jobs(task_id) if j.kind is JobKind.sample]
 
 
 def test_table_edge_is_grounded_back_projected_and_sampled_around(harness_factory) -> None:  # type: ignore[no-untyped-def]
@@ -250,56 +192,3 @@ def test_real_twin_samples_an_overhang_at_the_grounded_edge(harness_factory) -> 
         y = c["pose"]["position"][1]
         overhang = (-0.6) - (y - 0.05)  # the card's -y side (half width 5 cm) past the edge at y = -0.6
         assert 0.01 < overhang < 0.05, c
-
-
-# ---------------------------------------------------------------------- the 'w/o pose' ablation: keypoint sub-goals
-
-
-def test_keypoint_subgoals_ground_the_target_and_skip_the_twin(harness_factory) -> None:  # type: ignore[no-untyped-def]
-    spec = edge_scene()
-    h = harness(harness_factory, spec, GroundingPlanner([plan("target")]))
-    task_id = h.run(spec, max_replans=0, subgoals="keypoint")
-    scene = SceneSpec.model_validate(spec)
-    # no sampling in the twin, no selection: plan -> sample (keypoint) -> execute (-> reflect on the miss)
-    assert h.twin.requests == [] and h.planner.select_requests == []
-    kinds = [j.kind for j in h.store.list_jobs(task_id)]
-    assert kinds == [JobKind.plan, JobKind.sample, JobKind.execute, JobKind.reflect]
-    # the target itself was grounded to a pixel and back-projected (on the table top under the target centre)
-    (ground,) = h.planner.ground_requests
-    assert ground.step.params["place"] == "target"
-    (job,) = sample_jobs(h, task_id)
-    tx, ty, _ = scene.target.pose.position
-    assert np.linalg.norm(np.asarray(job.summary["keypoint"]) - np.array([tx, ty, 0.0])) < TOLERANCE_M
-    # the sub-goal keeps the box's orientation (heading 0, not the target's 30 deg) at its resting height
-    (step,) = h.executor.step_calls
-    assert step.subgoal.orientation == scene.objects[0].pose.orientation
-    assert abs(step.subgoal.position[2] - 0.03) < TOLERANCE_M
-    task = h.store.require_task(task_id)
-    assert task.options.subgoals == "keypoint"
-    assert task.status is Status.failed and task.error.code is ErrorCode.target_not_met  # 30 deg off
-
-
-def test_keypoint_rotate_is_a_fixed_tip_toward_the_keypoint() -> None:
-    from adaptpnp.contracts import Pose, Primitive
-    from adaptpnp.geometry import quat_to_matrix
-    from services.gateway.jobs.keypoint import keypoint_subgoal
-
-    scene = SceneSpec.model_validate(scene_dict())
-    box = scene.objects[0]  # 0.2 x 0.12 x 0.06 m lying flat
-    current = Pose(position=(0.5, 0.0, 0.03), orientation=(0.0, 0.0, 0.0, 1.0))
-    pose = keypoint_subgoal(box, current, (0.5, 0.3, 0.0), Primitive.rotate)  # keypoint along +y
-    m = quat_to_matrix(pose.orientation)
-    # tipped 90 degrees toward +y: the body z axis (up before) now points along +y, body y points down
-    assert np.allclose(m[:, 2], [0.0, 1.0, 0.0], atol=1e-9) and np.allclose(m[:, 1], [0.0, 0.0, -1.0], atol=1e-9)
-    assert pose.position == pytest.approx((0.5, 0.3, 0.06))  # resting on its 0.2 x 0.06 face: centre 6 cm up
-    # a keypoint 30 degrees off +y: still over the +y support edge (a 90-degree tip lands on a face)
-    slanted = keypoint_subgoal(box, current, (0.5 + 0.3 * math.sin(0.52), 0.3 * math.cos(0.52), 0.0), Primitive.rotate)
-    assert np.allclose(quat_to_matrix(slanted.orientation), m, atol=1e-9)
-    push = keypoint_subgoal(box, current, (0.6, 0.1, 0.0), Primitive.push)
-    assert push.orientation == current.orientation and push.position == pytest.approx((0.6, 0.1, 0.03))
-    # an unreachable option value is refused at the API
-    with pytest.raises(ValueError):
-        from adaptpnp.contracts import TaskOptions
-
-        TaskOptions(subgoals="pose6d")  # type: ignore[arg-type]
-    assert math.isclose(np.linalg.det(m), 1.0)
