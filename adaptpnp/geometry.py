@@ -7,6 +7,7 @@ pybullet-planning's ``multiply``/``invert``.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 
@@ -161,6 +162,47 @@ def quat_angle(a: Sequence[float], b: Sequence[float]) -> float:
     return 2.0 * math.atan2(math.sqrt(rx * rx + ry * ry + rz * rz), abs(rw))
 
 
+def quat_angle_acos(a: Sequence[float], b: Sequence[float]) -> float:
+    """Rotation angle (radians, in [0, pi]) between two unit quaternions as ``2 acos(|a . b|)``.
+
+    Equal to :func:`quat_angle` up to rounding (less accurate near zero). A function of its own because the twin's
+    disturbance check is defined with this formula, and swapping the other in could flip a verdict at its threshold.
+    """
+    d = abs(a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3])
+    return 2.0 * math.acos(min(1.0, d))
+
+
+def heading_of(q: Sequence[float]) -> float:
+    """Heading (radians) of a body: its x axis projected on the world xy plane.
+
+    When the x axis stands (nearly) vertical, the y axis's heading minus 90 degrees, so a heading
+    is defined on every resting face; it is the same convention as :func:`yaw_of` whenever the x
+    axis is horizontal enough to have one.
+    """
+    m = quat_to_matrix(q)
+    if math.hypot(m[0, 0], m[1, 0]) > 0.2:
+        return math.atan2(m[1, 0], m[0, 0])
+    return wrap_angle(math.atan2(m[1, 1], m[0, 1]) - math.pi / 2)
+
+
+def with_heading(q: Sequence[float], yaw: float) -> Quat:
+    """``q`` turned about world z so its heading (:func:`heading_of`) is ``yaw``; roll and pitch (the resting
+    face) are kept."""
+    dq = quat_from_yaw(yaw - heading_of(q))
+    out = quat_multiply(dq, q)
+    return (float(out[0]), float(out[1]), float(out[2]), float(out[3]))
+
+
+def up_in_body(q: Sequence[float]) -> np.ndarray:
+    """World up expressed in the body frame (which face points down, in effect)."""
+    return quat_to_matrix(q)[2, :]
+
+
+def angle_between(a: np.ndarray, b: np.ndarray) -> float:
+    """Angle (radians) between two unit vectors, their dot product clamped to [-1, 1]."""
+    return math.acos(max(-1.0, min(1.0, float(np.dot(a, b)))))
+
+
 def box_symmetries(size: Sequence[float], tol: float = 1e-4) -> list[Quat]:
     """Proper rotations mapping a cuboid of extents ``size`` (x, y, z) onto itself.
 
@@ -170,8 +212,6 @@ def box_symmetries(size: Sequence[float], tol: float = 1e-4) -> list[Quat]:
     sx, sy, sz = (float(s) for s in size)
     candidates: list[Quat] = []
     # the 24 rotations of the cube: permutation matrices with sign, det +1
-    import itertools
-
     for perm in itertools.permutations(range(3)):
         for signs in itertools.product((1, -1), repeat=3):
             m = np.zeros((3, 3))

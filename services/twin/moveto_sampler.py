@@ -9,8 +9,15 @@ import numpy as np
 
 from adaptpnp.contracts.scene import ObjectSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.geometry import matrix_to_quat, quat_from_axis_angle, quat_to_matrix
-from services.twin.candidates import _angle_between, _up_in_body, anchor_heading, with_heading
+from adaptpnp.geometry import (
+    angle_between,
+    matrix_to_quat,
+    quat_from_axis_angle,
+    quat_to_matrix,
+    up_in_body,
+    with_heading,
+)
+from services.twin.candidates import anchor_heading
 from services.twin.scene import current_poses
 from services.twin.se2_sampler import generate_se2, placements_on_faces
 from services.twin.types import Placement
@@ -59,11 +66,11 @@ def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     assert request.step.object is not None
     obj = request.scene.object(request.step.object)
     current = current_poses(request)[obj.name]
-    up_now = _up_in_body(current.orientation)
+    up_now = up_in_body(current.orientation)
     faces = resting_orientations(obj)
     if request.anchor_pose is not None:
         stable = [tuple(float(c) for c in request.anchor_pose.orientation)]
-    elif min(math.degrees(_angle_between(up_now, _up_in_body(q))) for _, q in faces) <= ON_FACE_DEG:
+    elif min(math.degrees(angle_between(up_now, up_in_body(q))) for _, q in faces) <= ON_FACE_DEG:
         return generate_se2(request, sample_ids)
     else:
         lowest = faces[0][0]

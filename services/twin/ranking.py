@@ -68,10 +68,20 @@ from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.plan import PlanStep, Primitive
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import Candidate, SampleRequest
-from adaptpnp.geometry import Quat, box_corners, quat_to_matrix, symmetric_orientation_error, wrap_angle
+from adaptpnp.geometry import (
+    Quat,
+    angle_between,
+    box_corners,
+    heading_of,
+    quat_to_matrix,
+    symmetric_orientation_error,
+    up_in_body,
+    with_heading,
+    wrap_angle,
+)
 from adaptpnp.grasping import GraspConfig, SceneCollider, plan_grasps
 from adaptpnp.sim.render import PANDA_MAX_APERTURE_M
-from services.twin.candidates import anchor_heading, heading_of, with_heading
+from services.twin.candidates import anchor_heading
 from services.twin.fixtures import fixture_group, place_fixture
 from services.twin.reach import grasp_ik, hand_poses, kinematics, reach_rng, reachable
 from services.twin.scene import current_poses
@@ -240,9 +250,7 @@ def fixture_score(spec: SceneSpec, obj: ObjectSpec, current: Pose, outcome: Sett
     assert outcome.pose is not None
     if not group.intersection(outcome.contacts):
         return 0.0
-    up_before = quat_to_matrix(current.orientation)[2, :]
-    up_after = quat_to_matrix(outcome.pose.orientation)[2, :]
-    tilt = math.degrees(math.acos(max(-1.0, min(1.0, float(np.dot(up_before, up_after))))))
+    tilt = math.degrees(angle_between(up_in_body(current.orientation), up_in_body(outcome.pose.orientation)))
     if tilt > FIXTURE_TILT_DEG:
         return 1.0
     lowest = float(box_corners(outcome.pose.position, outcome.pose.orientation, obj.size)[:, 2].min())

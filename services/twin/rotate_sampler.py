@@ -12,9 +12,9 @@ import numpy as np
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.geometry import quat_from_axis_angle, quat_multiply, quat_to_matrix
+from adaptpnp.geometry import heading_of, quat_from_axis_angle, quat_multiply, quat_to_matrix, with_heading
 from adaptpnp.pivot import find_stop, stood_up_center, top_at
-from services.twin.candidates import candidate_rng, heading_of, resting_offset, with_heading
+from services.twin.candidates import candidate_rng, resting_offset
 from services.twin.scene import current_poses
 from services.twin.se2_sampler import placements_on_faces
 from services.twin.types import Placement, TwinError

@@ -7,7 +7,7 @@ Nothing inside the twin imports this module. Kept only for: ``adaptpnp_cli/bench
 
 from __future__ import annotations
 
-from services.twin.candidates import heading_of
+from adaptpnp.geometry import heading_of
 from services.twin.generators import generate
 from services.twin.pipeline import InlineRunner, evaluate_all, sample
 from services.twin.scene import current_poses

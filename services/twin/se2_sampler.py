@@ -11,7 +11,8 @@ from collections.abc import Callable, Sequence
 
 from adaptpnp.contracts.scene import ObjectSpec
 from adaptpnp.contracts.twin import SampleRequest
-from services.twin.candidates import anchor_heading, candidate_rng, resting_offset, with_heading
+from adaptpnp.geometry import with_heading
+from services.twin.candidates import anchor_heading, candidate_rng, resting_offset
 from services.twin.scene import current_poses
 from services.twin.types import Placement
 

@@ -11,8 +11,8 @@ import pybullet as p
 
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.scene import SceneSpec
+from adaptpnp.geometry import angle_between, quat_angle_acos, up_in_body
 from adaptpnp.sim.world import World
-from services.twin.candidates import _angle_between, _quat_angle, _up_in_body
 from services.twin.scene import fixture_footprints, table_bounds
 from services.twin.types import DEFAULT_SETTLE, Placement, SettleOutcome, SettleParams
 
@@ -279,7 +279,7 @@ class TwinWorld:
         over_fixture = any(self.footprints[f].covers(pos[0], pos[1], params.contact_m) for f in contacts)
         if not (on_table or over_fixture):
             return SettleOutcome(sample_id=sid, reason="outside_workspace", steps=steps, lift_m=lift), False
-        tilt = _angle_between(_up_in_body(orn), _up_in_body(placement.orientation))
+        tilt = angle_between(up_in_body(orn), up_in_body(placement.orientation))
         if math.degrees(tilt) > params.topple_deg and not contacts:
             return SettleOutcome(sample_id=sid, reason="toppled", steps=steps, lift_m=lift), False
         for other, other_bid in self.object_ids.items():
@@ -288,7 +288,7 @@ class TwinWorld:
             opos, oorn = p.getBasePositionAndOrientation(other_bid, physicsClientId=cid)
             ref_pos, ref_orn = poses[other]
             moved = math.dist(opos, ref_pos)
-            turned = math.degrees(_quat_angle(oorn, ref_orn))
+            turned = math.degrees(quat_angle_acos(oorn, ref_orn))
             if moved > params.disturb_m or turned > params.disturb_deg:
                 return SettleOutcome(sample_id=sid, reason="disturbed", steps=steps, lift_m=lift), False
         outcome = SettleOutcome(

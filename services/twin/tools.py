@@ -23,10 +23,10 @@ import numpy as np
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.geometry import box_corners, pose_multiply, yaw_of
+from adaptpnp.geometry import box_corners, pose_multiply, with_heading, yaw_of
 from adaptpnp.panda import FINGERTIP_BELOW_TCP_M, top_down_orientation
 from adaptpnp.tools import STROKE_GAP_M, TOOL_LIFT_M, ToolGeometry, tool_geometry, tool_origin_behind
-from services.twin.candidates import resting_offset, with_heading
+from services.twin.candidates import resting_offset
 from services.twin.reach import HandPose, push_direction
 from services.twin.scene import current_poses
 from services.twin.types import Placement

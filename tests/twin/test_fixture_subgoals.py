@@ -17,12 +17,11 @@ from adaptpnp.benchmarks.slope import RAMP_ANGLE_RAD, RAMP_HEIGHT_M
 from adaptpnp.benchmarks.wall import CARD_SIZE, CHAMFER_ANGLE_RAD
 from adaptpnp.contracts.grounding import GroundRequest
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.geometry import box_corners
+from adaptpnp.geometry import angle_between, box_corners, up_in_body
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
 from services.gateway.loop import back_project
 from services.planner.backends.offline import offline_ground
-from services.twin.candidates import _angle_between, _up_in_body
 from services.twin.fixtures import against_orientation, faces_for, fixture_group, generate_against
 from services.twin.generators import generate_push
 from services.twin.pipeline import evaluate_chunk, make_chunks, merge, sample
@@ -66,7 +65,7 @@ def test_grounded_push_yields_candidates_resting_against_the_fixture(task_name: 
     flat = request.object_poses["card"].orientation
     for c in result.candidates:
         assert c.scores["fixture"] == 1.0
-        tilt = math.degrees(_angle_between(_up_in_body(c.pose.orientation), _up_in_body(flat)))
+        tilt = math.degrees(angle_between(up_in_body(c.pose.orientation), up_in_body(flat)))
         lowest = float(box_corners(c.pose.position, c.pose.orientation, card.size)[:, 2].min())
         if task_name == "wall":
             assert lowest <= 0.005  # at table level, leaning on the chamfer, not on top of the wall

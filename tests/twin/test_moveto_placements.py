@@ -12,8 +12,7 @@ from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.plan import PlanStep, Primitive
 from adaptpnp.contracts.scene import ObjectSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.geometry import box_corners, yaw_of
-from services.twin.candidates import _angle_between, _up_in_body
+from adaptpnp.geometry import angle_between, box_corners, up_in_body, yaw_of
 from services.twin.moveto_sampler import generate_moveto, resting_orientations
 from services.twin.pipeline import sample
 
@@ -58,7 +57,7 @@ def test_a_card_held_tilted_is_placed_flat_on_its_broad_faces_at_the_anchor() ->
     placed = generate_moveto(request, list(range(8)))
     flat_up = (0.0, 0.0, 1.0)
     for pl in placed:
-        up = _up_in_body(pl.orientation)
+        up = up_in_body(pl.orientation)
         # the body's up direction is +-z of the card: a broad face down
         assert abs(abs(float(up[2])) - 1.0) < 1e-6
         assert pl.position[2] == pytest.approx(CARD_SIZE[2] / 2, abs=1e-6)
@@ -66,7 +65,7 @@ def test_a_card_held_tilted_is_placed_flat_on_its_broad_faces_at_the_anchor() ->
     result = sample(request)
     assert result.n_feasible >= 12  # placements on the table settle (were all toppled on the tilted face)
     best = result.candidates[0].pose
-    assert math.degrees(_angle_between(_up_in_body(best.orientation), _up_in_body((0, 0, 0, 1)))) in (
+    assert math.degrees(angle_between(up_in_body(best.orientation), up_in_body((0, 0, 0, 1)))) in (
         pytest.approx(0.0, abs=1.0),
         pytest.approx(180.0, abs=1.0),
     )
@@ -78,4 +77,4 @@ def test_a_card_lying_on_a_face_keeps_that_face() -> None:
     lying = spec.object("card").pose
     placed = generate_moveto(_request(lying, seed=1), [0, 1, 2])
     for pl in placed:
-        assert math.degrees(_angle_between(_up_in_body(pl.orientation), _up_in_body(lying.orientation))) < 1e-6
+        assert math.degrees(angle_between(up_in_body(pl.orientation), up_in_body(lying.orientation))) < 1e-6

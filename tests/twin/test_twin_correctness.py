@@ -21,9 +21,8 @@ from test_fixture_subgoals import grounded_request
 from twin_factories import box_scene, clutter_scene, push_request
 
 from adaptpnp.contracts import ErrorCode, PlanStep, SampleRequest
-from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply
+from adaptpnp.geometry import quat_angle_acos, quat_from_axis_angle, quat_from_yaw, quat_multiply
 from adaptpnp.sim.world import World
-from services.twin.candidates import _quat_angle
 from services.twin.generators import generate
 from services.twin.pipeline import InlineRunner, evaluate_all, sample
 from services.twin.scene import current_poses
@@ -103,7 +102,7 @@ def _resimulate(request: SampleRequest, feasible: list[SettleOutcome]) -> list[s
             world.step(RESIM_STEPS)
             after = world.get_pose(name)
         moved = math.dist(after.position, o.pose.position)
-        turned = math.degrees(_quat_angle(after.orientation, o.pose.orientation))
+        turned = math.degrees(quat_angle_acos(after.orientation, o.pose.orientation))
         if moved >= MAX_DRIFT_M or turned >= MAX_TURN_DEG:
             failures.append(f"candidate {o.sample_id} moved {1000 * moved:.2f} mm, turned {turned:.2f} deg")
     fresh = TwinWorld(request.scene)
@@ -112,7 +111,7 @@ def _resimulate(request: SampleRequest, feasible: list[SettleOutcome]) -> list[s
             again = fresh.evaluate(name, placements[o.sample_id], current)
             assert again.pose is not None and o.pose is not None, (o.sample_id, again.reason)
             d = math.dist(again.pose.position, o.pose.position)
-            a = _quat_angle(again.pose.orientation, o.pose.orientation)
+            a = quat_angle_acos(again.pose.orientation, o.pose.orientation)
             if d > 1e-6 or a > 1e-6:
                 failures.append(f"candidate {o.sample_id} settled {d:.2e} m / {a:.2e} rad elsewhere in a fresh world")
     finally:

@@ -9,9 +9,8 @@ import pytest
 from twin_factories import box_scene, clutter_scene, edge_scene, push_request
 
 from adaptpnp.contracts import ErrorCode, PlanStep, Pose
-from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply, quat_to_matrix, yaw_of
+from adaptpnp.geometry import heading_of, quat_from_axis_angle, quat_from_yaw, quat_multiply, quat_to_matrix, yaw_of
 from adaptpnp.sim.world import World
-from services.twin.candidates import heading_of
 from services.twin.generators import generate
 from services.twin.pipeline import InlineRunner, evaluate_all, evaluate_chunk, make_chunks, merge, sample
 from services.twin.ranking import WEIGHTS, anchor_score, next_skill_score, rank, reach_score
