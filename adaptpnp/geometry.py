@@ -27,7 +27,7 @@ def quat_normalize(q: Sequence[float]) -> Quat:
     """Return ``q`` scaled to unit norm; raise ``ValueError`` for a (near) zero quaternion.
 
     Plain floats, no numpy: every :class:`~adaptpnp.contracts.common.Pose` is validated through it, and
-    the twin builds and parses one per candidate (numpy's per-call overhead was ~25 us of that, measured).
+    the twin builds and parses one per candidate, so numpy's per-call overhead would show.
     """
     x, y, z, w = (float(c) for c in q)
     if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z) and math.isfinite(w)):

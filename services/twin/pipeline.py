@@ -1,5 +1,24 @@
-"""The sampling pipeline of one request: validate, generate, settle and filter chunks of candidates, merge, rank,
-render."""
+"""The sampling pipeline of one :class:`~adaptpnp.contracts.twin.SampleRequest`: generate, settle, filter, merge,
+rank, render.
+
+1. **Validate** the request (:func:`services.twin.validation.validate_request`): the step's primitive needs a
+   sub-goal pose, its object is a movable object of the scene, the anchor lies on a support under it (the
+   table top or a fixture's top). ``grasp`` and ``release`` need no sub-goal pose and fail with
+   ``invalid_request``.
+2. **Generate** candidate placements (:func:`services.twin.generators.generate`): per primitive, the SE(2)
+   sampler (push), the placements against a fixture the step's ``place`` names (push), the rotate sampler and the
+   moveto sampler. Candidate ``k`` depends on ``(seed, k)`` only, never on the chunk that evaluates it.
+3. **Settle and filter** chunks of sample ids (:func:`evaluate_chunk`, the unit of work of a Celery worker):
+   each candidate is simulated in the process's cached world of the scene until it rests, then kept or rejected
+   with one reason (:mod:`services.twin.settle`).
+4. **Merge** the chunk results (:func:`merge`), checking every sample id was evaluated exactly once.
+5. **Rank** the feasible ones (:func:`services.twin.ranking.rank`, :func:`services.twin.ranking.select_top`) and
+   **render** the top ``k`` as visual prompts (:func:`services.twin.visual_prompts.render_prompts`).
+
+A :class:`Runner` runs the chunks: :class:`InlineRunner` in this process, ``services.twin.worker.CeleryRunner``
+on Celery workers. A candidate's outcome is the same whichever runs it and however the request is chunked
+(see :mod:`services.twin.settle`).
+"""
 
 from __future__ import annotations
 

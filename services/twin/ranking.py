@@ -20,7 +20,7 @@ and a score that is their weighted sum (:data:`WEIGHTS`):
     ``exp(-(d / 0.3 m + e / pi))``.
 ``next_skill``
     Compatibility with the step after this one (``SampleRequest.next_step``), from a hook per
-    next primitive in :data:`NEXT_SKILL_HOOKS`. Now: before a ``grasp`` of the same object, 1 if a
+    next primitive in :data:`NEXT_SKILL_HOOKS`. The one hook: before a ``grasp`` of the same object, 1 if a
     horizontal extent fits the gripper, else how far the object overhangs the table edge (the
     paper's push-to-edge-then-grasp), full marks at 4 cm. Without a next step, or for other
     primitives, a neutral 1.

@@ -1,5 +1,32 @@
-"""Settle-and-filter: each candidate placed in a pybullet world of the scene (no arm), simulated until it comes to
-rest, and classified by the feasibility filter (feasible with its settled pose, or rejected with one reason)."""
+"""Settle-and-filter: each candidate placed in a pybullet world of the scene (no arm), simulated until it rests, and
+classified by the feasibility filter.
+
+A candidate is simulated until every movable object's linear and angular speeds stay under thresholds for a window,
+with a step cap (:class:`~services.twin.types.SettleParams`). It is feasible with its settled pose, or rejected with
+one reason, checked in this order (:data:`~services.twin.types.REJECTION_REASONS`):
+
+``interpenetrating``
+    At placement, more than 2 mm into the table or another movable object; or into a fixture and still so after
+    being lifted along +z in 5 mm steps up to 10 cm.
+``fell_off``
+    Its centre dropped below the top of the lowest support, or below the table top without touching a fixture.
+``unsettled``
+    Never came to rest within the step cap.
+``outside_workspace``
+    Settled with its centre neither over the table nor over a fixture it touches.
+``toppled``
+    Left its resting face (the body's up direction turned more than 10 degrees) without touching a fixture.
+``disturbed``
+    Another movable object was knocked more than 1 cm or turned more than 5 degrees.
+
+Between candidates the world is reset by teleporting (:meth:`TwinWorld.place_all`): every movable body is parked
+far apart, one collision pass drops their contact manifolds and with them the solver's warm start, then all are
+placed again. Contact pairs are sorted (``deterministicOverlappingPairs``) instead of coming in the broadphase's
+order, which depends on what was simulated before. So a candidate's outcome is bit for bit the same in a fresh
+world, after any other candidates, in any process running the same pybullet build; across machines the stated
+tolerance is 1e-6 m and 1e-6 rad. In a scene with several movable objects the others sleep while a candidate
+settles; a candidate that wakes one is simulated again with all awake, so sleeping changes no outcome.
+"""
 
 from __future__ import annotations
 
@@ -46,9 +73,8 @@ class TwinWorld:
         if self.sleeping:
             for bid in self.object_ids.values():
                 p.changeDynamics(bid, -1, sleepThreshold=_WAKE_MOTION, physicsClientId=self.client)
-        # Contact pairs sorted, not in the broadphase's history-dependent order: without it the solver met
-        # the contacts in an order that depended on the candidates simulated before, and 66 of 300 dropped
-        # clutter candidates settled differently in reverse order (measured); with it, bit for bit the same.
+        # Contact pairs sorted, not in the broadphase's history-dependent order: the solver then meets the contacts
+        # in the same order whatever was simulated before (docs/twin.md, measurement notes).
         p.setPhysicsEngineParameter(deterministicOverlappingPairs=1, physicsClientId=self.client)
         others = ["table", *(f.name for f in spec.fixtures)]
         self.static_ids = [self.world.body_id(n) for n in others]
@@ -83,8 +109,8 @@ class TwinWorld:
 
         With :attr:`sleeping` and ``asleep``, every object but ``active`` (the candidate) is put to
         sleep: Bullet integrates no sleeping body until an awake one touches it, so untouched bystanders
-        cost nothing. Teleporting does not change a body's sleep state (a sleeping body set in mid-air
-        stays there, measured): the candidate is woken explicitly and may never fall asleep itself. A
+        cost nothing. Teleporting does not change a body's sleep state, so the candidate is woken
+        explicitly and may never fall asleep itself. A
         body told to sleep while awake is integrated once more, so the reset runs two steps of the parked
         bodies (with a sleep threshold the falling bodies stay under) to have every bystander asleep
         whatever the candidate before it did to it. :meth:`evaluate` redoes a candidate that woke a
@@ -196,11 +222,9 @@ class TwinWorld:
     ) -> SettleOutcome:
         """Place one candidate among the other objects at their current poses, settle and classify it.
 
-        With :attr:`sleeping`, the bystanders sleep; a candidate that set one moving is simulated again
-        with all awake, so the outcome is the one without sleeping (sleeping saves time, and changes no
-        result: tests/twin/test_twin_correctness.py compares resting candidates, which leave the bystanders
-        asleep, and boxes dropped among the blocks, which wake them; Bullet also wakes bystanders a few
-        centimetres from a falling candidate that it never touches, measured, and those are redone too).
+        With :attr:`sleeping`, the bystanders sleep; a candidate that set one moving (touched or not: Bullet
+        also wakes bodies near a falling one) is simulated again with all awake, so the outcome is the one
+        without sleeping. Sleeping saves time and changes no result (tests/twin/test_twin_correctness.py).
         """
         poses = {n: pose.as_tuple() for n, pose in current.items()}
         poses[name] = (placement.position, placement.orientation)

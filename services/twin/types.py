@@ -70,7 +70,7 @@ class Placement:
     orientation: tuple[float, float, float, float]
 
 
-# -- chunk results (the wire format between workers and the orchestrator) -----------------------
+# -- outcomes: of a candidate, of a chunk (the wire format between workers and the orchestrator), of a request
 
 
 class SettleOutcome(BaseModel):

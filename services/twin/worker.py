@@ -4,7 +4,7 @@ Start workers with::
 
     celery -A services.twin.worker worker -Q twin --pool prefork -c 2
 
-Queue reliability (issue 2, item 9):
+Queue reliability:
 
 - JSON only: tasks, results and accepted content; the request travels as its contract's JSON.
 - The chunk task is idempotent (same request and ids, same outcomes, nothing written but a
@@ -45,7 +45,7 @@ log = logging.getLogger("adaptpnp.twin.worker")
 #: Name of the chunk task: ``twin.evaluate_chunk(request_json: dict, sample_ids: list[int]) -> dict``.
 TASK_NAME = "twin.evaluate_chunk"
 
-#: Seconds between checks for finished chunks while gathering (50 ms added ~30 ms to every job, measured).
+#: Seconds between checks for finished chunks while gathering (each poll's wait adds to a job's latency).
 POLL_INTERVAL_S = 0.01
 
 

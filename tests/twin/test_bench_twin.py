@@ -1,7 +1,7 @@
 """``adaptpnp bench-twin`` end to end with tiny sizes: real workers over a private Redis, the JSON it writes.
 
 The figures themselves depend on the machine and are not asserted against targets here; the test
-checks that every figure is measured (a positive finite number) and named as the issue asks.
+checks that every figure is measured (a positive finite number) under the names REQUIRED_KEYS lists.
 """
 
 from __future__ import annotations

@@ -63,7 +63,7 @@ def test_a_card_held_tilted_is_placed_flat_on_its_broad_faces_at_the_anchor() ->
         assert pl.position[2] == pytest.approx(CARD_SIZE[2] / 2, abs=1e-6)
     assert placed[0].position[:2] == pytest.approx(request.anchor[:2])
     result = sample(request)
-    assert result.n_feasible >= 12  # placements on the table settle (were all toppled on the tilted face)
+    assert result.n_feasible >= 12  # placements on the table settle (on the tilted face they would all topple)
     best = result.candidates[0].pose
     assert math.degrees(angle_between(up_in_body(best.orientation), up_in_body((0, 0, 0, 1)))) in (
         pytest.approx(0.0, abs=1.0),

@@ -1,4 +1,4 @@
-"""The twin's guarantees (issue 4, Correctness): what it reports feasible is at rest, and reproducible.
+"""The twin's correctness guarantees: what it reports feasible is at rest, and reproducible.
 
 - Every candidate reported feasible, re-simulated from scratch in a fresh world (a new pybullet client
   built from the same scene, the other objects at their current poses), stays within 2 mm and 1 degree
