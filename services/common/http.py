@@ -18,11 +18,9 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from adaptpnp.contracts.common import ErrorCode, Problem
+from services.common.limits import DEFAULT_MAX_BODY_BYTES
 
 log = logging.getLogger("services.common.http")
-
-#: Default cap on request bodies, bytes (a scene spec with images is far below this).
-DEFAULT_MAX_BODY_BYTES = 4 * 1024 * 1024
 
 
 class ServiceError(Exception):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from services.common.http import DEFAULT_MAX_BODY_BYTES
+from services.common.limits import DEFAULT_MAX_BODY_BYTES
 
 
 class GatewaySettings(BaseSettings):

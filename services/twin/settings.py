@@ -7,7 +7,7 @@ from typing import Annotated, Literal
 from pydantic import AliasChoices, Field, model_validator
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
-from services.common.http import DEFAULT_MAX_BODY_BYTES
+from services.common.limits import DEFAULT_MAX_BODY_BYTES
 
 #: Seconds between the soft and the hard time limit of a chunk task (the soft one fires first).
 SOFT_LIMIT_MARGIN_S = 10
