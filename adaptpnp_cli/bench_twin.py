@@ -56,7 +56,7 @@ from adaptpnp.contracts import FixtureSpec, ObjectSpec, PlanStep, Pose, SampleRe
 from adaptpnp.geometry import quat_from_yaw
 
 if TYPE_CHECKING:  # the sampler (and pybullet) load only when something is measured, not for `adaptpnp --help`
-    from services.twin.sampler import Evaluation
+    from services.twin.types import SampleEvaluation
 
 #: The JSON keys the issue asks for (more keys follow them).
 REQUIRED_KEYS = ("single_object_per_s", "clutter_per_s", "speedup_2_workers", "job_with_renders_s")
@@ -117,7 +117,8 @@ def push_request(
 
 def candidates_per_second(spec: SceneSpec, n: int = 2048, *, seed: int = 0) -> float:
     """Candidates settled and classified per second in this process (world already built, as in a worker)."""
-    from services.twin.sampler import InlineRunner, WorldCache, evaluate_all
+    from services.twin.pipeline import InlineRunner, evaluate_all
+    from services.twin.world_cache import WorldCache
 
     runner = InlineRunner(WorldCache(1))
     evaluate_all(push_request(spec, 4, seed=seed), runner)  # build the world outside the timing
@@ -128,7 +129,8 @@ def candidates_per_second(spec: SceneSpec, n: int = 2048, *, seed: int = 0) -> f
 
 def job_with_renders_s(spec: SceneSpec, n: int = 64, *, seed: int = 0) -> float:
     """Wall time of one whole sampling job (``n`` candidates, ranking, four renders) in a warm process."""
-    from services.twin.sampler import InlineRunner, WorldCache, sample
+    from services.twin.pipeline import InlineRunner, sample
+    from services.twin.world_cache import WorldCache
 
     cache = WorldCache(1)
     runner = InlineRunner(cache)
@@ -139,11 +141,14 @@ def job_with_renders_s(spec: SceneSpec, n: int = 64, *, seed: int = 0) -> float:
 
 
 def settle_rate(spec: SceneSpec, n: int, *, sleeping: bool, seed: int = 0) -> float:
-    """Candidates settled per second by one :class:`~services.twin.sampler.TwinWorld`, bystanders sleeping or not.
+    """Candidates settled per second by one :class:`~services.twin.settle.TwinWorld`, bystanders sleeping or not.
 
     The world's own loop only (no chunk wrapper): the fair comparison of sleeping on and off.
     """
-    from services.twin.sampler import TwinWorld, current_poses, generate, validate_request
+    from services.twin.generators import generate
+    from services.twin.scene import current_poses
+    from services.twin.settle import TwinWorld
+    from services.twin.validation import validate_request
 
     request = push_request(spec, n, seed=seed)
     name = validate_request(request).name
@@ -291,15 +296,15 @@ def worker_cpu_s(pool: WorkerPool) -> float:
     return total
 
 
-def _timed(runner: Any, request: SampleRequest) -> tuple[float, Evaluation]:
-    from services.twin.sampler import evaluate_all
+def _timed(runner: Any, request: SampleRequest) -> tuple[float, SampleEvaluation]:
+    from services.twin.pipeline import evaluate_all
 
     t0 = time.perf_counter()
     evaluation = evaluate_all(request, runner)
     return time.perf_counter() - t0, evaluation
 
 
-def _worker_rate(evaluation: Evaluation) -> float:
+def _worker_rate(evaluation: SampleEvaluation) -> float:
     """Candidates per second inside the workers (chunk compute time only, no queueing)."""
     busy = sum(c.elapsed_s for c in evaluation.chunks)
     return len(evaluation.outcomes) / busy if busy > 0 else float("nan")
@@ -379,7 +384,7 @@ def run_service(config: BenchTwinConfig, echo: Callable[[str], None] = print) ->
     from fastapi.testclient import TestClient
 
     from services.twin.app import create_app
-    from services.twin.sampler import evaluate_all
+    from services.twin.pipeline import evaluate_all
     from services.twin.settings import TwinSettings
     from services.twin.worker import CeleryRunner
 

@@ -21,6 +21,5 @@ Domain modules, each importing only modules listed before it:
 - :mod:`~services.twin.pipeline`: one request end to end: chunks, runners, merging, ranking, rendering.
 
 None of them imports FastAPI or Celery; :mod:`services.twin.app` (HTTP) and :mod:`services.twin.worker` (Celery
-tasks over Redis) are thin adapters over :mod:`~services.twin.pipeline`. :mod:`services.twin.sampler` only
-re-exports names for importers outside the twin that still use the old module.
+tasks over Redis) are thin adapters over :mod:`~services.twin.pipeline`.
 """

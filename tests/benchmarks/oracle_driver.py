@@ -19,7 +19,8 @@ from adaptpnp.contracts.scene import SceneSpec, orientation_error_deg, position_
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import yaw_of
 from services.executor.episodes import EpisodeManager
-from services.twin.sampler import WorldCache, sample
+from services.twin.pipeline import sample
+from services.twin.world_cache import WorldCache
 
 SAMPLED = {Primitive.push, Primitive.rotate, Primitive.moveto}
 

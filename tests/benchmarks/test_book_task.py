@@ -12,10 +12,10 @@ from adaptpnp.benchmarks import get, names
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
 from adaptpnp.contracts.plan import PlanStep, Primitive
-from adaptpnp.geometry import quat_to_matrix, rotate, yaw_of
+from adaptpnp.geometry import heading_of, quat_to_matrix, rotate, yaw_of
 from services.executor.arm import MAX_APERTURE_M
 from services.executor.episodes import EpisodeManager
-from services.twin.sampler import WorldCache, heading_of
+from services.twin.world_cache import WorldCache
 from tests.benchmarks.oracle_driver import description_of, run_oracle
 
 

@@ -15,7 +15,7 @@ from adaptpnp.contracts.plan import PlanStep, Primitive
 from adaptpnp.geometry import box_corners, quat_to_matrix
 from services.executor.arm import MAX_APERTURE_M
 from services.executor.episodes import EpisodeManager
-from services.twin.sampler import WorldCache
+from services.twin.world_cache import WorldCache
 from tests.benchmarks.oracle_driver import description_of, run_oracle
 
 

@@ -30,7 +30,7 @@ from adaptpnp.sim.world import World
 from services.executor.episodes import EpisodeManager
 from services.executor.skills.planar import footprint
 from services.executor.skills.tool import ToolConfig, plan_stroke, tool_geometry
-from services.twin.sampler import sample
+from services.twin.pipeline import sample
 
 SEEDS = range(10)
 TOOLS = {"tool_hook": "hook", "tool_pusher": "pusher"}

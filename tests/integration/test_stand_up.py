@@ -20,7 +20,7 @@ from adaptpnp.geometry import quat_from_axis_angle, quat_multiply
 from adaptpnp.pivot import find_stop, stood_up_center
 from services.executor.skills import run_step
 from services.executor.skills.tipping import face_error
-from services.twin.sampler import sample
+from services.twin.pipeline import sample
 from tests.executor.executor_scenes import stop_scene, world_and_arm
 
 

@@ -15,12 +15,12 @@ import pytest
 from adaptpnp.benchmarks import get
 from adaptpnp.benchmarks.slope import RAMP_ANGLE_RAD, RAMP_HEIGHT_M
 from adaptpnp.benchmarks.wall import CARD_SIZE, CHAMFER_ANGLE_RAD
+from adaptpnp.camera import back_project
 from adaptpnp.contracts.grounding import GroundRequest
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import angle_between, box_corners, up_in_body
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
-from services.gateway.loop import back_project
 from services.planner.backends.offline import offline_ground
 from services.twin.fixtures import against_orientation, faces_for, fixture_group, generate_against
 from services.twin.generators import generate_push
