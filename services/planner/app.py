@@ -26,7 +26,7 @@ from adaptpnp.contracts import (
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from services.common.http import ServiceError, create_service_app
 from services.planner.backends import PlannerBackend, PlannerError, make_backend
-from services.planner.backends.offline import offline_ground
+from services.planner.offline.grounding import offline_ground
 from services.planner.settings import PlannerSettings
 
 T = TypeVar("T")

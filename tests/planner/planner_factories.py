@@ -1,4 +1,4 @@
-"""Hand-built planner requests: a tiny real PNG, a box scene described as the executor would."""
+"""Hand-built planner requests: a tiny real PNG, a box scene described as the executor would, benchmark card scenes."""
 
 from __future__ import annotations
 
@@ -119,3 +119,16 @@ def plan_request(
     return PlanRequest(
         instruction="Move the box to the target pose.", observation=observation(description), history=history or []
     )
+
+
+def card_task(task: str, seed: int = 3):  # type: ignore[no-untyped-def]
+    """The scene description of a benchmark card task at reset, as the executor describes it, without its name."""
+    from types import SimpleNamespace
+
+    from adaptpnp.benchmarks import REGISTRY
+    from adaptpnp.sim.render import describe
+
+    spec = REGISTRY[task].make_scene(seed)
+    poses = {b.name: b.pose for b in [*spec.objects, *spec.fixtures]}
+    d = describe(SimpleNamespace(spec=spec, get_pose=poses.__getitem__))  # type: ignore[arg-type]
+    return d.model_copy(update={"scene_name": ""})  # the planner must not need the task's name

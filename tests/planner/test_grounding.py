@@ -30,17 +30,17 @@ from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.geometry import quat_from_yaw
 from services.planner.app import create_app
-from services.planner.backends.offline import (
+from services.planner.backends.openai import OpenAIBackend
+from services.planner.base import GENERIC_PLACES, PlannerError, known_places
+from services.planner.offline.backend import OfflineBackend
+from services.planner.offline.grounding import (
     EDGE_INSET_M,
     FIXTURE_CLEARANCE_M,
     PLACES,
     REACH_M,
     TOWARD_MIN_FRACTION,
-    OfflineBackend,
     offline_ground,
 )
-from services.planner.backends.openai import OpenAIBackend
-from services.planner.base import GENERIC_PLACES, PlannerError, known_places
 from services.planner.settings import PlannerSettings
 
 CAMERA = default_camera()

@@ -26,9 +26,9 @@ from adaptpnp.contracts import (
 from adaptpnp.geometry import quat_from_yaw
 from services.planner.app import create_app
 from services.planner.backends import make_backend
-from services.planner.backends.offline import OfflineBackend
 from services.planner.backends.oracle import OracleBackend, oracle_for, task_of_scene
 from services.planner.base import PlannerError
+from services.planner.offline.backend import OfflineBackend
 from services.planner.settings import PlannerSettings
 
 PROBE = "oracle_probe"

@@ -24,8 +24,8 @@ from adaptpnp.contracts import (
     SelectResponse,
 )
 from services.planner.app import create_app
-from services.planner.backends.offline import OfflineBackend
 from services.planner.base import PlannerError
+from services.planner.offline.backend import OfflineBackend
 from services.planner.settings import PlannerSettings
 
 

@@ -85,7 +85,7 @@ def test_plan_sends_the_real_protocol_and_parses_the_answer(server: tuple[FakeOp
 def test_history_of_failures_and_reflections_is_in_the_prompt(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
     backend, _ = make(server[1])
     fake.queue(completion(GOOD_PLAN))
-    from services.planner.backends.offline import OfflineBackend
+    from services.planner.offline.backend import OfflineBackend
 
     first = OfflineBackend().plan(plan_request()).plan
     backend.plan(plan_request([failed(first, 0, ErrorCode.no_grasp_found, message="object wider than gripper")]))
@@ -214,7 +214,7 @@ def test_reflect(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
     fake.queue(
         completion({"cause": "too wide", "extra": 1}), completion({"cause": "Box 0.12 m > 0.08 m", "advice": "Push"})
     )
-    from services.planner.backends.offline import OfflineBackend
+    from services.planner.offline.backend import OfflineBackend
 
     plan = OfflineBackend().plan(plan_request()).plan
     obs = observation()

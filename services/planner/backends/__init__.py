@@ -16,7 +16,7 @@ def make_backend(settings: PlannerSettings) -> PlannerBackend:
         from services.planner.backends.openai import OpenAIBackend
 
         return OpenAIBackend(settings)
-    from services.planner.backends.offline import OfflineBackend
+    from services.planner.offline.backend import OfflineBackend
 
     return OfflineBackend()
 

@@ -33,8 +33,8 @@ from adaptpnp.contracts import (
     SelectResponse,
     check_plan,
 )
-from services.planner.backends.offline import OfflineBackend
 from services.planner.base import PlannerError, movable_object_names
+from services.planner.offline import selector
 
 _SCENE_NAME = re.compile(r"^(?P<task>.+)-(?P<seed>\d+)$")
 
@@ -80,9 +80,6 @@ class OracleBackend:
 
     name = "oracle"
 
-    def __init__(self) -> None:
-        self._selector = OfflineBackend()
-
     def plan(self, request: PlanRequest) -> PlanResponse:
         d = request.observation.description
         oracle = oracle_for(d.scene_name)
@@ -126,5 +123,4 @@ class OracleBackend:
         return ReflectResponse(reflection=Reflection(cause=cause, advice=advice), backend=self.name)
 
     def select(self, request: SelectRequest) -> SelectResponse:
-        answer = self._selector.select(request)
-        return answer.model_copy(update={"backend": self.name})
+        return selector.select(request, backend=self.name)

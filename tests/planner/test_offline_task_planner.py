@@ -1,37 +1,24 @@
-"""The offline backend: simplest plan first, learning from execution feedback, reflection and selection."""
+"""The offline task planner: simplest plan first, then strategies picked by the replanning rules from the feedback."""
 
 from __future__ import annotations
 
-import math
-
 import pytest
-from planner_factories import (
-    APERTURE,
-    TARGET_POSITION,
-    TARGET_YAW,
-    box_description,
-    failed,
-    observation,
-    plan_request,
-    png_image,
-)
+from planner_factories import box_description, card_task, failed, observation, plan_request
 
 from adaptpnp.contracts import (
     AttemptRecord,
-    CandidateView,
     ErrorCode,
     ErrorInfo,
     PlanSkeleton,
     PlanStep,
-    Pose,
     Primitive,
     ReflectRequest,
-    SelectRequest,
     check_plan,
 )
-from adaptpnp.geometry import quat_from_yaw
-from services.planner.backends.offline import REPLAN_RULES, STRATEGIES, OfflineBackend
 from services.planner.base import PlannerError
+from services.planner.offline.backend import OfflineBackend
+from services.planner.offline.replanning import REPLAN_RULES
+from services.planner.offline.strategies import STRATEGIES
 
 backend = OfflineBackend()
 
@@ -170,123 +157,6 @@ def test_unknown_target_object_is_a_request_error() -> None:
     assert info.value.code is ErrorCode.invalid_request and "'mug'" in info.value.message
 
 
-def reflect(code: ErrorCode, step: int = 0, message: str = "skill failed"):  # type: ignore[no-untyped-def]
-    plan = backend.plan(plan_request()).plan
-    return backend.reflect(
-        ReflectRequest(
-            instruction="Move the box to the target pose.",
-            plan=plan,
-            failed_step=step,
-            error=ErrorInfo(code=code, message=message),
-            observation=observation(),
-        )
-    ).reflection
-
-
-def test_reflection_compares_width_to_gripper_aperture() -> None:
-    r = reflect(ErrorCode.no_grasp_found, message="no grasp pose found")
-    assert "0.120 m across" in r.cause and f"{APERTURE:.3f} m opening" in r.cause
-    assert "grasp(box)" in r.cause and "no grasp pose found" in r.cause
-    assert "push" in r.advice.lower() and "target" in r.advice
-
-
-def test_reflection_for_a_thin_object_says_it_lies_flat() -> None:
-    d = box_description()
-    card = d.bodies[1].model_copy(update={"size_m": (0.05, 0.09, 0.005)})
-    d = d.model_copy(
-        update={
-            "bodies": [d.bodies[0], card],
-            "target_pose": d.target_pose.model_copy(update={"position": (0.6, 0.0, 0.5)}),
-        }
-    )
-    plan = backend.plan(plan_request(description=d)).plan
-    r = backend.reflect(
-        ReflectRequest(
-            instruction="Put the card on the shelf.",
-            plan=plan,
-            failed_step=0,
-            error=ErrorInfo(code=ErrorCode.no_grasp_found, message="none"),
-            observation=observation(d),
-        )
-    ).reflection
-    assert "0.005 m thick" in r.cause
-    assert "nearest table edge" in r.advice
-
-
-@pytest.mark.parametrize("code", [c for c in ErrorCode])
-def test_every_error_code_has_a_cause_and_advice(code: ErrorCode) -> None:
-    r = reflect(code, step=1)
-    assert code.value in r.cause and "moveto(box, place=target)" in r.cause
-    assert len(r.advice) > 20
-
-
-def test_reflect_rejects_a_failed_step_past_the_plan() -> None:
-    with pytest.raises(PlannerError) as info:
-        reflect(ErrorCode.collision, step=7)
-    assert info.value.code is ErrorCode.invalid_request
-
-
-def candidates() -> list[CandidateView]:
-    tx, ty, tz = TARGET_POSITION
-    return [
-        CandidateView(
-            index=0, pose=Pose(position=(tx + 0.06, ty, tz), orientation=quat_from_yaw(TARGET_YAW)), image=png_image()
-        ),
-        # right place, but 180 deg off: the same box footprint, so the yaw error is zero (symmetry-blind)
-        CandidateView(
-            index=1, pose=Pose(position=(tx + 0.01, ty, tz), orientation=quat_from_yaw(TARGET_YAW + math.pi))
-        ),
-        CandidateView(
-            index=2, pose=Pose(position=(tx, ty, tz), orientation=quat_from_yaw(TARGET_YAW + math.radians(40)))
-        ),
-        CandidateView(index=3, pose=Pose(position=(0.3, 0.3, tz))),
-    ]
-
-
-def select(step: PlanStep, cands: list[CandidateView] | None = None, region: bool = False):  # type: ignore[no-untyped-def]
-    return backend.select(
-        SelectRequest(
-            instruction="Move the box to the target pose.",
-            step=step,
-            candidates=cands or candidates(),
-            description=box_description(region=region),
-        )
-    )
-
-
-def test_selection_picks_the_candidate_nearest_the_target_pose() -> None:
-    answer = select(PlanStep(primitive=Primitive.push, object="box", params={"place": "target"}))
-    # 1 cm and 0 deg (symmetric) beats 0 cm and 40 deg (40 deg ~ 12 cm at 3 cm per 10 deg) and 6 cm
-    assert answer.index == 1
-    assert "candidate 1" in answer.reasoning
-
-
-def test_selection_without_a_target_place_takes_the_best_ranked() -> None:
-    step = PlanStep(primitive=Primitive.push, object="box", params={"place": "nearest table edge"})
-    assert select(step).index == 0
-    shuffled = list(reversed(candidates()))
-    assert select(step, shuffled).index == 0
-
-
-def test_selection_for_a_region_target_takes_the_nearest_to_its_centre() -> None:
-    answer = select(PlanStep(primitive=Primitive.moveto, object="box", params={"place": "target"}), region=True)
-    assert answer.index == 2
-
-
-def test_selection_returns_a_number_that_was_offered() -> None:
-    cands = [c.model_copy(update={"index": c.index + 5}) for c in candidates()]
-    for place in ("target", "nearest table edge"):
-        answer = select(PlanStep(primitive=Primitive.push, object="box", params={"place": place}), cands)
-        assert answer.index in {c.index for c in cands}
-
-
-def test_selection_rejects_repeated_candidate_numbers() -> None:
-    cands = [c.model_copy(update={"index": 0}) for c in candidates()]
-    with pytest.raises(PlannerError) as info:
-        select(PlanStep(primitive=Primitive.push, object="box", params={"place": "target"}), cands)
-    assert info.value.code is ErrorCode.invalid_request
-
-
 # ---------------------------------------------------------------------- resting on another face than the target's
 
 
@@ -328,26 +198,6 @@ def test_an_object_that_fits_the_gripper_on_the_target_face_is_tipped_then_carri
     assert "0.058 m across" in reflection.advice and "grasp it and carry it" in reflection.advice
 
 
-def test_selection_for_a_rotate_step_prefers_the_target_face() -> None:
-    from adaptpnp.geometry import quat_from_axis_angle, quat_multiply
-
-    tx, ty, tz = TARGET_POSITION
-    target_q = quat_from_yaw(TARGET_YAW)
-    on_side = quat_multiply(target_q, quat_from_axis_angle((1.0, 0.0, 0.0), math.pi / 2))  # another face down
-    upside_down = quat_multiply(target_q, quat_from_axis_angle((1.0, 0.0, 0.0), math.pi))  # the same face, by symmetry
-    cands = [
-        CandidateView(index=0, pose=Pose(position=(tx, ty, tz), orientation=on_side)),  # exactly there, wrong face
-        CandidateView(index=1, pose=Pose(position=(tx + 0.03, ty, tz), orientation=upside_down)),
-        CandidateView(index=2, pose=Pose(position=(tx + 0.01, ty, tz), orientation=quat_from_yaw(TARGET_YAW + 0.3))),
-    ]
-    answer = select(PlanStep(primitive=Primitive.rotate, object="box", params={"place": "target"}), cands)
-    # both 1 and 2 rest on the target's face; 2 is 1 cm and 17 deg off (score ~6 cm), 1 is 3 cm and 0 deg
-    assert answer.index == 1
-    assert "2 of 3 candidates rest on the target pose's face" in answer.reasoning
-    # a push step compares headings only: the wrong-face candidate at the exact spot wins there
-    assert select(PlanStep(primitive=Primitive.push, object="box", params={"place": "target"}), cands).index == 0
-
-
 def test_a_tool_that_slipped_is_grasped_afresh_and_used_again() -> None:
     d = box_description(hook=True)
     first = backend.plan(plan_request(description=d)).plan
@@ -369,19 +219,6 @@ def test_a_tool_that_slipped_is_grasped_afresh_and_used_again() -> None:
 
 
 # ---------------------------------------------------------------------- flat cards: a fixture or the table edge first
-
-
-def card_task(task: str, seed: int = 3):  # type: ignore[no-untyped-def]
-    """The scene description of a benchmark card task at reset, as the executor describes it, without its name."""
-    from types import SimpleNamespace
-
-    from adaptpnp.benchmarks import REGISTRY
-    from adaptpnp.sim.render import describe
-
-    spec = REGISTRY[task].make_scene(seed)
-    poses = {b.name: b.pose for b in [*spec.objects, *spec.fixtures]}
-    d = describe(SimpleNamespace(spec=spec, get_pose=poses.__getitem__))  # type: ignore[arg-type]
-    return d.model_copy(update={"scene_name": ""})  # the planner must not need the task's name
 
 
 def rename_fixtures(d, names: dict[str, str]):  # type: ignore[no-untyped-def]
@@ -492,8 +329,7 @@ def test_a_card_already_on_the_target_pad_may_be_pushed_into_place() -> None:
 
 def test_a_card_turned_over_on_the_target_pad_is_still_at_the_targets_level() -> None:
     """A carry may set the card down turned over (z axis down: the description says not upright); at the target's
-    height it still lies on the target's pair of faces, so a push refines it (Edge seed 2001 ended 11.6 degrees off
-    because the planner carried it back to the table edge instead)."""
+    height it still lies on the target's pair of faces, so a push refines it instead of a carry from the table edge."""
     d = card_task("edge")
     tp = d.target_pose
     on_pad = [
@@ -522,20 +358,3 @@ def test_a_card_turned_over_on_the_target_pad_is_still_at_the_targets_level() ->
     ]
     d2 = d.model_copy(update={"bodies": standing})
     assert labels(backend.plan(plan_request(history, d2)).plan) != ["push(card, place=target, contact=alternate)"]
-
-
-def test_reflection_on_a_flat_card_names_the_fixture_and_the_raised_target() -> None:
-    d = card_task("wall")
-    first = backend.plan(plan_request(description=d)).plan
-    r = backend.reflect(
-        ReflectRequest(
-            instruction="Pick up the card.",
-            plan=first,
-            failed_step=0,
-            error=ErrorInfo(code=ErrorCode.no_grasp_found, message="no grasp"),
-            observation=observation(d),
-        )
-    ).reflection
-    assert "thick and lies flat" in r.cause
-    assert "The target rests on 'pad', 0.020 m above the table" in r.advice
-    assert "push it against the fixture 'wall' (with 'chamfer')" in r.advice

@@ -1,0 +1,260 @@
+"""Offline region reasoning and 2D grounding: each place word becomes a described region and a pixel.
+
+Region reasoning works from the scene description (no image, no depth): each place word becomes a
+positional description and a 3D anchor point; 2D grounding projects the anchor into the image with the
+observation's camera. The gateway back-projects the pixel through the depth image, so what counts is the
+pixel: every anchor is chosen on a surface the camera sees (the table top), a little away from a boundary,
+so the pixel's depth is that surface and not the background.
+
+Place words (:data:`PLACES`): ``"target"`` (the target pose or region), ``"nearest table edge"`` (an
+overhang at the table edge nearest the object), ``"toward target"`` (a point between the object and its
+target, inside the arm's reach), ``"nearest fixture"`` (against the static fixture nearest the object),
+and the name of any fixture of the scene.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+
+from adaptpnp.camera import project
+from adaptpnp.contracts import ErrorCode, ObjectDescription, SceneDescription
+from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from adaptpnp.contracts.scene import CameraSpec
+from services.planner.base import PlannerError, check_place, fixture_names
+from services.planner.offline.footprints import footprint_distance, footprint_point
+from services.planner.offline.scene_facts import Scene, fmt
+
+#: Place words of the offline planner's plans, with what they mean (:func:`offline_ground` grounds them).
+PLACES: dict[str, str] = {
+    "target": "the target pose (or region) of the object",
+    "nearest table edge": "a pose overhanging the table edge nearest the object, so a gripper can reach under it",
+    "toward target": "a pose between the object and its target, inside the arm's reach",
+    "nearest fixture": "against the static fixture nearest the object (tilt about the contact edge)",
+}
+
+#: The table-edge anchor sits this far inside the table's boundary on the table top: a pixel exactly on the
+#: boundary can round onto the background (no depth) or the slab's side. 1.5 cm is about 3 px of the default
+#: camera (4.5 mm per pixel at 1.25 m).
+EDGE_INSET_M = 0.015
+#: An edge whose line passes this close to the robot base is the arm's own edge and never the "nearest table
+#: edge": an object overhanging there sits in the arm's base, inside its minimum reach.
+ROBOT_EDGE_CLEARANCE_M = 0.2
+#: A fixture anchor sits this far outside the fixture's footprint, on the table in front of the face toward the
+#: object: the face's foot itself is the fixture's edge in a top-down image.
+FIXTURE_CLEARANCE_M = 0.01
+#: "toward target": the anchor is at least this fraction of the way from the object to its target ...
+TOWARD_MIN_FRACTION = 0.5
+#: ... and further if needed to be within this distance of the robot base (a comfortable table-height reach of the
+#: Panda, whose nominal reach is 0.855 m).
+REACH_M = 0.7
+
+_ROBOT_BASE_RE = re.compile(r"robot base stands at \(\s*(-?\d+(?:\.\d+)?),\s*(-?\d+(?:\.\d+)?)\s*\)")
+
+
+def robot_base_xy(d: SceneDescription) -> tuple[float, float]:
+    """The robot base's (x, y) as the description's text states it ('the robot base stands at (x, y)'), else (0, 0)."""
+    m = _ROBOT_BASE_RE.search(d.text)
+    return (float(m.group(1)), float(m.group(2))) if m else (0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class GroundedRegion:
+    """A grounded region: what it is in words, and the world point that stands for it."""
+
+    text: str
+    anchor: tuple[float, float, float]
+    reasoning: str
+
+
+def table_edge_region(s: Scene) -> GroundedRegion:
+    """The table edge nearest the object's centre, skipping the edge the arm stands at.
+
+    The anchor is the point of that edge straight across from the object's centre (the foot of the
+    perpendicular from the centre to the edge line), moved :data:`EDGE_INSET_M` inside the boundary
+    on the table top. It is the edge point, not a placement: the twin samples object poses around it
+    and its feasibility filter keeps those that rest overhanging the edge without falling.
+    """
+    d = s.d
+    x, y, _ = s.obj.position
+    x0, x1, y0, y1 = d.table_bounds
+    bx, by = robot_base_xy(d)
+    gaps = {"-x": x - x0, "+x": x1 - x, "-y": y - y0, "+y": y1 - y}
+    lines = {"-x": ("x", x0), "+x": ("x", x1), "-y": ("y", y0), "+y": ("y", y1)}
+
+    def robot_edge(side: str) -> bool:
+        axis, value = lines[side]
+        along, lo, hi = (by, y0, y1) if axis == "x" else (bx, x0, x1)
+        across = bx if axis == "x" else by
+        return abs(across - value) <= ROBOT_EDGE_CLEARANCE_M and lo <= along <= hi
+
+    sides = [k for k in gaps if not robot_edge(k)] or list(gaps)
+    side = min(sides, key=lambda k: (gaps[k], k))
+    inset = EDGE_INSET_M
+    cx = min(max(x, x0 + inset), x1 - inset)
+    cy = min(max(y, y0 + inset), y1 - inset)
+    point = {
+        "-x": (x0 + inset, cy),
+        "+x": (x1 - inset, cy),
+        "-y": (cx, y0 + inset),
+        "+y": (cx, y1 - inset),
+    }[side]
+    anchor = (float(point[0]), float(point[1]), float(d.table_top_z))
+    skipped = sorted(set(gaps) - set(sides))
+    text = (
+        f"the nearest table edge to the {s.name} (the {side} edge, {gaps[side]:.3f} m from its centre), "
+        "on the table top"
+    )
+    reasoning = (
+        f"'{s.name}' is at {fmt(s.obj.position)}; its distances to the table edges are "
+        + ", ".join(f"{k}: {v:.3f} m" for k, v in gaps.items())
+        + (f" (the {', '.join(skipped)} edge is where the arm stands, skipped)" if skipped else "")
+        + f". The nearest is {side}; the anchor is the edge point straight across from its centre, "
+        f"{100 * inset:.1f} cm inside the edge: {fmt(anchor)}."
+    )
+    return GroundedRegion(text, anchor, reasoning)
+
+
+def fixture_region(s: Scene, fixture: ObjectDescription, *, nearest: bool = False) -> GroundedRegion:
+    """The foot of a fixture on the side facing the object.
+
+    The anchor is the point of the fixture's footprint boundary nearest the object's centre, moved
+    :data:`FIXTURE_CLEARANCE_M` outward (toward the object) and put at table height: a point on the
+    table top in front of that face, which a top-down camera sees.
+    """
+    x, y, _ = s.obj.position
+    wx, wy, normal, face = footprint_point(fixture, x, y)
+    ax = wx + FIXTURE_CLEARANCE_M * math.cos(normal)
+    ay = wy + FIXTURE_CLEARANCE_M * math.sin(normal)
+    anchor = (float(ax), float(ay), float(s.d.table_top_z))
+    dist = math.hypot(wx - x, wy - y)
+    which = "the nearest fixture, " if nearest else ""
+    text = f"the foot of {which}the {fixture.name}, on its {face} face toward the {s.name}, on the table top"
+    reasoning = (
+        f"'{fixture.name}' ({fixture.shape} {fixture.size_m[0]:.3f} x {fixture.size_m[1]:.3f} x "
+        f"{fixture.size_m[2]:.3f} m at {fmt(fixture.position)}, heading {fixture.yaw_deg:.0f} deg) is {dist:.3f} m "
+        f"from '{s.name}' at its {face} face; the anchor is the nearest point of its footprint, "
+        f"{100 * FIXTURE_CLEARANCE_M:.0f} cm out toward the object at table height: {fmt(anchor)}."
+    )
+    return GroundedRegion(text, anchor, reasoning)
+
+
+def toward_target_region(s: Scene) -> GroundedRegion:
+    """A point part-way from the object to its target: at least half way, further if that brings it into reach.
+
+    The fraction is the smallest in [:data:`TOWARD_MIN_FRACTION`, 1] that puts the point within :data:`REACH_M`
+    of the robot base (the one nearest the base if none does); the point is kept on the table, at least half the
+    object's smaller extent inside the boundary.
+    """
+    tp = s.target_point()
+    if tp is None:
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            "place 'toward target' needs a target pose or region in the scene description; use another place word",
+        )
+    d = s.d
+    x, y, _ = s.obj.position
+    bx, by = robot_base_xy(d)
+    fractions = [TOWARD_MIN_FRACTION + (1 - TOWARD_MIN_FRACTION) * i / 50 for i in range(51)]
+
+    def at(t: float) -> tuple[float, float]:
+        return x + t * (tp[0] - x), y + t * (tp[1] - y)
+
+    reach = [t for t in fractions if math.hypot(at(t)[0] - bx, at(t)[1] - by) <= REACH_M]
+    t = reach[0] if reach else min(fractions, key=lambda f: math.hypot(at(f)[0] - bx, at(f)[1] - by))
+    px, py = at(t)
+    x0, x1, y0, y1 = d.table_bounds
+    margin = min(min(s.horizontal_extents()) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
+    px, py = min(max(px, x0 + margin), x1 - margin), min(max(py, y0 + margin), y1 - margin)
+    anchor = (float(px), float(py), float(d.table_top_z))
+    dist = math.hypot(px - bx, py - by)
+    text = f"a point {100 * t:.0f}% of the way from the {s.name} to its target, on the table top"
+    reasoning = (
+        f"'{s.name}' is at {fmt(s.obj.position)} and its target at {fmt(tp)}; {100 * t:.0f}% of the way is "
+        f"{dist:.3f} m from the robot base at ({bx:.2f}, {by:.2f})"
+        + ("" if reach else f", the nearest to the base along the way (none is within {REACH_M:.2f} m)")
+        + f": {fmt(anchor)}."
+    )
+    return GroundedRegion(text, anchor, reasoning)
+
+
+def target_region(s: Scene) -> GroundedRegion:
+    """The target: its centre's foot on the table top when it rests there, else the target point itself."""
+    tp = s.target_point()
+    if tp is None:
+        raise PlannerError(
+            ErrorCode.invalid_request, "place 'target' needs a target pose or region in the scene description"
+        )
+    kind = "target pose" if s.d.target_pose is not None else "target region"
+    anchor = (float(tp[0]), float(tp[1]), float(s.d.table_top_z if s.target_on_surface() else tp[2]))
+    text = f"the {kind} of the {s.name}" + (", on the table top" if s.target_on_surface() else "")
+    return GroundedRegion(text, anchor, f"The {kind} is centred at {fmt(tp)}; the anchor is {fmt(anchor)}.")
+
+
+def reason_region(s: Scene, place: str) -> GroundedRegion:
+    """Region reasoning: the place word (canonical, known) as a description and a world anchor."""
+    if place == "target":
+        return target_region(s)
+    if place == "nearest table edge":
+        return table_edge_region(s)
+    if place == "toward target":
+        return toward_target_region(s)
+    x, y, _ = s.obj.position
+    if place == "nearest fixture":
+        if not s.fixtures:
+            raise PlannerError(
+                ErrorCode.invalid_request,
+                "place 'nearest fixture' needs a static fixture in the scene, and it has none; use another place word",
+            )
+        f = min(s.fixtures, key=lambda b: (footprint_distance(b, x, y), b.name))
+        return fixture_region(s, f, nearest=True)
+    by_name = {b.name: b for b in s.fixtures}
+    if place not in by_name:  # check_place admits only the generic words and fixture names
+        raise PlannerError(ErrorCode.invalid_request, f"no fixture {place!r}; fixtures: {fixture_names(s.d)}")
+    return fixture_region(s, by_name[place])
+
+
+def offline_ground(request: GroundRequest, *, backend: str = "offline") -> GroundResponse:
+    """Ground the step's place word from the scene description and the camera (no image, no model).
+
+    Region reasoning (:func:`reason_region`) gives a description and a world anchor; 2D grounding
+    projects the anchor with the observation's camera (``adaptpnp.camera.project``). Any backend
+    that reasons from the description (the oracle too) can answer with this function.
+    ``PlannerError(invalid_request)`` when the place word is unknown (the message names the known
+    ones), the step acts on no movable object, or the region is not in the camera's view.
+    """
+    place = check_place(request)
+    d = request.observation.description
+    step = request.step
+    s = Scene.of(d)
+    if step.object != s.name:
+        by_name = {b.name: b for b in d.bodies}
+        s = Scene(
+            d=d,
+            obj=by_name[step.object or ""],
+            fixtures=s.fixtures,
+            others=[b for b in d.bodies if b.role == "object" and b.name != step.object],
+        )
+    region = reason_region(s, place)
+    cam = request.observation.camera
+    k = cam.intrinsics
+    u, v, depth = (float(c) for c in project(region.anchor, CameraSpec(intrinsics=k, extrinsics=cam.extrinsics))[0])
+    if not (
+        math.isfinite(u) and math.isfinite(v) and depth > k.near and 0 <= u <= k.width - 1 and 0 <= v <= k.height - 1
+    ):
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            f"{region.text} ({fmt(region.anchor)}) is not in the camera's view: it projects to "
+            f"({u:.1f}, {v:.1f}) at depth {depth:.3f} m, outside the {k.width}x{k.height} image; "
+            "move the camera so it sees the region or use another place word",
+        )
+    return GroundResponse(
+        place=str(step.params["place"]),
+        region=region.text,
+        pixel=(u, v),
+        anchor=region.anchor,
+        reasoning=f"{region.reasoning} It projects to pixel ({u:.1f}, {v:.1f}).",
+        backend=backend,
+        model="rules-v1",
+    )

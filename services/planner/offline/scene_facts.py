@@ -1,0 +1,242 @@
+"""Scene facts: what the offline planner's rules read off a scene description, computed once per request.
+
+The rules see only ``observation.description`` (a :class:`SceneDescription`), as a VLM would read the
+prompt, never a benchmark's name. From it :class:`Scene` answers the questions the strategies ask:
+whether a push can reach the target (the target on the table, the object on the same face as the target:
+the description's ``upright`` flag against the target orientation, or the object already resting at the
+target's level); when it rests on another face, whether its extents on the target's face fit the gripper's
+opening; whether the target rests on a fixture (a pad, a shelf: a push cannot lift the object there);
+whether the object lies flat and too thin to pinch, and which nearby fixture it could be pushed against so
+part of it rises; and which elongated movable object could serve as a tool.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from adaptpnp.contracts import ErrorCode, ObjectDescription, SceneDescription
+from adaptpnp.geometry import quat_to_matrix
+from services.planner.base import PlannerError, movable_object_names
+from services.planner.offline.footprints import footprint_distance, footprints_touch, in_footprint
+
+#: A pose target (or an object) is at a surface's level when its centre is this close to resting height on it, m.
+REST_HEIGHT_TOL_M = 0.01
+#: An object lying flat and thinner than this cannot be pinched off the table (fingertips need height to close on).
+THIN_M = 0.02
+#: Fixtures farther than this from a flat object (footprint distance) are not used to tilt it, metres.
+FIXTURE_REACH_M = 0.30
+
+#: An object counts as a tool when its longest horizontal side is this many times its shortest ...
+TOOL_ASPECT = 2.5
+#: ... and at least this long, metres.
+TOOL_MIN_LENGTH_M = 0.15
+
+
+def fmt(p: tuple[float, ...] | list[float]) -> str:
+    """A point as the rules write it in their reasoning: ``(x, y, z)`` to the millimetre."""
+    return "(" + ", ".join(f"{v:.3f}" for v in p) + ")"
+
+
+@dataclass(frozen=True)
+class Scene:
+    """What the rules need from a scene description, computed once.
+
+    ``d`` is the description, ``obj`` the object to manipulate (its target object), ``fixtures`` the static
+    fixtures and ``others`` the other movable objects (tool candidates).
+    """
+
+    d: SceneDescription
+    obj: ObjectDescription
+    fixtures: list[ObjectDescription]
+    others: list[ObjectDescription]
+
+    @classmethod
+    def of(cls, d: SceneDescription) -> Scene:
+        """The facts of a description; ``PlannerError(invalid_request)`` when its target object is not movable."""
+        by_name = {b.name: b for b in d.bodies}
+        if d.target_object not in by_name or by_name[d.target_object].role != "object":
+            raise PlannerError(
+                ErrorCode.invalid_request,
+                f"the scene description's target object {d.target_object!r} is not among its movable objects "
+                f"({', '.join(movable_object_names(d)) or 'none'}); describe the scene with the target object in it",
+            )
+        return cls(
+            d=d,
+            obj=by_name[d.target_object],
+            fixtures=[b for b in d.bodies if b.role == "fixture"],
+            others=[b for b in d.bodies if b.role == "object" and b.name != d.target_object],
+        )
+
+    @property
+    def name(self) -> str:
+        return self.obj.name
+
+    def target_point(self) -> tuple[float, float, float] | None:
+        if self.d.target_pose is not None:
+            return tuple(self.d.target_pose.position)  # type: ignore[return-value]
+        return self.d.target_region_center
+
+    def _on_table_xy(self, x: float, y: float) -> bool:
+        x0, x1, y0, y1 = self.d.table_bounds
+        return x0 <= x <= x1 and y0 <= y <= y1
+
+    def target_upright(self) -> bool:
+        if self.d.target_pose is None:
+            return True
+        return float(quat_to_matrix(self.d.target_pose.orientation)[2, 2]) > math.cos(math.radians(10))
+
+    def target_rest_half_height(self) -> float | None:
+        """Half the object's height once it rests as the target pose has it (its extent along the up axis), m."""
+        if self.d.target_pose is None:
+            return None
+        m = quat_to_matrix(self.d.target_pose.orientation)
+        up = int(np.argmax(np.abs(m[2, :])))
+        return float(self.obj.size_m[up]) / 2
+
+    def target_on_surface(self) -> bool:
+        """Whether the target rests on the table top (a pose at resting height, or a region at table level).
+
+        A pose target resting on a fixture (a pad or a shelf on the table: :meth:`target_support`) does not.
+        """
+        p = self.target_point()
+        if p is None or not self._on_table_xy(p[0], p[1]):
+            return False
+        height = p[2] - self.d.table_top_z
+        slack = 0.05 if self.d.target_pose is None else 0.02
+        return -0.01 <= height <= max(self.obj.size_m) / 2 + slack and self.target_support() is None
+
+    def target_support(self) -> tuple[ObjectDescription, float] | None:
+        """The fixture the target pose rests on (a pad, a shelf) and its top's height above the table, if any.
+
+        A fixture counts when it stands upright, its footprint holds the target's centre and its top is where
+        the object's underside would be at the target (within :data:`REST_HEIGHT_TOL_M`).
+        """
+        half = self.target_rest_half_height()
+        if half is None or self.d.target_pose is None:
+            return None
+        tx, ty, tz = self.d.target_pose.position
+        for f in self.fixtures:
+            if not f.upright or not in_footprint(f, tx, ty):
+                continue
+            top = f.position[2] + f.size_m[2] / 2
+            if abs(tz - half - top) <= REST_HEIGHT_TOL_M:
+                return f, top - self.d.table_top_z
+        return None
+
+    def at_target_level(self) -> bool:
+        """Whether the object already rests at the target's height on the same face (e.g. on the target's pad).
+
+        The description's ``upright`` flag says only whether the body's z axis points up: a box turned over (z axis
+        down, as a carry may set it down) rests on the same pair of faces. So when the flags differ the height
+        decides: at the target's height, the object rests on a face of the target's extent, and when no other
+        extent of the object is that tall within the tolerance, on the target's pair of faces.
+        """
+        if self.d.target_pose is None:
+            return False
+        half = self.target_rest_half_height()
+        if half is None or abs(self.obj.position[2] - self.d.target_pose.position[2]) > REST_HEIGHT_TOL_M:
+            return False
+        if self.obj.upright == self.target_upright():
+            return True
+        return sum(1 for extent in self.obj.size_m if abs(extent / 2 - half) <= REST_HEIGHT_TOL_M) == 1
+
+    def flat_and_thin(self) -> bool:
+        """Lying flat and thinner than :data:`THIN_M`: fingers can neither get under it nor around its thickness."""
+        return self.obj.upright and self.obj.size_m[2] < THIN_M
+
+    def tilt_fixture(self) -> tuple[ObjectDescription, list[ObjectDescription], float] | None:
+        """The fixture to push a flat, thin object against so part of it rises (a wall, a ramp, a slot), if any.
+
+        Candidates: fixtures within :data:`FIXTURE_REACH_M` of the object's centre (footprint distance),
+        except the one the target rests on (where the object goes, not what tilts it). Fixtures whose
+        footprints touch (within :data:`~services.planner.offline.footprints.FIXTURE_JOIN_M`) form one group
+        (a wall and its chamfer, a slot's floor and backstop); the nearest group is taken and named by its
+        tallest upright member (the body the others are attached to), else its nearest member. Returns
+        (named fixture, group, distance).
+        """
+        support = self.target_support()
+        x, y, _ = self.obj.position
+        near = [
+            f
+            for f in self.fixtures
+            if (support is None or f.name != support[0].name) and footprint_distance(f, x, y) <= FIXTURE_REACH_M
+        ]
+        if not near:
+            return None
+        groups: list[list[ObjectDescription]] = []
+        for f in sorted(near, key=lambda b: b.name):
+            joined = [g for g in groups if any(footprints_touch(f, h) for h in g)]
+            merged = [f, *(h for g in joined for h in g)]
+            groups = [g for g in groups if g not in joined] + [merged]
+
+        def gdist(g: list[ObjectDescription]) -> float:
+            return min(footprint_distance(b, x, y) for b in g)
+
+        group = min(groups, key=lambda g: (gdist(g), min(b.name for b in g)))
+        upright = [b for b in group if b.upright]
+        if upright:
+            named = max(upright, key=lambda b: (b.position[2] + b.size_m[2] / 2, b.name))
+        else:
+            named = min(group, key=lambda b: (footprint_distance(b, x, y), b.name))
+        return named, sorted(group, key=lambda b: b.name), gdist(group)
+
+    def planar_target(self) -> bool:
+        """Whether a push (SE(2): x, y, yaw on its support) can in principle reach the target: the target rests on
+        the table on the object's current face, or the object already rests at the target's level (on its pad)."""
+        return (self.target_on_surface() and self.obj.upright == self.target_upright()) or self.at_target_level()
+
+    def needs_tip(self) -> bool:
+        """Whether the object rests on another face than the target pose's (upright now but not there, or the reverse).
+
+        Only a pose target on the table counts: the description's ``upright`` flag and the target's orientation
+        are all the planner sees of the faces.
+        """
+        return self.d.target_pose is not None and self.target_on_surface() and self.obj.upright != self.target_upright()
+
+    def extents_at_target(self) -> tuple[float, float] | None:
+        """The object's horizontal extents (smaller, larger) once it rests as the target pose has it, metres."""
+        if self.d.target_pose is None:
+            return None
+        m = quat_to_matrix(self.d.target_pose.orientation)
+        up = int(np.argmax(np.abs(m[2, :])))  # the body axis that points (most nearly) up at the target
+        lo, hi = sorted(float(v) for i, v in enumerate(self.obj.size_m) if i != up)
+        return lo, hi
+
+    def fits_gripper_at_target(self) -> bool:
+        """Whether, resting as at the target, the object is narrower than the gripper's opening (graspable)."""
+        ext = self.extents_at_target()
+        return ext is not None and ext[0] < self.d.gripper_max_aperture_m
+
+    def horizontal_extents(self) -> tuple[float, float]:
+        sx, sy, _ = self.obj.size_m
+        return (min(sx, sy), max(sx, sy)) if self.obj.upright else tuple(sorted(self.obj.size_m)[:2])  # type: ignore[return-value]
+
+    def tool(self) -> ObjectDescription | None:
+        """An elongated movable object that could serve as a hook or pusher, if any (longest first)."""
+        tools = []
+        for b in self.others:
+            lo, hi = sorted(b.size_m[:2])
+            if hi >= TOOL_MIN_LENGTH_M and hi >= TOOL_ASPECT * lo:
+                tools.append(b)
+        return max(tools, key=lambda b: (max(b.size_m[:2]), b.name)) if tools else None
+
+    def nearest_edge(self) -> tuple[str, float]:
+        x, y, _ = self.obj.position
+        x0, x1, y0, y1 = self.d.table_bounds
+        edges = {"-x": x - x0, "+x": x1 - x, "-y": y - y0, "+y": y1 - y}
+        side = min(edges, key=lambda k: (edges[k], k))
+        return side, edges[side]
+
+    def nearest_fixture(self) -> tuple[ObjectDescription, float] | None:
+        if not self.fixtures:
+            return None
+        x, y, _ = self.obj.position
+
+        def dist(b: ObjectDescription) -> float:
+            return math.hypot(b.position[0] - x, b.position[1] - y)
+
+        f = min(self.fixtures, key=lambda b: (dist(b), b.name))
+        return f, dist(f)
