@@ -52,7 +52,7 @@ import math
 
 import numpy as np
 
-from adaptpnp.benchmarks import BenchmarkTask, register
+from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
 from adaptpnp.benchmarks.common import POSITION_NOISE_M, YAW_NOISE_RAD, default_camera, default_robot, default_table
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
@@ -148,7 +148,7 @@ def make_scene(seed: int) -> SceneSpec:
         pose=Pose(position=(cx, cy, z), orientation=q_body),
     )
     return SceneSpec(
-        name=f"book-{seed}",
+        name=scene_name("book", seed),
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=default_table(),
@@ -189,5 +189,6 @@ TASK = register(
         description="Tip a book out of a tight row on a shelf, then pick it and place it at a 6D target on the table.",
         instruction="Take the blue book out of the shelf and put it on the translucent target pose.",
         make_scene=make_scene,
+        oracle_plan=oracle_plan,
     )
 )

@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from adaptpnp.benchmarks import BenchmarkTask, register
+from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
 from adaptpnp.benchmarks.common import default_camera, default_robot, default_table, jitter
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
@@ -85,7 +85,7 @@ def make_scene(seed: int) -> SceneSpec:
         pose=pose,
     )
     return SceneSpec(
-        name=f"box-{seed}",
+        name=scene_name("box", seed),
         kind="alignment",
         robot=default_robot(),
         table=default_table(),
@@ -121,5 +121,6 @@ TASK = register(
         description="Bring a box too wide for the gripper (lying or standing) into alignment with a 6D target pose.",
         instruction="Move the box to the translucent target pose.",
         make_scene=make_scene,
+        oracle_plan=oracle_plan,
     )
 )

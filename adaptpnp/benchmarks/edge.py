@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from adaptpnp.benchmarks import BenchmarkTask, register
+from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
 from adaptpnp.benchmarks.common import PAD_HEIGHT_M, default_camera, default_robot, jitter, target_pad
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
@@ -81,7 +81,7 @@ def make_scene(seed: int) -> SceneSpec:
         pose=Pose(position=(x, y, z), orientation=quat_from_yaw(yaw)),
     )
     return SceneSpec(
-        name=f"edge-{seed}",
+        name=scene_name("edge", seed),
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=edge_table(),
@@ -154,5 +154,6 @@ TASK = register(
         description="Slide a card too thin to grasp over a table edge, grasp the overhang and place it on a target.",
         instruction="Move the card to the translucent target pose.",
         make_scene=make_scene,
+        oracle_plan=oracle_plan,
     )
 )

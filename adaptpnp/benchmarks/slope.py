@@ -56,7 +56,7 @@ import math
 
 import numpy as np
 
-from adaptpnp.benchmarks import BenchmarkTask, register
+from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
 from adaptpnp.benchmarks.common import default_camera, default_robot, default_table, jitter, target_pad
 from adaptpnp.benchmarks.wall import CARD_SIZE, card, flat_target, sloped_plate
 from adaptpnp.contracts.common import Pose
@@ -104,7 +104,7 @@ def make_scene(seed: int) -> SceneSpec:
     rng = np.random.default_rng([seed, 0x5109E])
     x, y, yaw = jitter(rng, INITIAL_CENTER, RAMP_HEADING_RAD)
     return SceneSpec(
-        name=f"slope-{seed}",
+        name=scene_name("slope", seed),
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=default_table(),
@@ -155,5 +155,6 @@ TASK = register(
         description="Push a thin card part-way up a ramp so it tilts and can be grasped, then place it.",
         instruction="Pick up the blue card and put it on the translucent target pose.",
         make_scene=make_scene,
+        oracle_plan=oracle_plan,
     )
 )

@@ -59,7 +59,7 @@ import math
 
 import numpy as np
 
-from adaptpnp.benchmarks import BenchmarkTask, register
+from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
 from adaptpnp.benchmarks.common import default_camera, default_robot, jitter, target_pad
 from adaptpnp.benchmarks.wall import CARD_SIZE, card, flat_target
 from adaptpnp.contracts.common import Pose
@@ -140,7 +140,7 @@ def make_scene(seed: int) -> SceneSpec:
     rng = np.random.default_rng([seed, 0x5107])
     x, y, yaw = jitter(rng, INITIAL_CENTER, INITIAL_YAW)
     return SceneSpec(
-        name=f"slot-{seed}",
+        name=scene_name("slot", seed),
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=table(),
@@ -205,5 +205,6 @@ TASK = register(
         description="Tip a thin card into a slot past the table edge so it stands up, grasp it from the top, place it.",
         instruction="Pick up the blue card and put it on the translucent target pose.",
         make_scene=make_scene,
+        oracle_plan=oracle_plan,
     )
 )

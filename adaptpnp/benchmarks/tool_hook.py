@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from adaptpnp.benchmarks import BenchmarkTask, register
+from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
 from adaptpnp.benchmarks.common import default_robot, jitter
 from adaptpnp.camera import look_at
 from adaptpnp.contracts.common import Pose
@@ -145,7 +145,7 @@ def tool_scene(
         pose=Pose(position=(x, y, z), orientation=quat_from_yaw(yaw)),
     )
     return SceneSpec(
-        name=f"{task}-{seed}",
+        name=scene_name(task, seed),
         kind="tool_use",
         robot=default_robot(),
         table=tool_table(),
@@ -196,6 +196,7 @@ TASK = register(
         description="Pull an object lying beyond the arm's reach into a target region with an L-shaped hook.",
         instruction="Bring the block into the yellow target region.",
         make_scene=make_scene,
+        oracle_plan=oracle_plan,
     )
 )
 

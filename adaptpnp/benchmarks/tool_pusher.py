@@ -109,6 +109,7 @@ TASK = register(
         description="Push an object into a target region beyond the arm's reach with a T-shaped pusher stick.",
         instruction="Bring the block into the yellow target region.",
         make_scene=make_scene,
+        oracle_plan=oracle_plan,
     )
 )
 

@@ -59,7 +59,7 @@ import math
 
 import numpy as np
 
-from adaptpnp.benchmarks import BenchmarkTask, register
+from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
 from adaptpnp.benchmarks.common import PAD_HEIGHT_M, default_camera, default_robot, default_table, jitter, target_pad
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
@@ -214,7 +214,7 @@ def make_scene(seed: int) -> SceneSpec:
     rng = np.random.default_rng([seed, 0x3A11])
     x, y, yaw = jitter(rng, INITIAL_CENTER, WALL_HEADING_RAD)
     return SceneSpec(
-        name=f"wall-{seed}",
+        name=scene_name("wall", seed),
         kind="extrinsic_dexterity",
         robot=default_robot(),
         table=default_table(),
@@ -269,6 +269,7 @@ TASK = register(
         description="Tilt a thin card up against a wall (chamfered foot) so it can be grasped, then place it.",
         instruction="Pick up the blue card and put it on the translucent target pose.",
         make_scene=make_scene,
+        oracle_plan=oracle_plan,
     )
 )
 

@@ -1,16 +1,14 @@
-"""The oracle backend: dispatch on the scene name's task prefix, the same plan on a replan, clear errors."""
+"""The oracle backend: the registered task's oracle_plan for a scene's name, the same plan on a replan, clear errors."""
 
 from __future__ import annotations
 
-import sys
-import types
 from collections.abc import Iterator
 
 import pytest
 from fastapi.testclient import TestClient
 from planner_factories import box_description, failed, observation, plan_request
 
-from adaptpnp.benchmarks import REGISTRY, BenchmarkTask
+from adaptpnp.benchmarks import REGISTRY, BenchmarkTask, scene_name, task_for_scene, task_of_scene
 from adaptpnp.contracts import (
     CandidateView,
     ErrorCode,
@@ -26,7 +24,7 @@ from adaptpnp.contracts import (
 from adaptpnp.geometry import quat_from_yaw
 from services.planner.app import create_app
 from services.planner.backends import make_backend
-from services.planner.backends.oracle import OracleBackend, oracle_for, task_of_scene
+from services.planner.backends.oracle import OracleBackend, oracle_for
 from services.planner.base import PlannerError
 from services.planner.offline.backend import OfflineBackend
 from services.planner.settings import PlannerSettings
@@ -49,46 +47,55 @@ def probe_plan(description: SceneDescription) -> PlanSkeleton:
     )
 
 
-def _register(name: str, module: types.ModuleType) -> None:
-    sys.modules[f"adaptpnp.benchmarks.{name}"] = module
+def _register(name: str, oracle_plan) -> None:  # type: ignore[no-untyped-def]
     REGISTRY[name] = BenchmarkTask(
-        name=name, kind="alignment", description="probe", instruction="probe", make_scene=None
-    )  # type: ignore[arg-type]
+        name=name,
+        kind="alignment",
+        description="probe",
+        instruction="probe",
+        make_scene=None,  # type: ignore[arg-type]
+        oracle_plan=oracle_plan,
+    )
 
 
 @pytest.fixture
 def probe_tasks() -> Iterator[None]:
     """Two throwaway registered tasks: one with an oracle_plan, one without; removed afterwards."""
-    with_plan = types.ModuleType(f"adaptpnp.benchmarks.{PROBE}")
-    with_plan.oracle_plan = probe_plan  # type: ignore[attr-defined]
-    _register(PROBE, with_plan)
-    _register(NO_ORACLE, types.ModuleType(f"adaptpnp.benchmarks.{NO_ORACLE}"))
+    _register(PROBE, probe_plan)
+    _register(NO_ORACLE, None)
     try:
         yield
     finally:
         for name in (PROBE, NO_ORACLE):
             REGISTRY.pop(name, None)
-            sys.modules.pop(f"adaptpnp.benchmarks.{name}", None)
 
 
-def described(scene_name: str) -> SceneDescription:
-    return box_description().model_copy(update={"scene_name": scene_name})
+def described(name: str) -> SceneDescription:
+    return box_description().model_copy(update={"scene_name": name})
 
 
 @pytest.mark.parametrize(
-    ("scene_name", "task"),
+    ("name", "task"),
     [("tool_hook-3", "tool_hook"), ("box-0", "box"), ("tool_pusher-1042", "tool_pusher"), ("my-scene-7", "my-scene")],
 )
-def test_task_is_the_prefix_before_the_last_seed(scene_name: str, task: str) -> None:
-    assert task_of_scene(scene_name) == task
+def test_task_is_the_prefix_before_the_last_seed(name: str, task: str) -> None:
+    assert task_of_scene(name) == task
 
 
-@pytest.mark.parametrize("scene_name", ["", "box", "box-", "box-x", "-3"])
-def test_names_without_a_seed_have_no_task(scene_name: str) -> None:
-    assert task_of_scene(scene_name) is None
+@pytest.mark.parametrize("name", ["", "box", "box-", "box-x", "-3"])
+def test_names_without_a_seed_have_no_task(name: str) -> None:
+    assert task_of_scene(name) is None
+    assert task_for_scene(name) is None
 
 
-def test_plan_dispatches_to_the_task_modules_oracle(probe_tasks: None) -> None:
+@pytest.mark.parametrize("task", sorted(REGISTRY))
+def test_every_registered_task_names_its_scenes_for_the_oracle_and_registers_one(task: str) -> None:
+    assert scene_name(task, 1042) == f"{task}-1042"
+    assert task_for_scene(scene_name(task, 1042)) is REGISTRY[task]
+    assert callable(REGISTRY[task].oracle_plan)
+
+
+def test_plan_answers_with_the_registered_tasks_oracle(probe_tasks: None) -> None:
     d = described(f"{PROBE}-3")
     response = OracleBackend().plan(plan_request(description=d))
     assert response.backend == "oracle" and response.model == f"oracle:{PROBE}"
@@ -105,12 +112,12 @@ def test_replan_returns_the_same_plan_and_says_why(probe_tasks: None) -> None:
     assert "slipped" in again.reasoning and "skills" in again.reasoning
 
 
-@pytest.mark.parametrize("scene_name", ["kitchen-3", "my own scene", "", "box"])
-def test_scene_without_a_registered_task_is_a_planner_error(scene_name: str) -> None:
+@pytest.mark.parametrize("name", ["kitchen-3", "my own scene", "", "box"])
+def test_scene_without_a_registered_task_is_a_planner_error(name: str) -> None:
     with pytest.raises(PlannerError) as err:
-        OracleBackend().plan(plan_request(description=described(scene_name)))
+        OracleBackend().plan(plan_request(description=described(name)))
     assert err.value.code is ErrorCode.planner_error
-    assert f"no oracle for scene {scene_name!r}" in err.value.message
+    assert f"no oracle for scene {name!r}" in err.value.message
     assert "offline" in err.value.message  # says what to do instead
 
 

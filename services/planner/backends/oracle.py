@@ -1,24 +1,21 @@
 """The oracle planner: the known-correct plan skeleton of each benchmark task (like ravens' oracles).
 
-It reads the task from the scene's name (``description.scene_name``: ``"tool_hook-3"`` is seed 3 of
-``tool_hook``, the prefix before the last ``-<seed>``), and answers with that task module's
-``oracle_plan(description)`` (``adaptpnp.benchmarks.<task>``). Everything after it — sub-goal sampling
-in the twin and the skills in the executor — is the real pipeline, so a benchmark run with the oracle
-measures the tasks and the skills, not the planner.
+It finds the registered task of the scene from its name (``description.scene_name``, ``"<task>-<seed>"``:
+:func:`adaptpnp.benchmarks.task_for_scene`) and answers with the task's ``oracle_plan(description)``
+(:attr:`adaptpnp.benchmarks.BenchmarkTask.oracle_plan`). Everything after it — sub-goal sampling in the
+twin and the skills in the executor — is the real pipeline, so a benchmark run with the oracle measures
+the tasks and the skills, not the planner.
 
 On a replan the oracle answers with the same plan: it is known to be right, so a failure is the skills'
 fault and is reported as such (the reflection says what failed, the plan does not change). A scene with
-no registered oracle (a custom scene under another name, a task module without ``oracle_plan``) is a
+no registered oracle (a custom scene under another name, a task registered without ``oracle_plan``) is a
 ``PlannerError(planner_error)``. Selection is the offline selector's (nearest the target for
 ``place="target"``, else the twin's best-ranked candidate).
 """
 
 from __future__ import annotations
 
-import importlib
-import re
-from collections.abc import Callable
-
+from adaptpnp.benchmarks import REGISTRY, OraclePlan, task_for_scene, task_of_scene
 from adaptpnp.contracts import (
     ErrorCode,
     InvalidPlanError,
@@ -28,7 +25,6 @@ from adaptpnp.contracts import (
     Reflection,
     ReflectRequest,
     ReflectResponse,
-    SceneDescription,
     SelectRequest,
     SelectResponse,
     check_plan,
@@ -36,43 +32,24 @@ from adaptpnp.contracts import (
 from services.planner.base import PlannerError, movable_object_names
 from services.planner.offline import selector
 
-_SCENE_NAME = re.compile(r"^(?P<task>.+)-(?P<seed>\d+)$")
-
-OraclePlan = Callable[[SceneDescription], PlanSkeleton]
-
-
-def task_of_scene(scene_name: str) -> str | None:
-    """The benchmark task a scene name belongs to (``"tool_hook-3"`` -> ``"tool_hook"``), or None."""
-    m = _SCENE_NAME.match(scene_name.strip())
-    return m.group("task") if m else None
-
 
 def oracle_for(scene_name: str) -> OraclePlan:
     """The registered task's ``oracle_plan`` for a scene name; ``PlannerError(planner_error)`` when there is none."""
-    from adaptpnp.benchmarks import REGISTRY
-
-    task = task_of_scene(scene_name)
-    if task is None or task not in REGISTRY:
+    task = task_for_scene(scene_name)
+    if task is None:
         raise PlannerError(
             ErrorCode.planner_error,
             f"no oracle for scene {scene_name!r}: the oracle knows only benchmark scenes named '<task>-<seed>' "
             f"with a registered task ({', '.join(sorted(REGISTRY))}); use the offline or openai backend "
             "for other scenes",
         )
-    try:
-        module = importlib.import_module(f"adaptpnp.benchmarks.{task}")
-    except ImportError as exc:
-        raise PlannerError(
-            ErrorCode.planner_error, f"no oracle for scene {scene_name!r}: module adaptpnp.benchmarks.{task}: {exc}"
-        ) from exc
-    fn = getattr(module, "oracle_plan", None)
-    if not callable(fn):
+    if task.oracle_plan is None:
         raise PlannerError(
             ErrorCode.planner_error,
-            f"no oracle for scene {scene_name!r}: adaptpnp.benchmarks.{task} defines no oracle_plan(description); "
-            "add one to the task module or use the offline backend",
+            f"no oracle for scene {scene_name!r}: benchmark task {task.name!r} defines no oracle_plan(description); "
+            "register one with the task (BenchmarkTask.oracle_plan) or use the offline backend",
         )
-    return fn
+    return task.oracle_plan
 
 
 class OracleBackend:
