@@ -12,7 +12,7 @@ Initial state by seed
     ``seed % 10 < 5``: lying; ``seed % 10 >= 5``: standing. A run of ten consecutive seeds starting at a
     multiple of ten has five of each, as in the paper. Seeds 0-4 are lying on purpose: the walking
     skeleton's demo (``adaptpnp demo --task box --seed 0..4``) and its tests use them with the
-    offline planner, whose replanning rules were written for the lying box.
+    offline planner.
 
 Randomisation (per seed, uniform)
     Initial centre (0.45, -0.10) m +- 5 cm in x and y, heading +- 30 degrees; target centre

@@ -18,20 +18,6 @@ Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
     minimised over the card's symmetries.
 
-Measured. Through the whole pipeline with the oracle planner (``adaptpnp bench --planner oracle --tasks slope
---trials 10 --seed-base 1000 --workers 2``), with the target on its pad: 9/10 on seeds 1000-1009 and 9/10 on
-seeds 1100-1109 (seeds 1004 and 1104: the card, resting on the lower finger after the fingers opened, was
-dragged about 5 cm along the pad as the finger withdrew and lifted as the hand rose, ending 8.4 and 8.5 cm
-off, and a card on the pad cannot be pushed back to the ramp, so the replans fail; the whole oracle benchmark:
-79/80 and 78/80), since moveto sets a card held with a finger under it down tilted about its far bottom edge,
-at the least tilt from which the release can withdraw the hand, the grasp lifts such a card up and back along
-its approach, and the room below the fingers is measured above the pad (not the table). Before those: 6/10 on
-seeds 1000-1009 (the carry and the release low over the pad, ``ik_failure``; a grasp whose card turned in the
-fingers about its low end on the ramp, ``slipped``; cards landing 1-2 cm short of the target, toward the
-hand), 5/10 with the pad at (0.42, -0.34), 7/10 before the pad. The oracle sequence straight through the
-executor with :func:`push_subgoal` (0.8 cm / 10 degrees): seeds 0-9 all reach the target; before, only 0, 1,
-2, 6 and 8.
-
 Deviation from the paper
     - The target lies on an 18 x 18 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a
       single push along the table to a flat target solved the task (measured with the offline planner),
@@ -73,7 +59,7 @@ RAMP_HEIGHT_M = 0.065
 RAMP_WIDTH_M = 0.30
 RAMP_FRICTION = 0.65
 RAMP_HEADING_RAD = math.pi / 2
-#: The card's friction in this task (1.2 x 0.8 acts as 0.96 on the ramp, above tan 35 = 0.70, so it stays put).
+#: The card's friction in this task (1.2 x 0.65 acts as 0.78 on the ramp, above tan 35 = 0.70, so it stays put).
 SLOPE_CARD_FRICTION = 1.2
 #: Height of the card's low edge on the ramp in the pushed configuration, metres.
 LOW_EDGE_Z_M = 0.025

@@ -21,14 +21,6 @@ Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
     minimised over the card's symmetries.
 
-Measured (oracle sequence through the executor's episodes, push sub-goal :func:`push_subgoal` with a
-0.8 cm / 10 degree tolerance, moveto to the scene target): 9/10 on seeds 0-9. On seed 3 the last
-short push drove the pivoting card over upright and it fell forward onto the backstop
-(``object_fell``). On the other nine every step succeeded: the card stood upright against the table's
-face with its top edge 3.8 cm above the table, was grasped top-down, and ended 1.9-2.5 cm from the
-target centre (the released card lands about 2 cm from where moveto held it) and under 1 degree off;
-9-23 s wall time per episode on 2 loaded cores.
-
 Deviation from the paper
     - The target lies on a 20 x 20 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a
       single push along the table to a flat target solved the task (measured with the offline planner),

@@ -20,15 +20,6 @@ Success condition
     Card centre within 3 cm of the target centre and geodesic orientation error under 10 degrees,
     minimised over the card's symmetries.
 
-Measured. Through the whole pipeline (``adaptpnp bench --planner oracle --tasks all --trials 10
---seed-base 1000 --workers 2`` at 6593134: the twin samples the push sub-goal on the chamfer's face and
-checks the grasp after it, the executor pushes, grasps, carries, releases), with the target on its pad:
-10/10, no replans, final position error 0.0-0.8 cm, orientation error under 3.5 degrees, 12-21 s per
-episode on 2 loaded cores (9/10 before moveto picked a tilt the release can withdraw from: seed 1004 could
-not back the hand out). The oracle sequence driven straight through the executor's episodes with
-:func:`push_subgoal` (0.8 cm / 10 degree tolerance): 10/10 on seeds 0-9 (seed 2 failed the same way
-before).
-
 Deviation from the paper
     - The target lies on a 20 x 20 cm pad 2 cm tall (``common.target_pad``), not on the table: without it a
       single push along the table to a flat target solved the task (measured with the offline planner),

@@ -1,5 +1,7 @@
-"""The planner service: task planner, reflector and sub-goal selector behind one HTTP API.
+"""The planner service: task planner, reflector, sub-goal selector and 2D grounding behind one HTTP API.
 
-Backends: ``offline`` (deterministic rules over the scene description and the attempt history,
-no network) and ``openai`` (any OpenAI-compatible multimodal chat-completions endpoint).
+Backends (``services.planner.backends``): ``offline`` (deterministic rules over the scene description and
+the attempt history, no network: ``services.planner.offline``), ``openai`` (any OpenAI-compatible
+multimodal chat-completions endpoint) and ``oracle`` (each benchmark task's scripted plan). See
+``docs/planner.md``.
 """
