@@ -93,7 +93,6 @@ def resolve_tasks(arg: str, planner: str) -> tuple[str, ...]:
     With the oracle planner every task must define ``oracle_plan``; otherwise :class:`BenchError` names the
     ones that do not.
     """
-    import importlib
 
     from adaptpnp.benchmarks import REGISTRY
 
@@ -110,11 +109,7 @@ def resolve_tasks(arg: str, planner: str) -> tuple[str, ...]:
     order = {t: i for i, t in enumerate(TASK_ORDER)}
     tasks = tuple(sorted(dict.fromkeys(wanted), key=lambda t: (order.get(t, len(order)), t)))
     if planner == "oracle":
-        missing = [
-            t
-            for t in tasks
-            if not callable(getattr(importlib.import_module(f"adaptpnp.benchmarks.{t}"), "oracle_plan", None))
-        ]
+        missing = [t for t in tasks if REGISTRY[t].oracle_plan is None]
         if missing:
             raise BenchError(
                 f"task(s) {', '.join(missing)} define no oracle_plan(description), so the oracle planner cannot run "

@@ -22,7 +22,7 @@ from adaptpnp.contracts import ErrorCode, JobKind, PlanSkeleton, PlanStep, Scene
 from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
-from services.planner.backends.offline import EDGE_INSET_M
+from services.planner.offline.grounding import EDGE_INSET_M
 
 
 def test_table_edge_is_grounded_back_projected_and_sampled_around(harness_factory) -> None:  # type: ignore[no-untyped-def]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import statistics
@@ -75,11 +76,8 @@ def test_tasks_are_resolved_in_the_papers_order() -> None:
 
 
 def test_oracle_needs_an_oracle_plan_in_every_task(monkeypatch: pytest.MonkeyPatch) -> None:
-    import types
 
-    module = types.ModuleType("adaptpnp.benchmarks.no_oracle_probe")
-    monkeypatch.setitem(sys.modules, "adaptpnp.benchmarks.no_oracle_probe", module)
-    monkeypatch.setitem(REGISTRY, "no_oracle_probe", REGISTRY["box"])
+    monkeypatch.setitem(REGISTRY, "no_oracle_probe", dataclasses.replace(REGISTRY["box"], oracle_plan=None))
     with pytest.raises(bench.BenchError, match="no_oracle_probe define no oracle_plan"):
         bench.resolve_tasks("box,no_oracle_probe", "oracle")
     assert bench.resolve_tasks("no_oracle_probe", "offline") == ("no_oracle_probe",)

@@ -1,7 +1,7 @@
 """Tests generated from the benchmark registry: docstrings, oracles, seeded resets, scene export and custom scenes.
 
 Every registered task gets the same checks (ManiSkill-style): its module documents description,
-randomisation and success condition and exports ``oracle_plan``; its reset is reproducible and
+randomisation and success condition and registers an ``oracle_plan``; its reset is reproducible and
 randomised within the paper's +-5 cm / +-30 degrees; its exported scene spec is accepted back by the
 gateway as a custom scene and, run through the embedded stack with the oracle planner, ends the same
 way as the benchmark form of the same seed.
@@ -50,13 +50,13 @@ def spec_of(task: str, seed: int) -> SceneSpec:
 def test_task_module_documents_itself_and_has_an_oracle(task: str) -> None:
     module = module_of(task)
     assert REGISTRY[task].make_scene.__module__ == module.__name__, (
-        "the oracle dispatches on adaptpnp.benchmarks.<name>"
+        "docs/benchmarks.md reads the task's docstring from adaptpnp.benchmarks.<name>"
     )
     sections = bench.docstring_sections(module.__doc__ or "")
     for heading in bench.REQUIRED_SECTIONS:
         body = next((v for k, v in sections.items() if k.startswith(heading)), "")
         assert len(body) > 20, f"{module.__name__} docstring needs a {heading!r} section with real content"
-    assert callable(getattr(module, "oracle_plan", None)), f"{module.__name__} must export oracle_plan(description)"
+    assert callable(REGISTRY[task].oracle_plan), f"{module.__name__} must register an oracle_plan(description)"
     assert REGISTRY[task].instruction and REGISTRY[task].description
 
 

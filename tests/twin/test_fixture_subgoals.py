@@ -21,7 +21,7 @@ from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import angle_between, box_corners, up_in_body
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
-from services.planner.backends.offline import offline_ground
+from services.planner.offline.grounding import offline_ground
 from services.twin.fixtures import against_orientation, faces_for, fixture_group, generate_against
 from services.twin.generators import generate_push
 from services.twin.pipeline import evaluate_chunk, make_chunks, merge, sample

@@ -15,7 +15,7 @@ import numpy as np
 
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.scene import ObjectSpec
-from adaptpnp.geometry import quat_from_axis_angle, quat_multiply, quat_to_matrix
+from adaptpnp.geometry import quat_from_axis_angle, quat_multiply, quat_to_matrix, up_in_body
 from adaptpnp.pivot import Stop
 
 
@@ -52,11 +52,6 @@ class TipPlan:
     def stands_up(self) -> bool:
         """Whether the rotation raises the centre of mass (needs a support to pivot against)."""
         return self.new_height > self.height + 1e-3
-
-
-def up_in_body(q: tuple[float, ...] | list[float]) -> np.ndarray:
-    """World up expressed in the body frame."""
-    return quat_to_matrix(q)[2, :]
 
 
 def face_error(spec: ObjectSpec, q: tuple[float, ...], q_goal: tuple[float, ...]) -> float:
