@@ -52,7 +52,7 @@ def evaluate_chunk(
     obj = validate_request(request)
     placements = generate(request, sample_ids)
     current = current_poses(request)
-    world = (cache or WORLDS).get(request.scene)
+    world = (cache if cache is not None else WORLDS).get(request.scene)
     with world.lock:
         outcomes = [world.evaluate(obj.name, pl, current, params) for pl in placements]
     return ChunkResult(outcomes=outcomes, pid=os.getpid(), elapsed_s=time.perf_counter() - t0)

@@ -72,7 +72,7 @@ def place_tool(
     hull = box_corners(pose.position, pose.orientation, obj.size)[:, :2]
     poses = dict(current)
     poses[obj.name] = pose
-    world = (cache or WORLDS).get(request.scene)
+    world = (cache if cache is not None else WORLDS).get(request.scene)
     reasons = []
     for gap in TOOL_GAPS_M:
         xy, yaw = tool_origin_behind(geometry, hull, pose.position, u, gap)

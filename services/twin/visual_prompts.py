@@ -25,7 +25,7 @@ CANDIDATE_ALPHA = 0.45
 
 def scene_image(request: SampleRequest, *, cache: WorldCache | None = None) -> np.ndarray:
     """RGB (HxWx3 uint8) of the scene with the objects at their current poses and the target drawn."""
-    world = (cache or WORLDS).get(request.scene)
+    world = (cache if cache is not None else WORLDS).get(request.scene)
     poses = {name: pose.as_tuple() for name, pose in current_poses(request).items()}
     with world.lock:
         world.place_all(poses)
