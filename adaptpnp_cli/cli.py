@@ -90,7 +90,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
     settings = getattr(settings_module, f"{args.service.capitalize()}Settings")()
     host = args.host or settings.host
     port = args.port or settings.port
-    uvicorn.run(factory, factory=True, host=host, port=port, log_level=args.log_level)
+    from services.common.logging import configure_logging
+
+    configure_logging(args.service)  # JSON lines (text on a terminal); uvicorn's loggers propagate to it
+    uvicorn.run(factory, factory=True, host=host, port=port, log_level=args.log_level, log_config=None)
     return 0
 
 

@@ -64,6 +64,12 @@ class EmbeddedStack:
 
     def run(self, task_id: str, on_event: Callable[[Event], None] | None = None) -> Task:
         """Run queued jobs one by one until the queue is empty, reporting each new event."""
+        from services.common.logging import bind
+
+        with bind(task_id=task_id):  # the lines logged here (the gateway calls' too) carry the task id
+            return self._run(task_id, on_event)
+
+    def _run(self, task_id: str, on_event: Callable[[Event], None] | None) -> Task:
         last = "0-0"
         while True:
             ran = self.queue.drain(max_jobs=1)

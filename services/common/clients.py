@@ -40,6 +40,7 @@ from adaptpnp.contracts import (
     StepRequest,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from services.common.logging import context_headers
 
 M = TypeVar("M", bound=BaseModel)
 
@@ -120,6 +121,7 @@ class ServiceClient:
         url = f"{self.base_url}{path}"
         content = body.model_dump_json().encode() if body is not None else None
         headers = {"content-type": "application/json"} if content is not None else {}
+        headers.update(context_headers())  # the task's ids, for the log lines of the service's work on it
         try:
             response = self._client.request(
                 method,

@@ -12,13 +12,15 @@ from typing import Any
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from adaptpnp.contracts.common import ErrorCode, Problem
 from services.common.limits import DEFAULT_MAX_BODY_BYTES
+from services.common.logging import ContextMiddleware
+from services.common.metrics import RequestMetrics, metrics_response
 
 log = logging.getLogger("services.common.http")
 
@@ -123,8 +125,14 @@ def create_service_app(
     version: str = "0.1.0",
     max_body_bytes: int = DEFAULT_MAX_BODY_BYTES,
     lifespan: Callable[[FastAPI], Any] | None = None,
+    service: str | None = None,
 ) -> FastAPI:
-    """A FastAPI app with the project's error model, body limit and stable operation ids."""
+    """A FastAPI app with the project's error model, body limit and stable operation ids.
+
+    Also ``GET /metrics`` (Prometheus text format, not in the OpenAPI document), request counts and latencies
+    per route labelled ``service`` (default: the title's last word, lower case), and the task context ids of
+    the ``X-AdaptPNP-*`` headers bound for each request's log lines (:mod:`services.common.logging`).
+    """
     app = FastAPI(
         title=title,
         description=description,
@@ -158,5 +166,12 @@ def create_service_app(
         log.exception("unhandled error")
         return _problem(500, f"internal error: {type(exc).__name__}: {exc}", ErrorCode.internal_error)
 
+    @app.get("/metrics", include_in_schema=False)
+    def metrics() -> Response:
+        body, content_type = metrics_response()
+        return Response(content=body, media_type=content_type)
+
     app.add_middleware(BodySizeLimit, max_bytes=max_body_bytes)
+    app.add_middleware(ContextMiddleware)
+    app.add_middleware(RequestMetrics, service=service or title.split()[-1].lower())
     return app

@@ -19,13 +19,20 @@ import logging
 import threading
 from typing import Any
 
-from celery import Celery
+from celery import Celery, signals
 
+from services.common.logging import configure_logging, install_celery_context
 from services.common.queueing import reliable_celery_conf
 from services.gateway.jobs.runner import JobRunner
 from services.gateway.settings import GatewaySettings
 
 log = logging.getLogger("adaptpnp.gateway.worker")
+
+# Task ids travel in the Celery message headers; a worker process logs in the project's format.
+install_celery_context(signals)
+signals.setup_logging.connect(
+    lambda **_: configure_logging("gateway-worker"), weak=False, dispatch_uid="adaptpnp_logging"
+)
 
 #: Celery queue the gateway's episode jobs go to.
 EPISODES_QUEUE = "episodes"

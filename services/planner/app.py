@@ -25,6 +25,7 @@ from adaptpnp.contracts import (
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from services.common.http import ServiceError, create_service_app
+from services.common.metrics import VLM_CALLS
 from services.planner.backends import PlannerBackend, PlannerError, make_backend
 from services.planner.offline.grounding import offline_ground
 from services.planner.settings import PlannerSettings
@@ -66,13 +67,17 @@ def get_backend(request: Request) -> PlannerBackend:
 Backend = Annotated[PlannerBackend, Depends(get_backend)]
 
 
-def _call(fn: Callable[[], T]) -> T:
+def _call(fn: Callable[[], T], call: str = "", backend: object = None) -> T:
+    name = str(getattr(backend, "name", "") or type(backend).__name__)
     try:
-        return fn()
+        answer = fn()
     except PlannerError as exc:
+        VLM_CALLS.labels(name, call, "error").inc()
         # the planner answers for its upstream (the VLM): a failure there is a bad gateway, not ours
         status = 422 if exc.code is ErrorCode.invalid_request else 502
         raise ServiceError(status, exc.code, exc.message) from exc
+    VLM_CALLS.labels(name, call, "ok").inc()
+    return answer
 
 
 def create_app(settings: PlannerSettings | None = None, backend: PlannerBackend | None = None) -> FastAPI:
@@ -95,17 +100,17 @@ def create_app(settings: PlannerSettings | None = None, backend: PlannerBackend 
     @app.post("/v1/plan", response_model=PlanResponse, responses=BACKEND_ERRORS, tags=["planner"])
     def plan(body: PlanRequest, backend: Backend) -> PlanResponse:
         """Generate a plan skeleton for the instruction from the observation and the earlier attempts."""
-        return _call(lambda: backend.plan(body))
+        return _call(lambda: backend.plan(body), "plan", backend)
 
     @app.post("/v1/reflect", response_model=ReflectResponse, responses=BACKEND_ERRORS, tags=["planner"])
     def reflect(body: ReflectRequest, backend: Backend) -> ReflectResponse:
         """Explain why a plan step failed and advise the next plan."""
-        return _call(lambda: backend.reflect(body))
+        return _call(lambda: backend.reflect(body), "reflect", backend)
 
     @app.post("/v1/select", response_model=SelectResponse, responses=BACKEND_ERRORS, tags=["planner"])
     def select(body: SelectRequest, backend: Backend) -> SelectResponse:
         """Choose one of the rendered sub-goal candidates of the current step."""
-        answer = _call(lambda: backend.select(body))
+        answer = _call(lambda: backend.select(body), "select", backend)
         numbers = [c.index for c in body.candidates]
         if answer.index not in numbers:
             raise ServiceError(
@@ -120,9 +125,9 @@ def create_app(settings: PlannerSettings | None = None, backend: PlannerBackend 
         """Describe the region the step's place word means and give a pixel of the observation image on it."""
         own = getattr(backend, "ground", None)
         if callable(own):
-            answer = _call(lambda: own(body))
+            answer = _call(lambda: own(body), "ground", backend)
         else:  # a backend without its own grounding reasons from the scene description like the offline one
-            answer = _call(lambda: offline_ground(body, backend=getattr(backend, "name", "offline")))
+            answer = _call(lambda: offline_ground(body, backend=getattr(backend, "name", "offline")), "ground", backend)
         k = body.observation.camera.intrinsics
         u, v = answer.pixel
         if not (0 <= u <= k.width - 1 and 0 <= v <= k.height - 1):

@@ -29,6 +29,7 @@ from typing import Protocol
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.twin import SampleRequest, SampleResult
+from services.common.metrics import TWIN_CANDIDATES, TWIN_SAMPLE_SECONDS
 from services.twin.generators import generate
 from services.twin.ranking import rank, select_top
 from services.twin.scene import current_poses
@@ -118,12 +119,17 @@ def evaluate_all(request: SampleRequest, runner: Runner | None = None) -> Sample
     """Validate, chunk, run and merge: every candidate of a request evaluated once."""
     validate_request(request)
     chunks = make_chunks(request.n_candidates, request.chunk_size)
+    started = time.perf_counter()
     results = (runner or InlineRunner()).run(request, chunks)
     if len(results) != len(chunks):
         raise TwinError(
             ErrorCode.internal_error, f"the runner returned {len(results)} chunk results for {len(chunks)} chunks"
         )
-    return merge(request, results)
+    evaluation = merge(request, results)
+    primitive = request.step.primitive.value
+    TWIN_CANDIDATES.labels(primitive).inc(len(evaluation.outcomes))
+    TWIN_SAMPLE_SECONDS.labels(primitive).inc(time.perf_counter() - started)
+    return evaluation
 
 
 def no_feasible_message(request: SampleRequest, evaluation: SampleEvaluation) -> str:

@@ -28,12 +28,13 @@ from typing import Any
 from urllib.parse import urlsplit, urlunsplit
 
 import redis
-from celery import Celery, Task, group
+from celery import Celery, Task, group, signals
 from celery.exceptions import TimeoutError as CeleryTimeoutError
 from kombu.exceptions import OperationalError
 
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.twin import SampleRequest
+from services.common.logging import configure_logging, install_celery_context
 from services.common.queueing import reliable_celery_conf
 from services.twin.pipeline import evaluate_chunk
 from services.twin.settings import TwinSettings
@@ -41,6 +42,10 @@ from services.twin.types import ChunkResult, TwinError
 from services.twin.world_cache import WorldCache
 
 log = logging.getLogger("adaptpnp.twin.worker")
+
+# Task ids travel in the Celery message headers; a worker process logs in the project's format.
+install_celery_context(signals)
+signals.setup_logging.connect(lambda **_: configure_logging("twin-worker"), weak=False, dispatch_uid="adaptpnp_logging")
 
 #: Name of the chunk task: ``twin.evaluate_chunk(request_json: dict, sample_ids: list[int]) -> dict``.
 TASK_NAME = "twin.evaluate_chunk"

@@ -25,6 +25,8 @@ from pathlib import Path
 from adaptpnp.contracts import ErrorCode, ErrorInfo, Job, JobKind, SceneSpec, Status, Task, TaskResult
 from adaptpnp.errors import REFLECTABLE
 from services.common.clients import Clients, ServiceCallError
+from services.common.logging import bind
+from services.common.metrics import observe_job, observe_task
 from services.gateway.jobs.chain import new_job
 from services.gateway.jobs.context import PLANNING_S_KEY, JobContext, JobOutcome, PlanningBudgetError, failed
 from services.gateway.jobs.execute import run_execute
@@ -62,7 +64,17 @@ class JobRunner(JobContext):
         self.cleanup_episodes = cleanup_episodes
 
     def run(self, job_id: str) -> Job | None:
-        """Run the job ``job_id`` (at-least-once safe); returns its record afterwards, None if unknown."""
+        """Run the job ``job_id`` (at-least-once safe); returns its record afterwards, None if unknown.
+
+        Every log line of the job's work carries its task id, job id, attempt and step (``services.common.logging``).
+        """
+        known = self.store.get_job(job_id)
+        if known is None:
+            return self._run(job_id)
+        with bind(task_id=known.task_id, job_id=job_id, attempt=known.attempt, step=known.step_index):
+            return self._run(job_id)
+
+    def _run(self, job_id: str) -> Job | None:
         job = self.store.get_job(job_id)
         if job is None:
             log.warning("job %s is unknown; dropping it", job_id)
@@ -113,7 +125,16 @@ class JobRunner(JobContext):
         )
         for succ_id in result.enqueue:
             self.queue.enqueue(succ_id)
+        if result.applied:
+            observe_job(result.job)
+            log.info(
+                "%s job %s",
+                started.kind.value,
+                result.job.status.value,
+                extra={"kind": started.kind.value, "status": result.job.status.value},
+            )
         if result.applied and result.task is not None and result.task.status.terminal:
+            observe_task(result.task)
             self._cleanup(result.task)
         return result.job
 

@@ -58,6 +58,7 @@ from adaptpnp.contracts import (
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec
 from adaptpnp.geometry import yaw_of
+from services.common.metrics import VLM_RETRIES, VLM_TOKENS
 from services.planner import prompts
 from services.planner.base import (
     GENERIC_PLACES,
@@ -579,6 +580,7 @@ class OpenAIBackend:
                 log.warning(
                     "VLM endpoint %s: %s; retry %d/%d in %.2f s", self._url, last, attempt + 1, s.max_retries, delay
                 )
+                VLM_RETRIES.labels(self.name).inc()
                 self._sleep(delay)
         raise PlannerError(
             ErrorCode.service_unavailable,
@@ -602,6 +604,12 @@ class OpenAIBackend:
                 ErrorCode.planner_error,
                 f"VLM endpoint {self._url} answered without choices[0].message.content: {_quote(response.text)}",
             ) from None
+        usage = data.get("usage") if isinstance(data, dict) else None
+        if isinstance(usage, dict):
+            for kind in ("prompt", "completion"):
+                count = usage.get(f"{kind}_tokens")
+                if isinstance(count, int) and count >= 0:
+                    VLM_TOKENS.labels(self.name, kind).inc(count)
         if not isinstance(content, str):
             return "" if content is None else json.dumps(content)
         return content
