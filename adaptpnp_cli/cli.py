@@ -6,6 +6,7 @@ Exit codes: 0 success, 1 the task failed, 2 an error (bad arguments, a service d
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -79,6 +80,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         max_replans=args.max_replans,
         planner_backend=args.planner,
         quiet=args.quiet,
+        spec_file=Path(args.spec) if args.spec else None,
     )
 
 
@@ -90,11 +92,36 @@ def cmd_serve(args: argparse.Namespace) -> int:
     settings = getattr(settings_module, f"{args.service.capitalize()}Settings")()
     host = args.host or settings.host
     port = args.port or settings.port
+    refusal = exposure_refusal(args.service, host, settings)
+    if refusal is not None:
+        print(refusal, file=sys.stderr)
+        return 2
+    os.environ[f"{args.service.upper()}_HOST"] = host  # the app's own start-up check sees the real bind address
     from services.common.logging import configure_logging
 
     configure_logging(args.service)  # JSON lines (text on a terminal); uvicorn's loggers propagate to it
     uvicorn.run(factory, factory=True, host=host, port=port, log_level=args.log_level, log_config=None)
     return 0
+
+
+def exposure_refusal(service: str, host: str, settings: object) -> str | None:
+    """Why ``service`` must not listen on ``host`` (beyond loopback without its credentials), or ``None``."""
+    from services.common.auth import INTERNAL_TOKEN_ENV, ExposureError, check_exposure, internal_token
+
+    try:
+        if service == "gateway":
+            from services.gateway.auth import KeyFileError, Keyring
+
+            try:
+                protected = Keyring.from_settings(settings).enabled  # type: ignore[arg-type]
+            except KeyFileError as exc:
+                return str(exc)
+            check_exposure(service, host, protected=protected, variable="GATEWAY_API_KEYS or GATEWAY_API_KEYS_FILE")
+        else:
+            check_exposure(service, host, protected=internal_token() is not None, variable=INTERNAL_TOKEN_ENV)
+    except ExposureError as exc:
+        return str(exc)
+    return None
 
 
 def cmd_up(args: argparse.Namespace) -> int:
@@ -129,6 +156,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--max-replans", type=int, default=3, help="replans allowed after the first plan")
     demo.add_argument("--planner", default="offline", choices=["offline", "openai", "oracle"], help="planner backend")
     demo.add_argument("--quiet", action="store_true", help="print only the final line")
+    demo.add_argument(
+        "--spec",
+        default=None,
+        help="run this scene spec file (JSON: a scene spec or a POST /v1/tasks body) instead of --task; "
+        "--seed is then the request's options.seed",
+    )
     demo.set_defaults(func=cmd_demo)
 
     up = sub.add_parser("up", help="start the four services and the Celery workers on this machine")

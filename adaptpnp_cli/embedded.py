@@ -48,7 +48,14 @@ class EmbeddedStack:
             "http://planner.embedded", "http://twin.embedded", "http://executor.embedded", transports=self._transports
         )
         self.queue = InlineQueue()
-        settings = GatewaySettings(artifact_dir=str(self.artifact_dir), key_prefix="embedded")
+        # no socket, no API keys: the embedded gateway answers only this process (GATEWAY_API_KEYS is ignored)
+        settings = GatewaySettings(
+            artifact_dir=str(self.artifact_dir),
+            key_prefix="embedded",
+            host="127.0.0.1",
+            api_keys="",
+            api_keys_file=None,
+        )
         self.gateway_app = gateway_app(settings, redis=fakeredis.FakeRedis(), queue=self.queue, clients=self.clients)
         self._gateway_transport = InProcessTransport(self.gateway_app).start()
         self.http = httpx.Client(transport=self._gateway_transport, base_url="http://gateway.embedded", timeout=600)
@@ -169,21 +176,40 @@ def run_demo(
     max_replans: int = 3,
     planner_backend: str = "offline",
     quiet: bool = False,
+    spec_file: Path | None = None,
 ) -> int:
-    """``adaptpnp demo``: exit 0 when the task succeeded, 1 when it failed, 2 on an error."""
-    from adaptpnp.benchmarks import get
+    """``adaptpnp demo``: exit 0 when the task succeeded, 1 when it failed, 2 on an error.
 
-    try:
-        bench = get(task)
-    except KeyError as exc:
-        print(exc.args[0], file=sys.stderr)
-        return 2
+    With ``spec_file`` the scene is that file's custom scene (see :mod:`adaptpnp_cli.spec_file`) and ``seed``
+    is the request's ``options.seed``, the seed of a custom scene's sampling and skills.
+    """
+    from adaptpnp.benchmarks import get
+    from adaptpnp_cli.spec_file import SpecFileError, default_instruction, load_spec_file
+
+    if spec_file is not None:
+        try:
+            spec, file_instruction, file_options = load_spec_file(spec_file)
+        except SpecFileError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        task = spec.name
+        body = {
+            "instruction": instruction or file_instruction or default_instruction(spec),
+            "scene": {"spec": spec.model_dump(mode="json")},
+            "options": {**file_options, "max_replans": max_replans, "seed": seed},
+        }
+    else:
+        try:
+            bench = get(task)
+        except KeyError as exc:
+            print(exc.args[0], file=sys.stderr)
+            return 2
+        body = {
+            "instruction": instruction or bench.instruction,
+            "scene": {"benchmark": task, "seed": seed},
+            "options": {"max_replans": max_replans},
+        }
     out.mkdir(parents=True, exist_ok=True)
-    body = {
-        "instruction": instruction or bench.instruction,
-        "scene": {"benchmark": task, "seed": seed},
-        "options": {"max_replans": max_replans},
-    }
     started = time.monotonic()
     try:
         with EmbeddedStack(out / "artifacts", planner_backend=planner_backend) as stack:

@@ -26,6 +26,10 @@ RGBA = tuple[
 
 #: How far (metres) an object may dip below the table top before the scene is rejected.
 PENETRATION_TOLERANCE_M = 0.002
+#: How deep (metres) two bodies may interpenetrate before the scene is rejected (touching is fine).
+OVERLAP_TOLERANCE_M = 0.003
+#: How high (metres) above the table top a movable object's lowest point may start.
+MAX_START_HEIGHT_M = 1.0
 
 
 class Shape(StrEnum):
@@ -266,6 +270,37 @@ class SceneSpec(Contract):
                     f"{body.name!r} reaches {1000 * (top - lowest):.1f} mm into the table (top at z={top:.3f} m); "
                     "raise it so its lowest point is at or above the table top"
                 )
+        for obj in self.objects:
+            x, y, _ = obj.pose.position
+            lowest = float(box_corners(obj.pose.position, obj.pose.orientation, obj.size)[:, 2].min())
+            if not (abs(x - cx) <= hx and abs(y - cy) <= hy):
+                raise ValueError(
+                    f"object {obj.name!r} at (x={x:.3f}, y={y:.3f}) m is not over the table (x {cx - hx:.3f}..."
+                    f"{cx + hx:.3f}, y {cy - hy:.3f}...{cy + hy:.3f} m); move its centre onto the table top"
+                )
+            if lowest < top - PENETRATION_TOLERANCE_M:
+                raise ValueError(
+                    f"object {obj.name!r} has its lowest point at z={lowest:.3f} m, below the table top "
+                    f"(z={top:.3f} m); raise it to rest on the table"
+                )
+            if lowest > top + MAX_START_HEIGHT_M:
+                raise ValueError(
+                    f"object {obj.name!r} starts {lowest - top:.2f} m above the table top (at most "
+                    f"{MAX_START_HEIGHT_M:.1f} m); lower it onto the table or a fixture"
+                )
+        bodies: list[BodySpec] = [*self.fixtures, *self.objects]
+        for i, a in enumerate(bodies):
+            for b in bodies[i + 1 :]:
+                if isinstance(a, FixtureSpec) and isinstance(b, FixtureSpec):
+                    continue  # fixtures are static: an overlap between two of them is the user's modelling choice
+                depth = body_penetration(a, b)
+                if depth > OVERLAP_TOLERANCE_M:
+                    kind_a = "fixture" if isinstance(a, FixtureSpec) else "object"
+                    kind_b = "fixture" if isinstance(b, FixtureSpec) else "object"
+                    raise ValueError(
+                        f"{kind_a} {a.name!r} and {kind_b} {b.name!r} overlap by {1000 * depth:.1f} mm (at most "
+                        f"{1000 * OVERLAP_TOLERANCE_M:.0f} mm); move them apart so they at most touch"
+                    )
         return self
 
     def object(self, name: str) -> ObjectSpec:
@@ -278,6 +313,64 @@ class SceneSpec(Contract):
     def body_names(self) -> list[str]:
         """Names of all fixtures and movable objects."""
         return [b.name for b in self.fixtures] + [o.name for o in self.objects]
+
+
+def _convex_boxes(body: BodySpec) -> list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:
+    """The body as a union of convex pieces, each the intersection of world boxes (centre, axes, half extents).
+
+    A compound is its parts; a cylinder is its bounding box intersected with that box turned 45 degrees about
+    the cylinder's axis (an octagonal prism, at most 8% wider than the cylinder); a box is itself.
+    """
+    from adaptpnp.geometry import quat_multiply, quat_to_matrix
+
+    centre = np.asarray(body.pose.position, dtype=float)
+    rot = quat_to_matrix(body.pose.orientation)
+    if body.parts is not None:
+        pieces = []
+        for part in body.parts:
+            pr = quat_to_matrix(part.pose.orientation)
+            pieces.append([(centre + rot @ np.asarray(part.pose.position), rot @ pr, np.asarray(part.size) / 2)])
+        return pieces
+    half = np.asarray(body.size, dtype=float) / 2
+    boxes = [(centre, rot, half)]
+    if body.shape is Shape.cylinder:
+        turn = quat_to_matrix(
+            quat_multiply(body.pose.orientation, (0.0, 0.0, math.sin(math.pi / 8), math.cos(math.pi / 8)))
+        )
+        boxes.append((centre, turn, half))
+    return [boxes]
+
+
+def _box_depth(a: tuple[np.ndarray, np.ndarray, np.ndarray], b: tuple[np.ndarray, np.ndarray, np.ndarray]) -> float:
+    """Separating-axis penetration depth of two oriented boxes (negative: the gap along the separating axis)."""
+    ca, ra, ha = a
+    cb, rb, hb = b
+    axes = [ra[:, i] for i in range(3)] + [rb[:, i] for i in range(3)]
+    for i in range(3):
+        for j in range(3):
+            c = np.cross(ra[:, i], rb[:, j])
+            n = float(np.linalg.norm(c))
+            if n > 1e-6:
+                axes.append(c / n)
+    d = cb - ca
+    depth = math.inf
+    for ax in axes:
+        ra_proj = float(np.sum(ha * np.abs(ra.T @ ax)))
+        rb_proj = float(np.sum(hb * np.abs(rb.T @ ax)))
+        depth = min(depth, ra_proj + rb_proj - abs(float(d @ ax)))
+    return depth
+
+
+def body_penetration(a: BodySpec, b: BodySpec) -> float:
+    """How deep two bodies' shapes interpenetrate at their spec poses, metres (negative or ~0: apart or touching).
+
+    Exact for boxes and compounds of boxes (the separating-axis test); cylinders are taken as octagonal prisms.
+    """
+    best = -math.inf
+    for pa in _convex_boxes(a):
+        for pb in _convex_boxes(b):
+            best = max(best, min(_box_depth(x, y) for x in pa for y in pb))
+    return best
 
 
 def orientation_error_deg(spec: ObjectSpec, orientation: tuple[float, ...], target: tuple[float, ...]) -> float:
