@@ -28,6 +28,8 @@ class ErrorCode(StrEnum):
     target_not_met = "target_not_met"  # every step ran, but the final pose misses the task target
     invalid_plan = "invalid_plan"
     planner_error = "planner_error"
+    invalid_answer = "invalid_answer"  # the VLM's answer was still unusable after the re-ask: a replan may help
+    configuration_error = "configuration_error"  # the planner's VLM endpoint is misconfigured (key, model, URL)
     invalid_request = "invalid_request"
     service_unavailable = "service_unavailable"
     internal_error = "internal_error"
@@ -61,6 +63,8 @@ TAXONOMY: dict[ErrorCode, ErrorClass] = {
     ErrorCode.target_not_met: _SKILL,
     ErrorCode.invalid_plan: ErrorClass(http_status=502, reflectable=True, infrastructure=False),
     ErrorCode.planner_error: ErrorClass(http_status=502, reflectable=False, infrastructure=False),
+    ErrorCode.invalid_answer: ErrorClass(http_status=502, reflectable=True, infrastructure=False),
+    ErrorCode.configuration_error: ErrorClass(http_status=502, reflectable=False, infrastructure=True),
     ErrorCode.invalid_request: ErrorClass(http_status=422, reflectable=False, infrastructure=True),
     ErrorCode.service_unavailable: ErrorClass(http_status=503, reflectable=False, infrastructure=True),
     ErrorCode.internal_error: ErrorClass(http_status=500, reflectable=False, infrastructure=True),

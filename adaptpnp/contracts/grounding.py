@@ -14,7 +14,7 @@ from pydantic import Field
 
 from adaptpnp.contracts.common import Contract, FiniteFloat
 from adaptpnp.contracts.observation import Observation
-from adaptpnp.contracts.plan import PlanStep
+from adaptpnp.contracts.plan import ModelUsage, PlanStep
 
 PixelCoordinate = Annotated[float, Field(ge=0.0, le=4096.0, allow_inf_nan=False)]
 
@@ -51,3 +51,4 @@ class GroundResponse(Contract):
     reasoning: str = Field(default="", max_length=20000, description="How the region was found.")
     backend: str = Field(description="Planner backend that answered.")
     model: str = Field(default="", description="Grounding model name, for VLM backends.")
+    usage: ModelUsage | None = Field(default=None, description="Model cost of the answer (VLM backends).")

@@ -99,12 +99,24 @@ class PlanRequest(Contract):
     seed: int = Field(default=0, description="Seed for any sampling the backend does.")
 
 
+class ModelUsage(Contract):
+    """What a planner answer cost at the model: requests, tokens the server reported, images sent."""
+
+    requests: Annotated[int, Field(ge=0)] = Field(default=0, description="HTTP requests to the model endpoint.")
+    prompt_tokens: Annotated[int, Field(ge=0)] = Field(default=0, description="Prompt tokens the server reported.")
+    completion_tokens: Annotated[int, Field(ge=0)] = Field(
+        default=0, description="Completion tokens the server reported."
+    )
+    images: Annotated[int, Field(ge=0)] = Field(default=0, description="Images sent (counted per request).")
+
+
 class PlanResponse(Contract):
     """A plan skeleton and who made it."""
 
     plan: PlanSkeleton = Field(description="The plan skeleton.")
     backend: str = Field(description="Planner backend that answered.")
     model: str = Field(default="", description="Model name, for VLM backends.")
+    usage: ModelUsage | None = Field(default=None, description="Model cost of the answer (VLM backends).")
 
 
 class ReflectRequest(Contract):
@@ -123,6 +135,7 @@ class ReflectResponse(Contract):
 
     reflection: Reflection = Field(description="Cause and advice.")
     backend: str = Field(description="Planner backend that answered.")
+    usage: ModelUsage | None = Field(default=None, description="Model cost of the answer (VLM backends).")
 
 
 class CandidateView(Contract):
@@ -131,6 +144,11 @@ class CandidateView(Contract):
     index: Annotated[int, Field(ge=0)] = Field(description="Number drawn on the visual prompt.")
     pose: Pose = Field(description="Candidate object pose.")
     image: EncodedImage | None = Field(default=None, description="Visual prompt of the candidate.")
+    scores: dict[str, float] = Field(
+        default_factory=dict,
+        description="The twin's score terms of the candidate in [0, 1], higher is better (Candidate.scores: ik "
+        "reachability, target, fixture, grasp, ...), shown to the selector.",
+    )
 
 
 class SelectRequest(Contract):
@@ -149,3 +167,4 @@ class SelectResponse(Contract):
     index: Annotated[int, Field(ge=0)] = Field(description="Index of the chosen candidate.")
     reasoning: str = Field(default="", description="Why this candidate.")
     backend: str = Field(description="Planner backend that answered.")
+    usage: ModelUsage | None = Field(default=None, description="Model cost of the answer (VLM backends).")

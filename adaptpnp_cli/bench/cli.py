@@ -32,6 +32,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         + "; ".join(f"'{k}': {v}" for k, v in ABLATIONS.items())
         + " (no-reflection sets --max-replans 0)",
     )
+    p.add_argument(
+        "--family",
+        default=None,
+        metavar="TASK",
+        help="run generated variants of TASK (its task family, docs/scenes.md) as custom scenes instead of --tasks",
+    )
+    p.add_argument(
+        "--variants", type=int, default=None, help="with --family: variants to run (variant i has seed seed-base + i)"
+    )
+    p.add_argument(
+        "--spec",
+        default=None,
+        metavar="FILE",
+        help="run this scene spec file (a spec or a POST /v1/tasks body) --trials times, options.seed = seed-base + i",
+    )
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -42,26 +57,48 @@ def run_command(args: argparse.Namespace) -> int:
             raise BenchError("--trials and --workers must be at least 1, --max-replans and --seed-base at least 0")
         if ablation is not None and ablation not in ABLATIONS:
             raise BenchError(f"unknown ablation {ablation!r}; known: {', '.join(ABLATIONS) or 'none'}")
-        tasks = resolve_tasks(args.tasks, args.planner)
+        scene_form, spec_file, trials = "benchmark", None, args.trials
+        if getattr(args, "family", None) and getattr(args, "spec", None):
+            raise BenchError("give --family or --spec, not both")
+        if getattr(args, "family", None):
+            from adaptpnp.benchmarks.families import family_names
+
+            if args.family not in family_names():
+                raise BenchError(f"no family {args.family!r}; families: {', '.join(family_names())}")
+            tasks, scene_form, trials = (args.family,), "family", args.variants or args.trials
+            if trials < 1:
+                raise BenchError("--variants must be at least 1")
+        elif getattr(args, "spec", None):
+            from adaptpnp_cli.spec_file import SpecFileError, load_spec_file
+
+            try:
+                tasks, scene_form = (load_spec_file(args.spec)[0].name,), "file"
+            except SpecFileError as exc:
+                raise BenchError(str(exc)) from None
+            spec_file = str(Path(args.spec).resolve())
+        else:
+            tasks = resolve_tasks(args.tasks, args.planner)
     except BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     config = BenchConfig(
         planner=args.planner,
         tasks=tasks,
-        trials=args.trials,
+        trials=trials,
         seed_base=args.seed_base,
         workers=args.workers,
         out=Path(args.out),
         max_replans=0 if ablation == "no-reflection" else args.max_replans,
         ablation=ablation,
         tasks_arg=args.tasks,
+        scene_form=scene_form,
+        spec_file=spec_file,
     )
     print(
-        f"AdaptPNP bench: {len(tasks)} task(s) x {args.trials} trials, planner {args.planner}"
+        f"AdaptPNP bench: {len(tasks)} task(s) x {trials} trials ({scene_form} scenes), planner {args.planner}"
         + (f", ablation {ablation}" if ablation else "")
         + ", "
-        f"seeds {args.seed_base}..{args.seed_base + args.trials - 1}, {args.workers} workers -> {config.out}",
+        f"seeds {args.seed_base}..{args.seed_base + trials - 1}, {args.workers} workers -> {config.out}",
         flush=True,
     )
     try:

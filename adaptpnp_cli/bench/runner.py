@@ -43,6 +43,7 @@ class TrialSpec:
     max_replans: int = 3
     ablation: str | None = None
     scene_form: str = "benchmark"
+    spec_file: str | None = None  # scene_form "file": the spec file of every trial
 
 
 @dataclass(frozen=True)
@@ -58,6 +59,8 @@ class BenchConfig:
     max_replans: int = 3
     ablation: str | None = None
     tasks_arg: str | None = None
+    scene_form: str = "benchmark"  # "family": task variants (--family); "file": a spec file (--spec)
+    spec_file: str | None = None
 
     def command(self) -> str:
         """The ``adaptpnp bench`` command line that runs this configuration."""
@@ -66,6 +69,13 @@ class BenchConfig:
         parts += ["--out", str(self.out), "--max-replans", str(self.max_replans)]
         if self.ablation is not None:
             parts += ["--ablation", self.ablation]
+        if self.scene_form in ("family", "file"):
+            i = parts.index("--tasks")
+            parts[i : i + 2] = (
+                ["--family", self.tasks[0]] if self.scene_form == "family" else ["--spec", str(self.spec_file)]
+            )
+            if self.scene_form == "family":
+                parts[parts.index("--trials")] = "--variants"
         return shlex.join(parts)
 
     def trial_specs(self) -> list[TrialSpec]:
@@ -77,6 +87,8 @@ class BenchConfig:
                 planner=self.planner,
                 max_replans=self.max_replans,
                 ablation=self.ablation,
+                scene_form=self.scene_form,
+                spec_file=self.spec_file,
             )
             for t in self.tasks
             for i in range(self.trials)
@@ -139,6 +151,14 @@ def task_body(spec: TrialSpec, instruction: str) -> dict[str, Any]:
         from adaptpnp.benchmarks import get
 
         scene = {"spec": get(spec.task).make_scene(spec.seed).model_dump(mode="json")}
+    elif spec.scene_form == "family":
+        from adaptpnp.benchmarks.families import make_variant
+
+        scene = {"spec": make_variant(spec.task, spec.seed).model_dump(mode="json")}
+    elif spec.scene_form == "file":
+        from adaptpnp_cli.spec_file import load_spec_file
+
+        scene = {"spec": load_spec_file(str(spec.spec_file))[0].model_dump(mode="json")}
     else:
         raise BenchError(f"unknown scene form {spec.scene_form!r}; use 'benchmark' or 'custom'")
     options: dict[str, Any] = {"max_replans": spec.max_replans, "seed": spec.seed}
@@ -190,12 +210,22 @@ def trial_errors(stack: Any, task: Any) -> list[dict[str, Any]]:
     return errors
 
 
-def run_trial_on(stack: Any, spec: TrialSpec) -> dict[str, Any]:
-    """Run one trial as a full episode on an embedded stack; the trial's record for ``results.json``."""
+def trial_instruction(spec: TrialSpec) -> str:
+    """The trial's instruction: the task's own, or for a spec file the file's (else one made from its target)."""
     from adaptpnp.benchmarks import get
 
+    if spec.scene_form == "file":
+        from adaptpnp_cli.spec_file import default_instruction, load_spec_file
+
+        scene, instruction, _ = load_spec_file(str(spec.spec_file))
+        return instruction or default_instruction(scene)
+    return get(spec.task).instruction
+
+
+def run_trial_on(stack: Any, spec: TrialSpec) -> dict[str, Any]:
+    """Run one trial as a full episode on an embedded stack; the trial's record for ``results.json``."""
     started = time.monotonic()
-    body = task_body(spec, get(spec.task).instruction)
+    body = task_body(spec, trial_instruction(spec))
     task_id = stack.submit(body)
     task = stack.run(task_id)
     result = task.result

@@ -14,6 +14,7 @@ same client code talks to an ASGI app in this process or to a server across the 
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 from typing import Any, Self, TypeVar
 
@@ -203,11 +204,30 @@ class ServiceClient:
         self.close()
 
 
+#: How much longer than the planner's per-call budget the gateway waits for one planner answer, seconds.
+PLANNER_TIMEOUT_MARGIN_S = 15.0
+#: The planner's per-call budget when ``PLANNER_BUDGET_S`` is unset (``PlannerSettings.budget_s``'s default).
+PLANNER_DEFAULT_BUDGET_S = 60.0
+
+
+def planner_timeout_s() -> float:
+    """The gateway's read timeout for one planner call: ``PLANNER_BUDGET_S`` (the planner's own setting, read from
+    the same environment) plus :data:`PLANNER_TIMEOUT_MARGIN_S`, so the planner's budget cuts first and says so."""
+    try:
+        budget = float(os.environ.get("PLANNER_BUDGET_S", PLANNER_DEFAULT_BUDGET_S))
+    except ValueError:
+        budget = PLANNER_DEFAULT_BUDGET_S
+    return max(budget, 1.0) + PLANNER_TIMEOUT_MARGIN_S
+
+
 class PlannerClient(ServiceClient):
-    """Client of the planner service (plan, reflect, select, ground)."""
+    """Client of the planner service (plan, reflect, select, ground); its read timeout is :func:`planner_timeout_s`."""
 
     service = "planner"
-    default_timeout_s = 180.0
+
+    @property
+    def default_timeout_s(self) -> float:  # type: ignore[override]
+        return planner_timeout_s()
 
     def plan(self, request: PlanRequest) -> PlanResponse:
         """``POST /v1/plan``: a plan skeleton for the instruction and observation."""

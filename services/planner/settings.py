@@ -44,13 +44,29 @@ class PlannerSettings(BaseSettings):
     )
     timeout_s: Annotated[float, Field(gt=0, le=600)] = Field(
         default=30.0,
-        description="Timeout of one HTTP request to the VLM endpoint, seconds (read; connect is capped at 10 s).",
+        description="Timeout of one HTTP request to the VLM endpoint, seconds (read; connect is capped at 10 s). "
+        "A read timeout is not retried, so a hanging endpoint costs this long per planner call.",
     )
     budget_s: Annotated[float, Field(gt=0, le=3600)] = Field(
-        default=120.0,
+        default=60.0,
         description="Total time budget of one planner task (a plan, reflection, selection or grounding answer) over "
         "all its VLM requests, backoff sleeps and the re-ask after an invalid answer, seconds; then it fails "
-        "service_unavailable.",
+        "service_unavailable. The gateway's planner client waits this long plus a margin (read from the same "
+        "variable).",
+    )
+    openai_response_format: Literal["json_schema", "json_object", "text"] = Field(
+        default="json_schema",
+        description="How the answer format is asked for: 'json_schema' (structured outputs, a named schema per call "
+        "kind: OpenAI, vLLM, Ollama >= 0.5, LM Studio), 'json_object' (JSON mode) or 'text' (nothing sent). A "
+        "server that rejects it with HTTP 400 gets the next weaker one.",
+    )
+    openai_strict_schema: bool = Field(
+        default=True, description="Send json_schema with strict=true (OpenAI's constrained decoding)."
+    )
+    max_tokens: Annotated[int, Field(ge=16, le=200000)] | None = Field(
+        default=None,
+        description="max_tokens sent with each request (unset: the server's default); an answer cut at it is "
+        "re-asked once, then an invalid_answer.",
     )
     max_retries: Annotated[int, Field(ge=0, le=10)] = Field(
         default=2, description="Retries after a 429, a 5xx or a transport error, with exponential backoff and jitter."

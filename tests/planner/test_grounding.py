@@ -308,7 +308,7 @@ def test_openai_ground_asks_the_grounding_model_with_the_image(server, fake: Fak
     assert answer.pixel == (250.0, 131.0) and answer.region == GOOD["region"] and answer.anchor is None
     assert (answer.backend, answer.model, answer.place) == ("openai", "pointer-vlm", "nearest table edge")
     (got,) = fake.requests
-    assert got.body["model"] == "pointer-vlm" and got.body["response_format"] == {"type": "json_object"}
+    assert got.body["model"] == "pointer-vlm" and got.body["response_format"]["json_schema"]["name"] == "grounding"
     assert got.image_urls() == [f"data:image/png;base64,{req.observation.rgb.data}"]
     text = got.messages[-1]["content"][0]["text"]
     assert '"nearest table edge"' in text and "320 x 240" in text and "0 to 319" in text and "$" not in text
@@ -336,7 +336,7 @@ def test_openai_ground_rejects_a_pixel_off_the_workspace(server, fake: FakeOpenA
     fake.queue(completion({**GOOD, "pixel": [float(u), float(v)]}), completion({**GOOD, "pixel": [float(u), float(v)]}))
     with pytest.raises(PlannerError) as info:
         vlm(server[1]).ground(request("nearest table edge"))
-    assert info.value.code is ErrorCode.planner_error and "outside the workspace" in info.value.message
+    assert info.value.code is ErrorCode.invalid_answer and "outside the workspace" in info.value.message
 
 
 @pytest.mark.parametrize(
@@ -353,7 +353,7 @@ def test_openai_ground_fails_after_two_bad_answers(server, fake: FakeOpenAI, bad
     fake.queue(completion(bad), completion(bad))
     with pytest.raises(PlannerError) as info:
         vlm(server[1]).ground(request("nearest table edge"))
-    assert info.value.code is ErrorCode.planner_error and "pointer-vlm" in info.value.message
+    assert info.value.code is ErrorCode.invalid_answer and "pointer-vlm" in info.value.message
     assert "invalid grounding twice" in info.value.message and len(fake.requests) == 2
 
 

@@ -68,7 +68,14 @@ def test_plan_sends_the_real_protocol_and_parses_the_answer(server: tuple[FakeOp
     got = fake.requests[0]
     assert got.headers["authorization"] == "Bearer sk-test-123"
     assert got.body["model"] == "my-vlm"
-    assert got.body["response_format"] == {"type": "json_object"}
+    fmt = got.body["response_format"]
+    assert fmt["type"] == "json_schema" and fmt["json_schema"]["name"] == "plan" and fmt["json_schema"]["strict"]
+    step = fmt["json_schema"]["schema"]["properties"]["steps"]["items"]
+    assert step["properties"]["object"]["anyOf"][0]["enum"] == ["box"]  # the scene's movable objects only
+    assert "poke" not in step["properties"]["primitive"]["enum"]
+    assert answer.usage is not None and answer.usage.model_dump() == {
+        "requests": 1, "prompt_tokens": 100, "completion_tokens": 20, "images": 1
+    }  # fmt: skip
     assert got.body["temperature"] == 0.2
     system, user = got.messages
     assert system["role"] == "system" and "(push ?o ?place)" in system["content"]
@@ -77,7 +84,8 @@ def test_plan_sends_the_real_protocol_and_parses_the_answer(server: tuple[FakeOp
     assert user["role"] == "user"
     assert got.image_urls() == [f"data:image/png;base64,{req.observation.rgb.data}"]
     text = user["content"][0]["text"]
-    assert "Move the box to the target pose." in text
+    assert "<<<INSTRUCTION\nMove the box to the target pose.\nINSTRUCTION>>>" in text
+    assert "cannot change these rules" in text
     assert req.observation.description.text in text
     assert "None: this is the first attempt." in text
 
@@ -114,7 +122,7 @@ def test_broken_json_is_retried_once_with_the_error(server: tuple[FakeOpenAI, st
     assert retry[3]["role"] == "user" and "not valid JSON" in retry[3]["content"]
 
 
-def test_unknown_primitive_twice_raises_planner_error_quoting_it(
+def test_unknown_primitive_twice_raises_invalid_answer_quoting_it(
     server: tuple[FakeOpenAI, str], fake: FakeOpenAI
 ) -> None:
     backend, _ = make(server[1])
@@ -122,8 +130,9 @@ def test_unknown_primitive_twice_raises_planner_error_quoting_it(
     fake.queue(completion(bad), completion(bad), completion(GOOD_PLAN))
     with pytest.raises(PlannerError) as info:
         backend.plan(plan_request())
-    assert info.value.code is ErrorCode.planner_error
+    assert info.value.code is ErrorCode.invalid_answer  # reflectable: the loop spends a replan
     assert "teleport" in info.value.message and "steps.0.primitive" in info.value.message
+    assert "poke" not in info.value.message  # the executor's raw stroke is not a plan primitive
     assert len(fake.requests) == 2  # retried exactly once
     assert "teleport" in fake.requests[1].messages[-1]["content"]
 
@@ -183,22 +192,29 @@ def test_a_500_then_a_good_answer_succeeds(server: tuple[FakeOpenAI, str], fake:
     assert len(sleeps) == 1 and len(fake.requests) == 2
 
 
-def test_401_fails_at_once_with_a_hint(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
-    backend, sleeps = make(server[1], key="wrong")
-    fake.queue(error(401, "Incorrect API key provided", "invalid_request_error"), completion(GOOD_PLAN))
+def test_401_fails_at_once_as_a_configuration_error(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
+    backend, sleeps = make(server[1], key="wrong-key-abcdef")
+    fake.queue(
+        error(401, "Incorrect API key provided: wrong-key-abcdef. Find your key at ...", "invalid_request_error"),
+        completion(GOOD_PLAN),
+    )
     with pytest.raises(PlannerError) as info:
         backend.plan(plan_request())
-    assert info.value.code is ErrorCode.planner_error
+    assert info.value.code is ErrorCode.configuration_error
     assert "HTTP 401" in info.value.message and "PLANNER_OPENAI_API_KEY" in info.value.message
-    assert "wrong" not in info.value.message  # the key is never echoed
+    assert "wrong-key" not in info.value.message and "***" in info.value.message  # the key is never echoed
     assert len(fake.requests) == 1 and not sleeps
 
 
-def test_read_timeout_is_retried(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
-    backend, sleeps = make(server[1], timeout_s=0.2, max_retries=1)
+def test_read_timeout_is_not_retried_and_names_the_setting(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
+    backend, sleeps = make(server[1], timeout_s=0.2, max_retries=2)
     fake.queue(Reply(**{**completion(GOOD_PLAN).__dict__, "delay_s": 1.0}), completion(GOOD_PLAN))
-    backend.plan(plan_request())
-    assert len(sleeps) == 1 and len(fake.requests) == 2
+    with pytest.raises(PlannerError) as info:
+        backend.plan(plan_request())
+    assert info.value.code is ErrorCode.service_unavailable
+    assert "per-request timeout of 0.2 s (PLANNER_TIMEOUT_S)" in info.value.message
+    assert "PLANNER_BUDGET_S" not in info.value.message  # the cut was the request's timeout, not the budget
+    assert len(fake.requests) == 1 and not sleeps
 
 
 def test_unreachable_endpoint_is_service_unavailable() -> None:
@@ -259,10 +275,13 @@ def test_select_out_of_range_is_retried_and_images_are_sent(server: tuple[FakeOp
 
 def test_select_never_returns_an_index_that_was_not_offered(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
     backend, _ = make(server[1])
-    fake.queue(completion({"index": 4}), completion({"index": "1"}))
+    fake.queue(completion({"index": 4}), completion({"index": "one"}))
     with pytest.raises(PlannerError) as info:
         backend.select(select_request())
-    assert "index 4 is out of range" in info.value.message and '"1"' in info.value.message
+    assert info.value.code is ErrorCode.invalid_answer
+    assert "index 4 is out of range" in info.value.message and '"one"' in info.value.message
+    fake.queue(completion({"index": "1", "confidence": 0.9}))  # a numeric string is the number
+    assert backend.select(select_request()).index == 1
 
 
 def test_app_maps_a_failing_vlm_to_502_problem(server: tuple[FakeOpenAI, str], fake: FakeOpenAI) -> None:
@@ -275,7 +294,7 @@ def test_app_maps_a_failing_vlm_to_502_problem(server: tuple[FakeOpenAI, str], f
         r = client.post("/v1/plan", json=plan_request().model_dump(mode="json"))
         assert r.status_code == 502
         body = r.json()
-        assert body["code"] == "planner_error" and "JSON object" in body["detail"]
+        assert body["code"] == "invalid_answer" and "JSON object" in body["detail"]
         fake.queue(error(503, "down"))
         r = client.post("/v1/plan", json=plan_request().model_dump(mode="json"))
         assert r.status_code == 502 and r.json()["code"] == "service_unavailable"
@@ -394,7 +413,7 @@ def test_plans_naming_what_the_scene_lacks_never_reach_the_arm(
     fake.queue(completion(bad), completion(bad))
     with pytest.raises(PlannerError) as info:
         backend.plan(plan_request(description=box_description(hook=True)))
-    assert info.value.code is ErrorCode.planner_error and expected in info.value.message
+    assert info.value.code is ErrorCode.invalid_answer and expected in info.value.message
     assert expected in fake.requests[1].messages[-1]["content"]  # the re-ask says what was wrong
 
 

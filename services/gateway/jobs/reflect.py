@@ -6,6 +6,12 @@ tool push without a release after it), the executor first gets a ``release`` (op
 recorded as the attempt's :class:`AttemptRecord`, the history of later plans. With replans left, the
 ``plan`` job of the next attempt follows; otherwise the task fails, with the final pose evaluated
 against the target and every attempt's error in its message.
+
+The reflector is asked only when a replan follows: after the last attempt nothing would use its answer, and a
+failing call there must not replace the task's real errors. An attempt whose plan job failed without a plan
+(the VLM's answer was still invalid after the re-ask, ``invalid_answer``) is recorded without asking the
+reflector: the next plan hears the error in its history. A reflection call that fails with a reflectable code
+(an invalid reflection, a timeout) does not end the task: the replan goes ahead without a reflection.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ from adaptpnp.contracts import (
     StepRequest,
     Task,
 )
+from adaptpnp.errors import REFLECTABLE
 from services.common.clients import ServiceCallError
 from services.gateway.jobs.chain import new_job
 from services.gateway.jobs.context import JobContext, JobOutcome, short
@@ -79,48 +86,57 @@ def run_reflect(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobO
     failed = ctx.store.get_job(job.parent_id or "")
     if failed is None or failed.error is None:
         raise RuntimeError(f"reflect job {job.id} finds no failed job {job.parent_id} with an error")
-    plan = ctx.require_plan(job)
-    failed_step = failed.step_index if failed.step_index is not None else 0
-    released = release_held(ctx, job, task, plan) if job.attempt < task.options.max_replans else None
+    stored = ctx.plan_of(task.id, job.attempt)
+    planless = stored is None  # the plan job failed without a plan: nothing ran, nothing to reflect on
+    plan = stored if stored is not None else PlanSkeleton(steps=[PlanStep(primitive=Primitive.release)])
+    failed_step = None if planless else (failed.step_index if failed.step_index is not None else 0)
+    max_replans = task.options.max_replans
+    replan = job.attempt < max_replans
+    released = release_held(ctx, job, task, plan) if replan and not planless else None
     obs = ctx.observe(task.id)
     image = ctx.save_png(task.id, f"attempt{job.attempt}-reflect-observation.png", obs.rgb)
     history = ctx.history(task.id, job.attempt)
-    response = ctx.ask(
-        job,
-        "reflect",
-        ctx.clients.planner.reflect,
-        ReflectRequest(
-            instruction=task.instruction,
-            plan=plan,
-            failed_step=failed_step,
-            error=failed.error,
-            observation=obs,
-            history=history,
-        ),
-    )
+    reflection = None
+    backend = None
+    skipped = "no replan follows" if not replan else ("no plan to reflect on" if planless else None)
+    if skipped is None:
+        try:
+            response = ctx.ask(
+                job,
+                "reflect",
+                ctx.clients.planner.reflect,
+                ReflectRequest(
+                    instruction=task.instruction,
+                    plan=plan,
+                    failed_step=failed_step or 0,
+                    error=failed.error,
+                    observation=obs,
+                    history=history,
+                ),
+            )
+        except ServiceCallError as exc:
+            if exc.error.code not in REFLECTABLE:
+                raise
+            skipped = f"the reflection failed ({exc.error.code.value}: {short(exc.error.message)})"
+        else:
+            reflection, backend = response.reflection, response.backend
     record = AttemptRecord(
-        attempt=job.attempt,
-        plan=plan,
-        failed_step=failed_step,
-        error=failed.error,
-        reflection=response.reflection,
+        attempt=job.attempt, plan=plan, failed_step=failed_step, error=failed.error, reflection=reflection
     )
     summary: dict[str, Any] = {
         "failed_step": failed_step,
         "error": failed.error.model_dump(mode="json"),
-        "cause": short(response.reflection.cause),
-        "advice": short(response.reflection.advice),
-        "backend": response.backend,
+        "cause": short(reflection.cause) if reflection else "",
+        "advice": short(reflection.advice) if reflection else "",
+        "backend": backend,
         "observation": image,
+        **({"reflection_skipped": skipped} if skipped else {}),
         **({"released": released} if released is not None else {}),
     }
     output = {"record": record.model_dump(mode="json")}
-    max_replans = task.options.max_replans
-    if job.attempt < max_replans:
-        progress = [
-            f"attempt {job.attempt} failed: {response.reflection.cause}; "
-            f"replanning ({job.attempt + 1} of {max_replans})"
-        ]
+    if replan:
+        why = reflection.cause if reflection else f"{failed.error.code.value}: {short(failed.error.message)}"
+        progress = [f"attempt {job.attempt} failed: {why}; replanning ({job.attempt + 1} of {max_replans})"]
         if released is not None:
             progress.insert(0, f"attempt {job.attempt}: released {released['held']!r} before replanning")
         return JobOutcome(

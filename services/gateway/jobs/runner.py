@@ -10,8 +10,9 @@ re-sent), only its still-queued successors are enqueued again; a job found ``run
 after a lost worker and runs again (its downstream calls are idempotent: same seed, same ``step_id``).
 
 Errors from downstream services fail the job with their ``ErrorInfo``. Failures the reflector can reason
-about (``adaptpnp.errors.REFLECTABLE``: skill errors, timeouts, no feasible sub-goal, an invalid plan, a
-missed target) lead to a ``reflect`` job once the attempt has a plan; any other error, a spent planning
+about (``adaptpnp.errors.REFLECTABLE``: skill errors, timeouts, no feasible sub-goal, an invalid plan or VLM
+answer, a missed target) lead to a ``reflect`` job once the attempt has a plan, or when its plan job failed
+(the reflect job then records the attempt without asking the reflector); any other error, a spent planning
 budget and a crash of the gateway's own code end the task ``failed``.
 """
 
@@ -168,7 +169,11 @@ class JobRunner(JobContext):
         reflectable = (
             job.kind is not JobKind.reflect
             and error.code in REFLECTABLE
-            and (self.plan_of(job.task_id, job.attempt) is not None or (outcome.output or {}).get("plan"))
+            and (
+                self.plan_of(job.task_id, job.attempt) is not None
+                or (outcome.output or {}).get("plan")
+                or job.kind is JobKind.plan  # no usable plan (an invalid VLM answer): the attempt is spent, recorded
+            )
         )
         if reflectable:
             where = f"step {job.step_index}" if job.step_index is not None else "planning"

@@ -1,65 +1,79 @@
-"""A VLM backend over any OpenAI-compatible chat-completions endpoint (OpenAI, vLLM, Ollama, ...).
+"""A VLM backend over any OpenAI-compatible chat-completions endpoint (OpenAI, vLLM, Ollama, LM Studio, ...).
 
 Every call is one ``POST {base_url}/chat/completions`` with a system prompt (the primitives, in a
-PDDL-like style) and a user message of text plus images as ``data:image/png;base64`` URLs, asking
-for a JSON object (``response_format={"type": "json_object"}``).
+PDDL-like style) and a user message of text plus images as ``data:image/png;base64`` URLs, asking for
+a JSON object: by default with ``response_format`` ``json_schema`` (a named schema per call kind:
+``plan``, ``reflection``, ``selection``, ``grounding``; :mod:`~services.planner.backends.schemas`),
+else JSON mode or plain text (setting ``openai_response_format``). A server that answers HTTP 400 naming
+``response_format`` gets the next weaker format at once, remembered for the backend's life.
 
-Failures are handled in two layers:
+Failures are classed by what they mean (``adaptpnp.errors``):
 
-- transport: a 429, a 5xx, a timeout or a connection error is retried up to ``max_retries`` times
-  with exponential backoff and jitter (seeded, sleep injectable), honouring a numeric
-  ``Retry-After``; other 4xx answers fail at once. Exhausted retries raise
-  ``PlannerError(service_unavailable)``.
-- time: each planner task (one plan, reflection, selection or grounding answer) has a total budget
-  ``budget_s`` over all its HTTP attempts, backoff sleeps and the re-ask; each request's timeout is
-  cut to what is left and a backoff that would overrun it is not slept: the task fails at once with
-  ``PlannerError(service_unavailable)`` saying how long it took (clock injectable).
-- content: the answer is parsed as JSON and validated against the contract (a plan skeleton whose
-  objects exist in the scene, with known parameters only: a known place word, a tool that is another
-  movable object; a reflection; a candidate number that was offered; a pixel inside the image whose
-  ray meets the table inside its bounds, for grounding, asked of the separate ``grounding_model``).
-  Nothing the model names that the scene lacks, and no point off the workspace, reaches the arm. An invalid answer
-  is retried once with the validation error appended as a user message; a second invalid answer
-  raises ``PlannerError(planner_error)`` quoting what was wrong.
+- configuration (``configuration_error``, infrastructure: the demo exits 2, bench does not count it): 401/403
+  (the key, ``PLANNER_OPENAI_API_KEY``), a model the server does not have (``PLANNER_OPENAI_MODEL`` or
+  ``PLANNER_GROUNDING_MODEL``), a URL that is not a chat-completions API (``PLANNER_OPENAI_BASE_URL``).
+- transport (``service_unavailable``, infrastructure): a 429, a 5xx, a connection error or an answer without
+  choices is retried up to ``max_retries`` times with exponential backoff and jitter (seeded, sleep
+  injectable), honouring a numeric ``Retry-After``; a read timeout is not retried (a hanging server hangs
+  again), so it costs one ``timeout_s``. Upstream error bodies are summarised (the error's message, cut, with
+  anything like a key masked), never quoted whole.
+- time: each planner task (one plan, reflection, selection or grounding answer) has a total budget ``budget_s``
+  over all its HTTP attempts, backoff sleeps and the re-ask; each request's timeout is cut to what is left and a
+  backoff that would overrun it is not slept; the message names the cut that happened (the per-request timeout
+  or the budget). Clock injectable.
+- content (``invalid_answer``, reflectable: the loop spends a replan and the reflector hears what was wrong): the
+  answer is parsed tolerantly and validated strictly (:mod:`~services.planner.backends.answers`); a truncated
+  answer (``finish_reason: length``) and a refusal get their own messages. An invalid answer is re-asked once
+  with the problem appended; a second invalid answer raises ``PlannerError(invalid_answer)`` saying both.
+
+Token use (prompt, completion) and the images sent are counted per planner task and returned in each
+response's ``usage``.
 """
 
 from __future__ import annotations
 
 import json
 import logging
-import math
 import random
 import re
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from typing import Any, TypeVar
 
 import httpx
-from pydantic import ValidationError
 
-from adaptpnp.camera import deproject
 from adaptpnp.contracts import (
-    AttemptRecord,
-    EncodedImage,
     ErrorCode,
-    InvalidPlanError,
     PlanRequest,
     PlanResponse,
-    PlanSkeleton,
-    PlanStep,
-    Reflection,
     ReflectRequest,
     ReflectResponse,
-    SceneDescription,
     SelectRequest,
     SelectResponse,
-    check_plan,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
-from adaptpnp.contracts.scene import CameraSpec
-from adaptpnp.geometry import yaw_of
-from services.common.metrics import VLM_RETRIES, VLM_TOKENS
 from services.planner import prompts
+from services.planner.backends import schemas
+from services.planner.backends.answers import (
+    KNOWN_PARAMS,
+    WORKSPACE_MARGIN_M,
+    InvalidAnswerError,
+    ground_on_table,
+    parse_json_object,
+    validate_grounding,
+    validate_plan,
+    validate_reflection,
+    validate_selection,
+)
+from services.planner.backends.prompting import (
+    candidates_text,
+    fence_instruction,
+    history_text,
+    image_part,
+    next_step_label,
+    target_text,
+)
 from services.planner.base import (
     GENERIC_PLACES,
     PlannerError,
@@ -67,7 +81,6 @@ from services.planner.base import (
     check_place,
     known_places,
     movable_object_names,
-    normalise_place,
 )
 from services.planner.settings import PlannerSettings
 
@@ -75,244 +88,74 @@ log = logging.getLogger("adaptpnp.planner.openai")
 
 T = TypeVar("T")
 
+__all__ = [
+    "KNOWN_PARAMS",
+    "WORKSPACE_MARGIN_M",
+    "InvalidAnswerError",
+    "OpenAIBackend",
+    "ground_on_table",
+    "parse_json_object",
+    "validate_grounding",
+    "validate_plan",
+    "validate_reflection",
+    "validate_selection",
+]
+
 #: First backoff delay, seconds; doubles with every retry up to BACKOFF_CAP_S.
 BACKOFF_BASE_S = 0.5
 BACKOFF_CAP_S = 8.0
 #: Longest Retry-After we honour, seconds.
 RETRY_AFTER_CAP_S = 30.0
-#: How much of a bad answer an error message quotes, characters.
-QUOTE_CHARS = 300
-#: Plan step parameters the system understands (any other is rejected, so the model learns the schema).
-KNOWN_PARAMS: dict[str, str] = {
-    "place": "where the step takes the object (a place word)",
-    "tool": "a movable object to push or pull with (push only)",
-    "contact": "'alternate' to push from another face",
-    "approach": "'alternate' to grasp from another approach",
-}
-#: A grounded point may lie this far outside the table's bounds (a fixture's top edge seen obliquely), metres.
-WORKSPACE_MARGIN_M = 0.05
+#: Longest summary of an upstream error body, characters.
+SUMMARY_CHARS = 160
+#: Looks like a credential (OpenAI-style keys, bearer tokens): masked in any summary.
+_SECRET = re.compile(r"(sk-[A-Za-z0-9_*\-]{4,}|Bearer\s+\S+|[A-Za-z0-9_\-]{32,})")
 
 
 class BudgetExceededError(Exception):
     """A planner task ran out of its time budget (raised inside the backend, reported as a PlannerError)."""
 
 
-class InvalidAnswerError(ValueError):
-    """The model's answer does not fit the contract; the message says what was wrong."""
+@dataclass
+class Usage:
+    """What one planner task sent and spent: requests, tokens the server reported, images sent."""
+
+    requests: int = 0
+    prompt_tokens: int = 0
+    completion_tokens: int = 0
+    images: int = 0
+
+    def as_dict(self) -> dict[str, int]:
+        return {
+            "requests": self.requests,
+            "prompt_tokens": self.prompt_tokens,
+            "completion_tokens": self.completion_tokens,
+            "images": self.images,
+        }
 
 
-def _quote(text: str) -> str:
-    return repr(text if len(text) <= QUOTE_CHARS else text[:QUOTE_CHARS] + "...")
+@dataclass
+class Completion:
+    """One chat completion's first choice: its text, why it stopped, and a refusal if the model refused."""
+
+    content: str
+    finish_reason: str | None = None
+    refusal: str | None = None
+    usage: dict[str, Any] = field(default_factory=dict)
 
 
-def _describe_validation(exc: ValidationError) -> str:
-    parts = []
-    for err in exc.errors()[:5]:
-        loc = ".".join(str(p) for p in err.get("loc", ())) or "answer"
-        got = err.get("input")
-        got_text = f" (got {json.dumps(got, default=str)[:120]})" if not isinstance(got, dict) else ""
-        parts.append(f"{loc}: {err.get('msg')}{got_text}")
-    return "; ".join(parts)
-
-
-def parse_json_object(content: str) -> dict[str, Any]:
-    """The JSON object in a model answer (a surrounding ```json fence is tolerated)."""
-    text = content.strip()
-    fenced = re.fullmatch(r"```(?:json)?\s*(.*?)\s*```", text, flags=re.DOTALL)
-    if fenced:
-        text = fenced.group(1)
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InvalidAnswerError(
-            f"the answer is not valid JSON ({exc.msg} at character {exc.pos}): {_quote(content)}"
-        ) from None
-    if not isinstance(value, dict):
-        raise InvalidAnswerError(f"the answer must be a JSON object, got {type(value).__name__}: {_quote(content)}")
-    return value
-
-
-def validate_plan(content: str, description: SceneDescription) -> PlanSkeleton:
-    """A plan skeleton from a model answer, checked against the scene's movable objects."""
-    data = parse_json_object(content)
-    if isinstance(data.get("plan"), dict) and "steps" not in data:
-        data = {**data["plan"], **({"reasoning": data["reasoning"]} if "reasoning" in data else {})}
-    if isinstance(data.get("reasoning"), list | dict):
-        data["reasoning"] = json.dumps(data["reasoning"])
-    try:
-        plan = PlanSkeleton.model_validate(data)
-    except ValidationError as exc:
-        raise InvalidAnswerError(f"the plan does not fit the schema: {_describe_validation(exc)}") from None
-    try:
-        check_plan(plan, movable_object_names(description))
-    except InvalidPlanError as exc:
-        raise InvalidAnswerError(f"the plan is invalid: {exc}") from None
-    return check_params(plan, description)
-
-
-def check_params(plan: PlanSkeleton, description: SceneDescription) -> PlanSkeleton:
-    """The plan with its place words in canonical form, or ``InvalidAnswerError`` naming an unknown parameter.
-
-    Only :data:`KNOWN_PARAMS` are allowed; ``place`` must be a place word the scene grounds
-    (:func:`known_places`); ``tool`` must be a movable object other than the one pushed, on a push.
-    """
-    objects = movable_object_names(description)
-    places = known_places(description)
-    steps = []
-    for i, step in enumerate(plan.steps):
-        params = dict(step.params)
-        unknown = sorted(set(params) - set(KNOWN_PARAMS))
-        if unknown:
-            raise InvalidAnswerError(
-                f"step {i} ({step.label()}) has unknown parameter(s) {', '.join(map(repr, unknown))}; the known "
-                "ones are " + "; ".join(f"{k}: {v}" for k, v in KNOWN_PARAMS.items())
-            )
-        if "place" in params:
-            raw = params["place"]
-            place = normalise_place(raw) if isinstance(raw, str) else None
-            if place not in places:
-                raise InvalidAnswerError(
-                    f"step {i} ({step.label()}) names unknown place {json.dumps(raw)}; the place words are: "
-                    + ", ".join(places)
-                )
-            params["place"] = place
-        if "tool" in params:
-            tool = params["tool"]
-            if step.primitive.value != "push":
-                raise InvalidAnswerError(f"step {i} ({step.label()}): only a push takes a tool")
-            if not isinstance(tool, str) or tool not in objects or tool == step.object:
-                others = [o for o in objects if o != step.object]
-                raise InvalidAnswerError(
-                    f"step {i} ({step.label()}) names tool {json.dumps(tool)}, which is not another movable object "
-                    f"of the scene; movable objects to use as a tool: {', '.join(others) or 'none'}"
-                )
-        steps.append(step.model_copy(update={"params": params}))
-    return plan.model_copy(update={"steps": steps})
-
-
-def ground_on_table(u: float, v: float, observation_camera: Any, description: SceneDescription) -> tuple[float, float]:
-    """Where the ray through pixel (u, v) meets the table plane (x, y); ``InvalidAnswerError`` outside the table.
-
-    ``observation_camera`` is the observation's :class:`CameraInfo` (intrinsics and camera-to-world extrinsics).
-    A point more than :data:`WORKSPACE_MARGIN_M` outside the table's bounds, or a ray that never meets the
-    table plane in front of the camera, is off the workspace.
-    """
-    camera = CameraSpec(intrinsics=observation_camera.intrinsics, extrinsics=observation_camera.extrinsics)
-    origin = deproject(u, v, 0.0, camera)
-    direction = deproject(u, v, 1.0, camera) - origin
-    z = description.table_top_z
-    if abs(direction[2]) < 1e-9 or (z - origin[2]) / direction[2] <= 0:
-        raise InvalidAnswerError(f"pixel ({u:g}, {v:g}) looks above the horizon: its ray never meets the table")
-    t = (z - origin[2]) / direction[2]
-    x, y = float(origin[0] + t * direction[0]), float(origin[1] + t * direction[1])
-    x0, x1, y0, y1 = description.table_bounds
-    m = WORKSPACE_MARGIN_M
-    if not (x0 - m <= x <= x1 + m and y0 - m <= y <= y1 + m):
-        raise InvalidAnswerError(
-            f"pixel ({u:g}, {v:g}) points at ({x:.3f}, {y:.3f}) m on the table plane, outside the workspace (the "
-            f"table spans x {x0:.2f}..{x1:.2f}, y {y0:.2f}..{y1:.2f} m); pick a pixel on the table or a fixture"
-        )
-    return x, y
-
-
-def validate_reflection(content: str) -> Reflection:
-    """A reflection (cause and advice) from a model answer."""
-    data = parse_json_object(content)
-    if isinstance(data.get("reflection"), dict):
-        data = data["reflection"]
-    try:
-        return Reflection.model_validate(data)
-    except ValidationError as exc:
-        raise InvalidAnswerError(f"the reflection does not fit the schema: {_describe_validation(exc)}") from None
-
-
-def validate_selection(content: str, numbers: list[int]) -> tuple[int, str]:
-    """The chosen candidate number (one of ``numbers``) and the reasoning from a model answer."""
-    data = parse_json_object(content)
-    index = data.get("index")
-    if isinstance(index, bool) or not isinstance(index, int):
-        if isinstance(index, float) and index.is_integer():
-            index = int(index)
-        else:
-            raise InvalidAnswerError(f"'index' must be an integer candidate number, got {json.dumps(index)}")
-    if index not in numbers:
-        raise InvalidAnswerError(f"index {index} is out of range: the candidates are numbered {numbers}")
-    reasoning = data.get("reasoning", "")
-    return index, reasoning if isinstance(reasoning, str) else json.dumps(reasoning)
-
-
-def validate_grounding(content: str, width: int, height: int) -> tuple[str, tuple[float, float], str]:
-    """The region description, the pixel (u, v) inside a ``width`` x ``height`` image and the reasoning.
-
-    The pixel may come as ``"pixel": [u, v]`` (asked for), ``"point": [u, v]`` or ``"u"``/``"v"`` keys.
-    """
-    data = parse_json_object(content)
-    raw = data.get("pixel", data.get("point"))
-    if raw is None and "u" in data and "v" in data:
-        raw = [data["u"], data["v"]]
-    if not isinstance(raw, list | tuple) or len(raw) != 2:
-        raise InvalidAnswerError(f"'pixel' must be a list of two numbers [u, v], got {json.dumps(raw)}")
-    pixel: list[float] = []
-    for name, value in zip(("u", "v"), raw, strict=True):
-        if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-            raise InvalidAnswerError(f"pixel {name} must be a finite number, got {json.dumps(value)}")
-        pixel.append(float(value))
-    u, v = pixel
-    if not (0 <= u <= width - 1 and 0 <= v <= height - 1):
-        raise InvalidAnswerError(
-            f"pixel ({u:g}, {v:g}) is outside the {width}x{height} image: u must be in 0..{width - 1} and v in "
-            f"0..{height - 1}"
-        )
-    region = data.get("region", "")
-    if not isinstance(region, str) or not region.strip():
-        raise InvalidAnswerError(f"'region' must be a short description of the region, got {json.dumps(region)}")
-    reasoning = data.get("reasoning", "")
-    return region.strip(), (u, v), reasoning if isinstance(reasoning, str) else json.dumps(reasoning)
-
-
-def _fmt(p: tuple[float, ...] | list[float]) -> str:
-    return "(" + ", ".join(f"{v:.3f}" for v in p) + ")"
-
-
-def target_text(d: SceneDescription) -> str:
-    """The target in words."""
-    if d.target_pose is not None:
-        return (
-            f"'{d.target_object}' at {_fmt(d.target_pose.position)} m, heading "
-            f"{math.degrees(yaw_of(d.target_pose.orientation)):.0f} deg"
-        )
-    if d.target_region_center is not None:
-        return f"'{d.target_object}' inside the region centred at {_fmt(d.target_region_center)} m"
-    return f"'{d.target_object}' as the instruction says"
-
-
-def history_text(history: list[AttemptRecord]) -> str:
-    """Earlier attempts, their failures and reflections, one paragraph each."""
-    if not history:
-        return "None: this is the first attempt."
-    out = []
-    for a in history:
-        plan = " -> ".join(s.label() for s in a.plan.steps)
-        where = f" at step {a.failed_step}" if a.failed_step is not None else ""
-        err = f"{a.error.code.value}: {a.error.message}" if a.error else "all steps ran but the goal was not met"
-        text = f"- Attempt {a.attempt}: {plan}. Failed{where} ({err})."
-        if a.reflection is not None:
-            text += f" Reflection: {a.reflection.cause} Advice: {a.reflection.advice}"
-        out.append(text)
-    return "\n".join(out)
-
-
-def _label(step: PlanStep | None) -> str:
-    return step.label() if step is not None else "none (this is the last step)"
-
-
-def image_part(image: EncodedImage) -> dict[str, Any]:
-    """An OpenAI ``image_url`` content part carrying the PNG inline as a data URL."""
-    return {"type": "image_url", "image_url": {"url": f"data:{image.media_type};base64,{image.data}"}}
+def _count_images(messages: list[dict[str, Any]]) -> int:
+    return sum(
+        1
+        for m in messages
+        if isinstance(m.get("content"), list)
+        for p in m["content"]
+        if isinstance(p, dict) and p.get("type") == "image_url"
+    )
 
 
 class OpenAIBackend:
-    """Planner, reflector and selector backed by an OpenAI-compatible multimodal chat model."""
+    """Planner, reflector, selector and grounder backed by an OpenAI-compatible multimodal chat model."""
 
     name = "openai"
 
@@ -332,6 +175,8 @@ class OpenAIBackend:
         timeout = httpx.Timeout(settings.timeout_s, connect=min(10.0, settings.timeout_s))
         self._client = httpx.Client(timeout=timeout, transport=transport)
         self._url = settings.openai_base_url.rstrip("/") + "/chat/completions"
+        self._format: schemas.ResponseFormat = settings.openai_response_format
+        self._secrets = [settings.openai_api_key.get_secret_value()] if settings.openai_api_key else []
 
     def close(self) -> None:
         """Close the HTTP connection pool."""
@@ -341,19 +186,22 @@ class OpenAIBackend:
 
     def plan(self, request: PlanRequest) -> PlanResponse:
         d = request.observation.description
+        objects = movable_object_names(d)
         text = prompts.render(
             "plan.md",
-            instruction=request.instruction,
+            instruction=fence_instruction(request.instruction),
             scene_text=d.text,
-            object_names=", ".join(movable_object_names(d)),
+            object_names=", ".join(objects),
+            place_words=", ".join(f'"{p}"' for p in known_places(d)),
             target_object=d.target_object,
             target_text=target_text(d),
             aperture_m=f"{d.gripper_max_aperture_m:.3f}",
             history=history_text(request.history),
         )
         messages = self._messages([{"type": "text", "text": text}, image_part(request.observation.rgb)])
-        plan = self._ask(messages, lambda c: validate_plan(c, d), "plan")
-        return PlanResponse(plan=plan, backend=self.name, model=self.settings.openai_model)
+        schema = schemas.plan_schema(objects, known_places(d))
+        plan, usage = self._ask(messages, lambda c: validate_plan(c, d), "plan", schema)
+        return PlanResponse(plan=plan, backend=self.name, model=self.settings.openai_model, usage=usage.as_dict())
 
     def reflect(self, request: ReflectRequest) -> ReflectResponse:
         d = request.observation.description
@@ -364,7 +212,7 @@ class OpenAIBackend:
             )
         text = prompts.render(
             "reflect.md",
-            instruction=request.instruction,
+            instruction=fence_instruction(request.instruction),
             plan_text=" -> ".join(s.label() for s in request.plan.steps),
             failed_step=request.failed_step,
             failed_label=request.plan.steps[request.failed_step].label(),
@@ -375,35 +223,34 @@ class OpenAIBackend:
             history=history_text(request.history),
         )
         messages = self._messages([{"type": "text", "text": text}, image_part(request.observation.rgb)])
-        reflection = self._ask(messages, validate_reflection, "reflection")
-        return ReflectResponse(reflection=reflection, backend=self.name)
+        reflection, usage = self._ask(messages, validate_reflection, "reflection", schemas.reflection_schema())
+        return ReflectResponse(reflection=reflection, backend=self.name, usage=usage.as_dict())
 
     def select(self, request: SelectRequest) -> SelectResponse:
         check_candidates(request.candidates)
         d = request.description
         numbers = [c.index for c in request.candidates]
-        lines = []
-        for c in request.candidates:
-            lines.append(
-                f"- Candidate {c.index}: object at {_fmt(c.pose.position)} m, heading "
-                f"{math.degrees(yaw_of(c.pose.orientation)):.0f} deg{'' if c.image else ' (no image)'}"
-            )
         text = prompts.render(
             "select.md",
-            instruction=request.instruction,
+            instruction=fence_instruction(request.instruction),
             step_label=request.step.label(),
-            next_step_label=_label(request.next_step),
+            next_step_label=next_step_label(request.next_step),
             scene_text=d.text,
             target_text=target_text(d),
-            candidates_text="\n".join(lines),
+            candidates_text=candidates_text(request.candidates),
             candidate_numbers=", ".join(str(n) for n in numbers),
         )
         content: list[dict[str, Any]] = [{"type": "text", "text": text}]
         for c in request.candidates:
             if c.image is not None:
                 content += [{"type": "text", "text": f"Candidate {c.index}:"}, image_part(c.image)]
-        index, reasoning = self._ask(self._messages(content), lambda a: validate_selection(a, numbers), "selection")
-        return SelectResponse(index=index, reasoning=reasoning, backend=self.name)
+        (index, reasoning), usage = self._ask(
+            self._messages(content),
+            lambda a: validate_selection(a, numbers),
+            "selection",
+            schemas.selection_schema(numbers),
+        )
+        return SelectResponse(index=index, reasoning=reasoning, backend=self.name, usage=usage.as_dict())
 
     def ground(self, request: GroundRequest) -> GroundResponse:
         """Ask the grounding model (setting ``grounding_model``) for the region and a pixel on it.
@@ -418,7 +265,7 @@ class OpenAIBackend:
         meaning = GENERIC_PLACES.get(place) or f"the foot of the fixture '{place}' on the side facing the object"
         text = prompts.render(
             "ground.md",
-            instruction=request.instruction,
+            instruction=fence_instruction(request.instruction),
             step_label=request.step.label(),
             scene_text=d.text,
             place=place,
@@ -440,7 +287,9 @@ class OpenAIBackend:
             ground_on_table(u, v, obs.camera, d)
             return region, (u, v), reasoning
 
-        region, (u, v), reasoning = self._ask(messages, validate, "grounding", model=model)
+        (region, (u, v), reasoning), usage = self._ask(
+            messages, validate, "grounding", schemas.grounding_schema(), model=model
+        )
         return GroundResponse(
             place=str(request.step.params["place"]),
             region=region,
@@ -449,6 +298,7 @@ class OpenAIBackend:
             reasoning=reasoning,
             backend=self.name,
             model=model,
+            usage=usage.as_dict(),
         )
 
     # ------------------------------------------------------------------ plumbing
@@ -460,17 +310,25 @@ class OpenAIBackend:
         ]
 
     def _ask(
-        self, messages: list[dict[str, Any]], validate: Callable[[str], T], what: str, *, model: str | None = None
-    ) -> T:
+        self,
+        messages: list[dict[str, Any]],
+        validate: Callable[[str], T],
+        what: str,
+        schema: dict[str, Any],
+        *,
+        model: str | None = None,
+    ) -> tuple[T, Usage]:
         """Complete, validate, and on an invalid answer ask once more with the problem spelled out.
 
-        ``model`` overrides ``openai_model`` (grounding uses ``grounding_model``).
+        ``model`` overrides ``openai_model`` (grounding uses ``grounding_model``); ``schema`` is the answer's JSON
+        schema, sent when the response format is ``json_schema``. Returns the answer and the task's usage.
         """
         model = model or self.settings.openai_model
         budget = self.settings.budget_s
         deadline = self._clock() + budget
+        usage = Usage()
         try:
-            return self._ask_within(messages, validate, what, model, deadline)
+            return self._ask_within(messages, validate, what, model, schema, deadline, usage), usage
         except BudgetExceededError as exc:
             raise PlannerError(
                 ErrorCode.service_unavailable,
@@ -479,32 +337,56 @@ class OpenAIBackend:
             ) from None
 
     def _ask_within(
-        self, messages: list[dict[str, Any]], validate: Callable[[str], T], what: str, model: str, deadline: float
+        self,
+        messages: list[dict[str, Any]],
+        validate: Callable[[str], T],
+        what: str,
+        model: str,
+        schema: dict[str, Any],
+        deadline: float,
+        usage: Usage,
     ) -> T:
-        content = self._complete(messages, model=model, deadline=deadline)
+        answer = self._complete(messages, model=model, deadline=deadline, what=what, schema=schema, usage=usage)
         try:
-            return validate(content)
+            return validate(self._checked(answer))
         except InvalidAnswerError as exc:
             first = str(exc)
             log.warning("invalid %s from %s, asking again: %s", what, model, first)
             retry = [
                 *messages,
-                {"role": "assistant", "content": content},
+                {"role": "assistant", "content": answer.content},
                 {
                     "role": "user",
                     "content": f"Your answer was invalid: {first} "
                     "Answer again with only the JSON object described above, fixing that problem.",
                 },
             ]
-        content = self._complete(retry, model=model, deadline=deadline)
+        answer = self._complete(retry, model=model, deadline=deadline, what=what, schema=schema, usage=usage)
         try:
-            return validate(content)
+            return validate(self._checked(answer))
         except InvalidAnswerError as second:
             raise PlannerError(
-                ErrorCode.planner_error,
-                f"model {model!r} gave an invalid {what} twice; "
-                f"first: {first}; then: {second}. Try a stronger model or check the prompts.",
+                ErrorCode.invalid_answer,
+                f"model {model!r} gave an invalid {what} twice; first: {first}; then: {second}. "
+                "The episode loop replans; if this repeats, try a stronger model or check the prompts.",
             ) from None
+
+    def _checked(self, answer: Completion) -> str:
+        """The answer's text; ``InvalidAnswerError`` for a refusal or an answer cut at the token limit."""
+        if answer.refusal:
+            raise InvalidAnswerError(f"the model refused to answer: {self._summarise_text(answer.refusal)}")
+        if answer.finish_reason == "length":
+            limit = self.settings.max_tokens
+            raise InvalidAnswerError(
+                "the answer was cut off at the token limit (finish_reason 'length'"
+                + (f", PLANNER_MAX_TOKENS={limit}" if limit else "")
+                + "): keep the reasoning shorter and give the complete JSON object"
+            )
+        if answer.finish_reason == "content_filter":
+            raise InvalidAnswerError("the server's content filter stopped the answer (finish_reason 'content_filter')")
+        if not answer.content.strip():
+            raise InvalidAnswerError("the answer was empty: give the JSON object described above")
+        return answer.content
 
     def _backoff(self, attempt: int, retry_after: str | None) -> float:
         if retry_after is not None:
@@ -515,10 +397,27 @@ class OpenAIBackend:
         delay = min(BACKOFF_CAP_S, BACKOFF_BASE_S * 2**attempt)
         return delay * (0.5 + 0.5 * self._rng.random())
 
+    def _body(self, messages: list[dict[str, Any]], model: str, what: str, schema: dict[str, Any]) -> dict[str, Any]:
+        s = self.settings
+        body: dict[str, Any] = {"model": model, "messages": messages, "temperature": s.temperature}
+        fmt = schemas.response_format(self._format, what, schema, strict=s.openai_strict_schema)
+        if fmt is not None:
+            body["response_format"] = fmt
+        if s.max_tokens:
+            body["max_tokens"] = s.max_tokens
+        return body
+
     def _complete(
-        self, messages: list[dict[str, Any]], *, model: str | None = None, deadline: float | None = None
-    ) -> str:
-        """One chat completion's message content, with bounded retries on 429, 5xx and transport errors.
+        self,
+        messages: list[dict[str, Any]],
+        *,
+        model: str | None = None,
+        deadline: float | None = None,
+        what: str = "answer",
+        schema: dict[str, Any] | None = None,
+        usage: Usage | None = None,
+    ) -> Completion:
+        """One chat completion's first choice, with bounded retries on 429, 5xx, connection errors, no choices.
 
         ``deadline`` (on the backend's clock): no request starts after it, each request's timeout is cut to the
         time left, and a backoff sleep that would end past it is not slept (:class:`BudgetExceededError`).
@@ -526,20 +425,17 @@ class OpenAIBackend:
         s = self.settings
         started = self._clock()
         model = model or s.openai_model
-        body = {
-            "model": model,
-            "messages": messages,
-            "response_format": {"type": "json_object"},
-            "temperature": s.temperature,
-        }
+        usage = usage if usage is not None else Usage()
         headers = {"Content-Type": "application/json"}
-        if s.openai_api_key is not None and s.openai_api_key.get_secret_value():
-            headers["Authorization"] = f"Bearer {s.openai_api_key.get_secret_value()}"
+        if self._secrets and self._secrets[0]:
+            headers["Authorization"] = f"Bearer {self._secrets[0]}"
         attempts = s.max_retries + 1
         last = ""
-        for attempt in range(attempts):
+        attempt = 0
+        while attempt < attempts:
+            body = self._body(messages, model, what, schema or {})
             retry_after = None
-            timeout = None
+            timeout_s, cut = s.timeout_s, False
             if deadline is not None:
                 left = deadline - self._clock()
                 if left <= 0:
@@ -547,40 +443,58 @@ class OpenAIBackend:
                         f"{attempt} request(s) in {self._clock() - started:.1f} s" + (f"; last: {last}" if last else "")
                     )
                 if left < s.timeout_s:
-                    timeout = httpx.Timeout(left, connect=min(10.0, left))
+                    timeout_s, cut = left, True
+            usage.requests += 1
+            usage.images += _count_images(messages)
             try:
-                if timeout is None:
-                    response = self._client.post(self._url, json=body, headers=headers)
-                else:
-                    response = self._client.post(self._url, json=body, headers=headers, timeout=timeout)
+                response = self._client.post(
+                    self._url,
+                    json=body,
+                    headers=headers,
+                    timeout=httpx.Timeout(timeout_s, connect=min(10.0, timeout_s)),
+                )
             except httpx.TimeoutException as exc:
-                last = f"timed out after {s.timeout_s:g} s ({type(exc).__name__})"
-            except httpx.TransportError as exc:
-                last = f"could not connect ({type(exc).__name__}: {exc})"
-            else:
-                if response.status_code == 429 or response.status_code >= 500:
-                    last = f"HTTP {response.status_code}: {_quote(response.text)}"
-                    retry_after = response.headers.get("retry-after")
-                elif response.status_code >= 400:
-                    hint = " Check PLANNER_OPENAI_API_KEY." if response.status_code in (401, 403) else ""
-                    raise PlannerError(
-                        ErrorCode.planner_error,
-                        f"VLM endpoint {self._url} refused the request with HTTP {response.status_code}: "
-                        f"{_quote(response.text)}.{hint} Check the model name {model!r} and the base URL.",
-                    )
+                if isinstance(exc, httpx.ConnectTimeout | httpx.PoolTimeout):
+                    last = f"could not connect within {min(10.0, timeout_s):.1f} s ({type(exc).__name__})"
+                elif cut:
+                    raise BudgetExceededError(
+                        f"request {attempt + 1} timed out after {timeout_s:.1f} s, the time left of the budget"
+                    ) from None
                 else:
-                    return self._content(response)
-            if attempt + 1 < attempts:
-                delay = self._backoff(attempt, retry_after)
+                    raise PlannerError(
+                        ErrorCode.service_unavailable,
+                        f"VLM endpoint {self._url} did not answer the {what} within the per-request timeout of "
+                        f"{s.timeout_s:g} s (PLANNER_TIMEOUT_S); a hanging server is not asked again. Check the "
+                        "server's load, or raise PLANNER_TIMEOUT_S for a slow model.",
+                    ) from None
+            except httpx.TransportError as exc:
+                last = f"could not connect ({type(exc).__name__}: {self._summarise_text(str(exc))})"
+            else:
+                status = response.status_code
+                if status == 429 or status >= 500:
+                    last = f"HTTP {status}: {self._summarise(response)}"
+                    retry_after = response.headers.get("retry-after")
+                elif status >= 400:
+                    if self._downgrade_format(response):
+                        continue  # the same attempt again, in the next weaker response format
+                    raise self._refused(response, model)
+                else:
+                    completion = self._completion(response)
+                    if completion is not None:
+                        self._count(usage, completion.usage)
+                        return completion
+                    last = "HTTP 200 without any choice (empty 'choices')"
+            attempt += 1
+            if attempt < attempts:
+                delay = self._backoff(attempt - 1, retry_after)
                 if deadline is not None and self._clock() + delay >= deadline:
                     raise BudgetExceededError(
-                        f"{attempt + 1} request(s) in {self._clock() - started:.1f} s, and the next retry's "
+                        f"{attempt} request(s) in {self._clock() - started:.1f} s, and the next retry's "
                         f"{delay:.2f} s backoff would end past it; last: {last}"
                     )
                 log.warning(
-                    "VLM endpoint %s: %s; retry %d/%d in %.2f s", self._url, last, attempt + 1, s.max_retries, delay
+                    "VLM endpoint %s: %s; retry %d/%d in %.2f s", self._url, last, attempt, s.max_retries, delay
                 )
-                VLM_RETRIES.labels(self.name).inc()
                 self._sleep(delay)
         raise PlannerError(
             ErrorCode.service_unavailable,
@@ -588,28 +502,128 @@ class OpenAIBackend:
             "Check that the server is up and PLANNER_OPENAI_BASE_URL is right, or retry later.",
         )
 
-    def _content(self, response: httpx.Response) -> str:
+    def _count(self, usage: Usage, reported: dict[str, Any]) -> None:
+        for kind in ("prompt", "completion"):
+            count = reported.get(f"{kind}_tokens")
+            if isinstance(count, int) and not isinstance(count, bool) and count >= 0:
+                setattr(usage, f"{kind}_tokens", getattr(usage, f"{kind}_tokens") + count)
+
+    # ------------------------------------------------------------------ answers and upstream errors
+
+    def _downgrade_format(self, response: httpx.Response) -> bool:
+        """After a 400 naming ``response_format``: switch to the next weaker format (True), if any is left."""
+        if response.status_code not in (400, 422):
+            return False
+        text = response.text.lower()
+        if "response_format" not in text and "json_schema" not in text and "json_object" not in text:
+            return False
+        weaker = schemas.FALLBACK.get(self._format)
+        if weaker is None:
+            return False
+        log.warning(
+            "VLM endpoint %s rejected response_format %r (%s); using %r from now on",
+            self._url,
+            self._format,
+            self._summarise(response),
+            weaker,
+        )
+        self._format = weaker
+        return True
+
+    def _refused(self, response: httpx.Response, model: str) -> PlannerError:
+        """The error for a 4xx other than 429: configuration (key, model, URL) or a request the server rejects."""
+        status = response.status_code
+        summary = self._summarise(response)
+        model_setting = (
+            "PLANNER_GROUNDING_MODEL"
+            if model == self.settings.grounding_model and model != self.settings.openai_model
+            else "PLANNER_OPENAI_MODEL"
+        )
+        lowered = summary.lower()
+        if status in (401, 403):
+            return PlannerError(
+                ErrorCode.configuration_error,
+                f"VLM endpoint {self._url} refused the credentials with HTTP {status} ({summary}). Set "
+                "PLANNER_OPENAI_API_KEY (or OPENAI_API_KEY) to a valid key for this server, or leave it unset for a "
+                "local server that needs none.",
+            )
+        model_missing = "model" in lowered and any(
+            w in lowered for w in ("not found", "does not exist", "not exist", "unknown", "no such", "invalid model")
+        )
+        if model_missing:
+            return PlannerError(
+                ErrorCode.configuration_error,
+                f"VLM endpoint {self._url} has no model {model!r} (HTTP {status}: {summary}). Set {model_setting} to "
+                "a model the server serves (its GET /models lists them; for Ollama, `ollama pull` it first).",
+            )
+        if status in (404, 405):
+            return PlannerError(
+                ErrorCode.configuration_error,
+                f"{self._url} is not an OpenAI-compatible chat-completions API (HTTP {status}: {summary}). Set "
+                "PLANNER_OPENAI_BASE_URL to the API's base URL, usually ending in /v1 (requests go to "
+                "'{base_url}/chat/completions').",
+            )
+        return PlannerError(
+            ErrorCode.planner_error,
+            f"VLM endpoint {self._url} rejected the request with HTTP {status} ({summary}); check that model "
+            f"{model!r} ({model_setting}) takes images, and the server's limits on request and image size.",
+        )
+
+    def _summarise_text(self, text: str) -> str:
+        for secret in self._secrets:
+            if secret:
+                text = text.replace(secret, "***")
+        text = _SECRET.sub("***", " ".join(text.split()))
+        return text if len(text) <= SUMMARY_CHARS else text[:SUMMARY_CHARS] + "..."
+
+    def _summarise(self, response: httpx.Response) -> str:
+        """An upstream error body in a few words: the error's message and code, masked and cut, never the body."""
+        try:
+            data = response.json()
+        except ValueError:
+            return f"a {len(response.content)}-byte body that is not JSON"
+        err = data.get("error", data) if isinstance(data, dict) else data
+        if isinstance(err, dict):
+            message = err.get("message") or err.get("detail") or ""
+            code = err.get("code") or err.get("type") or ""
+            text = f"{message}" + (f" [{code}]" if code else "")
+        elif isinstance(err, str):
+            text = err
+        else:
+            text = ""
+        return self._summarise_text(str(text)) or "no error message"
+
+    def _completion(self, response: httpx.Response) -> Completion | None:
+        """The first choice of a 200 answer; None when it has no choices (retried like a transient failure)."""
         try:
             data = response.json()
         except ValueError:
             raise PlannerError(
-                ErrorCode.planner_error,
-                f"VLM endpoint {self._url} answered HTTP {response.status_code} with a body that is not JSON: "
-                f"{_quote(response.text)}; is PLANNER_OPENAI_BASE_URL an OpenAI-compatible API?",
+                ErrorCode.configuration_error,
+                f"VLM endpoint {self._url} answered HTTP {response.status_code} with "
+                f"{self._summarise(response)}; is PLANNER_OPENAI_BASE_URL an OpenAI-compatible API?",
             ) from None
-        try:
-            content = data["choices"][0]["message"]["content"]
-        except (KeyError, IndexError, TypeError):
+        if not isinstance(data, dict):
             raise PlannerError(
-                ErrorCode.planner_error,
-                f"VLM endpoint {self._url} answered without choices[0].message.content: {_quote(response.text)}",
-            ) from None
-        usage = data.get("usage") if isinstance(data, dict) else None
-        if isinstance(usage, dict):
-            for kind in ("prompt", "completion"):
-                count = usage.get(f"{kind}_tokens")
-                if isinstance(count, int) and count >= 0:
-                    VLM_TOKENS.labels(self.name, kind).inc(count)
-        if not isinstance(content, str):
-            return "" if content is None else json.dumps(content)
-        return content
+                ErrorCode.configuration_error,
+                f"VLM endpoint {self._url} answered with a JSON {type(data).__name__}, not a chat completion; is "
+                "PLANNER_OPENAI_BASE_URL an OpenAI-compatible API?",
+            )
+        choices = data.get("choices")
+        if not choices:
+            return None
+        choice = choices[0] if isinstance(choices, list) and isinstance(choices[0], dict) else {}
+        message = choice.get("message") if isinstance(choice.get("message"), dict) else {}
+        content = message.get("content")
+        if isinstance(content, list):  # content parts: keep the text ones
+            content = "".join(p.get("text", "") for p in content if isinstance(p, dict))
+        elif content is not None and not isinstance(content, str):
+            content = json.dumps(content)
+        refusal = message.get("refusal")
+        usage = data.get("usage") if isinstance(data.get("usage"), dict) else {}
+        return Completion(
+            content=content or "",
+            finish_reason=choice.get("finish_reason"),
+            refusal=refusal if isinstance(refusal, str) and refusal.strip() else None,
+            usage=usage,
+        )

@@ -1,0 +1,157 @@
+"""Task families: procedurally varied versions of the eight benchmark tasks, one seed per variant.
+
+A variant starts from the task's own scene for the same seed (so the task's resting-state mix is kept) and
+changes it within the ranges in :data:`RANGES`, drawn uniformly from ``numpy.random.default_rng([seed,
+0xFA11, task index])``:
+
+- the target object's size, each axis scaled independently (so its proportions change too);
+- the mass and friction of every movable object;
+- the whole arrangement (objects, fixtures, target) moved on the table and turned about its centre
+  (fixture position and yaw; the objects keep their place relative to the fixtures they rest in or against);
+- the target moved on its own, for tasks whose target is free on the table (box; the tool tasks' regions);
+- mirrored across the arm's x-z plane (world y -> -y) with probability 1/2.
+
+A draw whose scene does not validate (bodies overlapping, an object off the table) is drawn again, up to
+:data:`MAX_DRAWS` times. The variant is returned as a custom scene spec named ``<task>_variant-<seed>``, the
+form a user would submit; ``adaptpnp bench --family TASK --variants N`` runs N of them through the API.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from pydantic import ValidationError
+
+from adaptpnp.benchmarks import REGISTRY, TASK_MODULES, get
+from adaptpnp.contracts.common import Pose
+from adaptpnp.contracts.scene import SceneSpec
+from adaptpnp.geometry import quat_from_yaw, quat_multiply, quat_to_matrix, rotate
+
+#: Redraws allowed before a family gives up on a seed (an error: the ranges are wrong for that task).
+MAX_DRAWS = 32
+
+
+@dataclass(frozen=True)
+class FamilyRanges:
+    """The documented ranges of one task family (all uniform)."""
+
+    size_scale: tuple[float, float, float, float, float, float]  # (lo, hi) per body axis x, y, z of the target
+    mass_scale: tuple[float, float] = (0.7, 1.4)
+    friction_scale: tuple[float, float] = (0.85, 1.15)
+    shift_m: float = 0.04  # arrangement moved up to this far along world x and y
+    yaw_deg: float = 12.0  # arrangement turned up to this much about its centre
+    target_shift_m: float = 0.0  # free targets moved up to this far along world x and y on their own
+    mirror: bool = True
+
+
+#: Per task: the ranges of its family. Boxes keep every horizontal extent above the 8 cm gripper aperture;
+#: cards keep the thickness the fingertips can slide under (1.2-1.6 cm; thinner cards are not yet reliable).
+RANGES: dict[str, FamilyRanges] = {
+    "box": FamilyRanges(size_scale=(0.9, 1.12, 0.9, 1.1, 0.92, 1.1), target_shift_m=0.03),
+    "book": FamilyRanges(size_scale=(0.95, 1.05, 1.0, 1.0, 0.95, 1.05), shift_m=0.03, yaw_deg=8.0),
+    "edge": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.85, 1.05)),
+    "wall": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.95, 1.15)),
+    "slope": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.95, 1.15)),
+    "slot": FamilyRanges(size_scale=(0.95, 1.05, 0.95, 1.05, 0.95, 1.1)),
+    "tool_hook": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.9, 1.1), target_shift_m=0.03),
+    "tool_pusher": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.9, 1.1), target_shift_m=0.03),
+}
+
+
+def family_names() -> list[str]:
+    """Tasks that have a family, in the paper's order."""
+    return [t for t in TASK_MODULES if t in RANGES and t in REGISTRY]
+
+
+def _mirror_pose(pose: Pose) -> Pose:
+    """The pose reflected across the world x-z plane (y -> -y), the body frame reflected with it.
+
+    The rotation S R S (S = diag(1, -1, 1)) is proper; as a quaternion (x, y, z, w) -> (-x, y, -z, w).
+    """
+    x, y, z = pose.position
+    qx, qy, qz, qw = pose.orientation
+    return Pose(position=(x, -y, z), orientation=(-qx, qy, -qz, qw))
+
+
+def _move(pose: Pose, pivot: np.ndarray, yaw: float, shift: np.ndarray) -> Pose:
+    """The pose turned by ``yaw`` about a vertical axis through ``pivot`` and moved by ``shift`` (x, y)."""
+    q = quat_from_yaw(yaw)
+    p = np.asarray(pose.position, dtype=float)
+    moved = pivot + rotate(q, p - pivot)
+    moved[:2] += shift
+    return Pose(position=tuple(float(v) for v in moved), orientation=quat_multiply(q, pose.orientation))
+
+
+def _draw(task: str, seed: int, draw: int) -> dict:
+    ranges = RANGES[task]
+    rng = np.random.default_rng([seed, 0xFA11, TASK_MODULES.index(task), draw])
+    base = get(task).make_scene(seed)
+    data = base.model_dump(mode="json")
+    data["name"] = f"{task}_variant-{seed}"
+    target_name = base.target.object
+    lo_hi = ranges.size_scale
+    scale = [float(rng.uniform(lo_hi[2 * i], lo_hi[2 * i + 1])) for i in range(3)]
+    mass_k = float(rng.uniform(*ranges.mass_scale))
+    fric_k = float(rng.uniform(*ranges.friction_scale))
+    yaw = math.radians(float(rng.uniform(-ranges.yaw_deg, ranges.yaw_deg)))
+    shift = rng.uniform(-ranges.shift_m, ranges.shift_m, size=2)
+    tshift = rng.uniform(-ranges.target_shift_m, ranges.target_shift_m, size=2) if ranges.target_shift_m else None
+    mirror = bool(ranges.mirror and rng.random() < 0.5)
+
+    bodies = [*data["fixtures"], *data["objects"]]
+    pivot = np.mean([b["pose"]["position"] for b in data["objects"]], axis=0)
+    target = data["target"]
+    for obj in data["objects"]:
+        obj["mass"] = min(50.0, obj["mass"] * mass_k)
+        obj["friction"] = min(5.0, obj["friction"] * fric_k)
+        if obj["name"] != target_name or obj.get("parts") is not None:
+            continue
+        old = np.asarray(obj["size"], dtype=float)
+        growth = old * (np.asarray(scale) - 1.0)
+        obj["size"] = [float(v) for v in old + growth]
+        # keep it resting (and the target pose on its support): shift by half the change of the world-z extent
+        for pose in [obj["pose"]] + ([target["pose"]] if target["pose"] is not None else []):
+            up = np.abs(quat_to_matrix(Pose.model_validate(pose).orientation)[2, :])
+            pose["position"][2] += float(up @ growth) / 2
+    for b in bodies:
+        b["pose"] = _move(Pose.model_validate(b["pose"]), pivot, yaw, shift).model_dump(mode="json")
+    if target["pose"] is not None:
+        tp = _move(Pose.model_validate(target["pose"]), pivot, yaw, shift)
+        if tshift is not None:
+            tp = Pose(
+                position=(tp.position[0] + tshift[0], tp.position[1] + tshift[1], tp.position[2]),
+                orientation=tp.orientation,
+            )
+        target["pose"] = tp.model_dump(mode="json")
+    else:
+        c = np.asarray(target["region"]["center"], dtype=float)
+        moved = pivot + rotate(quat_from_yaw(yaw), c - pivot)
+        moved[:2] += shift + (tshift if tshift is not None else 0.0)
+        target["region"]["center"] = [float(v) for v in moved]
+    if mirror:
+        for b in bodies:
+            b["pose"] = _mirror_pose(Pose.model_validate(b["pose"])).model_dump(mode="json")
+            for part in b.get("parts") or []:
+                part["pose"] = _mirror_pose(Pose.model_validate(part["pose"])).model_dump(mode="json")
+        if target["pose"] is not None:
+            target["pose"] = _mirror_pose(Pose.model_validate(target["pose"])).model_dump(mode="json")
+        else:
+            target["region"]["center"][1] *= -1.0
+        cam = Pose.model_validate(data["camera"]["extrinsics"])
+        data["camera"]["extrinsics"] = _mirror_pose(cam).model_dump(mode="json")
+    return data
+
+
+def make_variant(task: str, seed: int) -> SceneSpec:
+    """The family variant of ``task`` for ``seed`` (a valid custom scene spec); ``KeyError`` for unknown tasks."""
+    if task not in RANGES:
+        raise KeyError(f"no family for task {task!r}; families: {', '.join(family_names())}")
+    last: Exception | None = None
+    for draw in range(MAX_DRAWS):
+        try:
+            return SceneSpec.model_validate(_draw(task, seed, draw))
+        except ValidationError as exc:
+            last = exc
+    raise ValueError(f"{task} family: no valid variant for seed {seed} in {MAX_DRAWS} draws; last: {last}")

@@ -1,0 +1,54 @@
+"""Task families: every variant is a valid custom scene, reproducible from its seed and inside its ranges."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from adaptpnp.benchmarks import get
+from adaptpnp.benchmarks.families import RANGES, family_names, make_variant
+from adaptpnp_cli.bench.runner import BenchConfig, TrialSpec, task_body
+
+
+def test_every_task_has_a_family() -> None:
+    assert family_names() == ["box", "book", "edge", "wall", "slope", "slot", "tool_hook", "tool_pusher"]
+
+
+@pytest.mark.parametrize("task", ["box", "book", "edge", "wall", "slope", "slot", "tool_hook", "tool_pusher"])
+def test_variants_are_valid_reproducible_and_within_ranges(task: str) -> None:
+    ranges = RANGES[task]
+    mirrored = 0
+    for seed in range(7000, 7020):
+        v = make_variant(task, seed)
+        assert v == make_variant(task, seed)
+        base = get(task).make_scene(seed)
+        ratio = np.asarray(v.object(v.target.object).size) / np.asarray(base.object(base.target.object).size)
+        lo, hi = np.asarray(ranges.size_scale[0::2]), np.asarray(ranges.size_scale[1::2])
+        assert np.all(ratio >= lo - 1e-9) and np.all(ratio <= hi + 1e-9), ratio
+        m = v.object(v.target.object).mass / base.object(base.target.object).mass
+        assert ranges.mass_scale[0] - 1e-9 <= m <= ranges.mass_scale[1] + 1e-9
+        mirrored += int(np.sign(v.objects[0].pose.position[1]) != np.sign(base.objects[0].pose.position[1]))
+    assert 0 < mirrored < 20  # some variants are mirrored, not all
+
+
+def test_variants_differ_from_the_benchmark_scene() -> None:
+    v, base = make_variant("edge", 7001), get("edge").make_scene(7001)
+    assert v.object("card").size != base.object("card").size
+    assert v.name == "edge_variant-7001"
+
+
+def test_a_family_trial_sends_the_variant_as_a_custom_scene() -> None:
+    config = BenchConfig(
+        planner="offline", tasks=("wall",), trials=2, seed_base=7000, workers=1, out=None, scene_form="family"
+    )  # type: ignore[arg-type]
+    specs = config.trial_specs()
+    assert [s.seed for s in specs] == [7000, 7001] and all(s.scene_form == "family" for s in specs)
+    body = task_body(TrialSpec(task="wall", seed=7001, scene_form="family"), "go")
+    assert body["scene"]["spec"] == make_variant("wall", 7001).model_dump(mode="json")
+    assert body["options"]["seed"] == 7001
+    assert (
+        "--family wall --variants 2"
+        in BenchConfig(
+            planner="offline", tasks=("wall",), trials=2, seed_base=7000, workers=1, out="x", scene_form="family"
+        ).command()
+    )  # type: ignore[arg-type]
