@@ -256,6 +256,8 @@ components:
       - target_not_met
       - invalid_plan
       - planner_error
+      - invalid_answer
+      - configuration_error
       - invalid_request
       - service_unavailable
       - internal_error

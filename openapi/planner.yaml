@@ -136,6 +136,13 @@ components:
         pose:
           $ref: '#/components/schemas/Pose'
           description: Candidate object pose.
+        scores:
+          additionalProperties:
+            type: number
+          description: 'The twin''s score terms of the candidate in [0, 1], higher is better (Candidate.scores: ik reachability,
+            target, fixture, grasp, ...), shown to the selector.'
+          title: Scores
+          type: object
       required:
       - index
       - pose
@@ -221,6 +228,8 @@ components:
       - target_not_met
       - invalid_plan
       - planner_error
+      - invalid_answer
+      - configuration_error
       - invalid_request
       - service_unavailable
       - internal_error
@@ -319,6 +328,11 @@ components:
           description: The region in words, e.g. 'the nearest table edge to the card (the +y edge), on the table top'.
           title: Region
           type: string
+        usage:
+          anyOf:
+          - $ref: '#/components/schemas/ModelUsage'
+          - type: 'null'
+          description: Model cost of the answer (VLM backends).
       required:
       - place
       - region
@@ -369,6 +383,36 @@ components:
       - object
       - in_hand
       title: HeldObject
+      type: object
+    ModelUsage:
+      additionalProperties: false
+      description: 'What a planner answer cost at the model: requests, tokens the server reported, images sent.'
+      properties:
+        completion_tokens:
+          default: 0
+          description: Completion tokens the server reported.
+          minimum: 0.0
+          title: Completion Tokens
+          type: integer
+        images:
+          default: 0
+          description: Images sent (counted per request).
+          minimum: 0.0
+          title: Images
+          type: integer
+        prompt_tokens:
+          default: 0
+          description: Prompt tokens the server reported.
+          minimum: 0.0
+          title: Prompt Tokens
+          type: integer
+        requests:
+          default: 0
+          description: HTTP requests to the model endpoint.
+          minimum: 0.0
+          title: Requests
+          type: integer
+      title: ModelUsage
       type: object
     ObjectDescription:
       additionalProperties: false
@@ -511,6 +555,11 @@ components:
         plan:
           $ref: '#/components/schemas/PlanSkeleton'
           description: The plan skeleton.
+        usage:
+          anyOf:
+          - $ref: '#/components/schemas/ModelUsage'
+          - type: 'null'
+          description: Model cost of the answer (VLM backends).
       required:
       - plan
       - backend
@@ -685,6 +734,11 @@ components:
         reflection:
           $ref: '#/components/schemas/Reflection'
           description: Cause and advice.
+        usage:
+          anyOf:
+          - $ref: '#/components/schemas/ModelUsage'
+          - type: 'null'
+          description: Model cost of the answer (VLM backends).
       required:
       - reflection
       - backend
@@ -829,6 +883,11 @@ components:
           description: Why this candidate.
           title: Reasoning
           type: string
+        usage:
+          anyOf:
+          - $ref: '#/components/schemas/ModelUsage'
+          - type: 'null'
+          description: Model cost of the answer (VLM backends).
       required:
       - index
       - backend
