@@ -42,7 +42,9 @@ def run_select(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOu
             instruction=task.instruction,
             step=step,
             next_step=plan.steps[index + 1] if index + 1 < len(plan.steps) else None,
-            candidates=[CandidateView(index=c.index, pose=c.pose, image=c.image) for c in candidates][:16],
+            candidates=[
+                CandidateView(index=c.index, pose=c.pose, image=c.image, scores=c.scores) for c in candidates
+            ][:16],
             description=description,
         ),
     )
