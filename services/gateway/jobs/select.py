@@ -34,6 +34,7 @@ def run_select(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOu
         raise RuntimeError(f"select job {job.id} finds no candidates from its sample job {job.parent_id}")
     candidates = [Candidate.model_validate(c) for c in sampled["candidates"]]
     description = SceneDescription.model_validate(sampled["description"])
+    views = [CandidateView(index=c.index, pose=c.pose, image=c.image, scores=c.scores) for c in candidates]
     response = ctx.ask(
         job,
         "select",
@@ -42,9 +43,7 @@ def run_select(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOu
             instruction=task.instruction,
             step=step,
             next_step=plan.steps[index + 1] if index + 1 < len(plan.steps) else None,
-            candidates=[
-                CandidateView(index=c.index, pose=c.pose, image=c.image, scores=c.scores) for c in candidates
-            ][:16],
+            candidates=views[:16],
             description=description,
         ),
     )
