@@ -16,7 +16,9 @@ class EpisodeCreate(Contract):
 
     episode_id: str = Field(pattern=r"^[A-Za-z0-9_.:-]{1,128}$", description="Caller-chosen id (the task id).")
     scene: SceneSpec = Field(description="The scene to build.")
-    seed: int = Field(default=0, description="Seed for any randomness in the episode.")
+    seed: int = Field(
+        default=0, ge=0, le=2**31 - 1, strict=True, description="Seed for any randomness in the episode (0..2^31-1)."
+    )
 
 
 class EpisodeInfo(Contract):
@@ -25,6 +27,21 @@ class EpisodeInfo(Contract):
     episode_id: str = Field(description="Episode id.")
     steps_executed: int = Field(description="Steps executed so far.")
     sim_time_s: FiniteFloat = Field(description="Simulated time, seconds.")
+
+
+class EpisodeLease(Contract):
+    """A live episode and how long it has been idle."""
+
+    episode_id: str = Field(description="Episode id (the task id).")
+    idle_s: float = Field(description="Seconds since its last create, observe or step.")
+
+
+class EpisodeLeases(Contract):
+    """The executor's live episodes, least recently used first."""
+
+    episodes: list[EpisodeLease] = Field(description="Live episodes.")
+    max_episodes: int = Field(description="Slots (EXECUTOR_MAX_EPISODES).")
+    lease_s: float | None = Field(description="Seconds an idle episode stays reserved for its task.")
 
 
 class StepRequest(Contract):

@@ -66,7 +66,8 @@ def _json_safe_errors(errors: Any) -> list[dict[str, Any]]:
 class BodySizeLimit:
     """Pure ASGI middleware answering 413 when a request body exceeds ``max_bytes``.
 
-    Checks ``Content-Length`` up front and counts streamed (chunked) bodies as they arrive.
+    Checks ``Content-Length`` up front; a streamed (chunked) body without one is read whole (up to the
+    limit) before the app runs, so an oversize one is answered 413 and never reaches body parsing.
     """
 
     def __init__(self, app: ASGIApp, max_bytes: int) -> None:
@@ -86,16 +87,17 @@ class BodySizeLimit:
                 if declared > self.max_bytes or declared < 0:
                     await self._reject(send)
                     return
+        if any(name == b"transfer-encoding" for name, _ in scope.get("headers", [])):
+            await self._buffered(scope, receive, send)
+            return
         seen = 0
-        too_big = False
 
         async def limited_receive() -> Message:
-            nonlocal seen, too_big
+            nonlocal seen
             message = await receive()
             if message["type"] == "http.request":
                 seen += len(message.get("body", b""))
-                if seen > self.max_bytes:
-                    too_big = True
+                if seen > self.max_bytes:  # more bytes than Content-Length declared
                     raise _BodyTooLargeError
             return message
 
@@ -103,6 +105,32 @@ class BodySizeLimit:
             await self.app(scope, limited_receive, send)
         except _BodyTooLargeError:
             await self._reject(send)
+
+    async def _buffered(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """A streamed (chunked) body: read it whole first, so an oversize one is a 413 before the app sees it
+        (an error raised inside the app's body parsing would surface as a 400)."""
+        chunks: list[bytes] = []
+        seen = 0
+        first: Message | None = None
+        while True:
+            message = await receive()
+            if message["type"] != "http.request":
+                first = message  # the client left: let the app see the disconnect
+                break
+            chunks.append(message.get("body", b""))
+            seen += len(chunks[-1])
+            if seen > self.max_bytes:
+                await self._reject(send)
+                return
+            if not message.get("more_body", False):
+                first = {"type": "http.request", "body": b"".join(chunks), "more_body": False}
+                break
+        replay = [first]
+
+        async def replaying_receive() -> Message:
+            return replay.pop() if replay else await receive()
+
+        await self.app(scope, replaying_receive, send)
 
     async def _reject(self, send: Send) -> None:
         response = _problem(

@@ -2,18 +2,28 @@
 
 from __future__ import annotations
 
+import asyncio
+import contextlib
 import time
 from collections.abc import AsyncIterator, Iterator
 from contextlib import asynccontextmanager, contextmanager
 from typing import Annotated
 
 from fastapi import FastAPI, Query, Response
+from fastapi.concurrency import run_in_threadpool
 
 from adaptpnp.contracts.common import ErrorCode, Problem
-from adaptpnp.contracts.execution import EpisodeCreate, EpisodeInfo, ExecutionFeedback, StepRequest
+from adaptpnp.contracts.execution import (
+    EpisodeCreate,
+    EpisodeInfo,
+    EpisodeLease,
+    EpisodeLeases,
+    ExecutionFeedback,
+    StepRequest,
+)
 from adaptpnp.contracts.jobs import Health
 from adaptpnp.contracts.observation import Observation
-from services.common.http import ServiceError, create_service_app
+from services.common.http import ServiceError, _problem, create_service_app
 from services.executor.episodes import CapacityError, EpisodeManager, EpisodeNotFoundError
 from services.executor.settings import ExecutorSettings
 from services.executor.skills import StepRequestError
@@ -37,7 +47,15 @@ def _domain_errors() -> Iterator[None]:
     except StepRequestError as exc:
         raise ServiceError(422, ErrorCode.invalid_request, str(exc)) from exc
     except CapacityError as exc:
-        raise ServiceError(503, ErrorCode.service_unavailable, str(exc)) from exc
+        raise CapacityFullError(exc) from exc
+
+
+class CapacityFullError(ServiceError):
+    """429 with a ``Retry-After`` header: every episode slot is held."""
+
+    def __init__(self, exc: CapacityError) -> None:
+        super().__init__(429, ErrorCode.service_unavailable, str(exc))
+        self.retry_after_s = exc.retry_after_s
 
 
 def create_app(settings: ExecutorSettings | None = None, manager: EpisodeManager | None = None) -> FastAPI:
@@ -45,18 +63,38 @@ def create_app(settings: ExecutorSettings | None = None, manager: EpisodeManager
     settings = settings or ExecutorSettings()
     owned = manager is None
     mgr = (
-        manager if manager is not None else EpisodeManager(max_episodes=settings.max_episodes, backend=settings.backend)
+        manager
+        if manager is not None
+        else EpisodeManager(
+            max_episodes=settings.max_episodes, backend=settings.backend, lease_s=settings.episode_lease_s
+        )
     )
+
+    async def sweeper() -> None:
+        while True:
+            await asyncio.sleep(settings.sweep_interval_s)
+            await run_in_threadpool(mgr.sweep)
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        sweeping = asyncio.create_task(sweeper())
         yield
+        sweeping.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await sweeping
         if owned:
             mgr.close()
 
     app = create_service_app(title="AdaptPNP executor", description=DESCRIPTION, lifespan=lifespan)
     app.state.settings = settings
     app.state.manager = mgr
+
+    @app.exception_handler(CapacityFullError)
+    async def _capacity_full(_: object, exc: CapacityFullError) -> Response:
+        response = _problem(429, exc.message, exc.code)
+        response.headers["Retry-After"] = str(max(1, round(exc.retry_after_s)))
+        return response
+
     not_found = {404: {"model": Problem, "description": "No live episode has this id."}}
 
     @app.post(
@@ -65,7 +103,10 @@ def create_app(settings: ExecutorSettings | None = None, manager: EpisodeManager
         status_code=201,
         responses={
             200: {"model": EpisodeInfo, "description": "The episode already existed; returned unchanged."},
-            503: {"model": Problem, "description": "Every episode slot is busy."},
+            429: {
+                "model": Problem,
+                "description": "Every episode slot is held by a live task; retry after the Retry-After seconds.",
+            },
         },
         summary="Create an episode (idempotent by id)",
     )
@@ -76,6 +117,12 @@ def create_app(settings: ExecutorSettings | None = None, manager: EpisodeManager
         if not created:
             response.status_code = 200
         return info
+
+    @app.get("/v1/episodes", response_model=EpisodeLeases, summary="List live episodes")
+    def list_episodes() -> EpisodeLeases:
+        """The live episodes and their idle times (the gateway's reaper deletes those of finished or lost tasks)."""
+        leases = [EpisodeLease(episode_id=i, idle_s=round(idle, 3)) for i, idle in mgr.leases()]
+        return EpisodeLeases(episodes=leases, max_episodes=mgr.max_episodes, lease_s=mgr.lease_s)
 
     @app.get("/v1/episodes/{episode_id}", response_model=EpisodeInfo, responses=not_found, summary="Get an episode")
     def get_episode(episode_id: str) -> EpisodeInfo:

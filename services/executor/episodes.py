@@ -6,15 +6,22 @@
   nothing; a concurrent duplicate waits for the first and then gets its feedback.
 - Each episode has its own lock: pybullet clients are not thread safe and FastAPI runs sync
   routes in a thread pool, so every touch of an episode's world is serialised.
-- At most ``max_episodes`` live at once. Creating one more evicts the least recently used idle
-  episode (the one whose last create/observe/step is oldest); busy episodes are never evicted, and
-  when all are busy the create fails with :class:`CapacityError`.
+- At most ``max_episodes`` live at once. With a ``lease_s`` (the service sets it), each use of an
+  episode (create/observe/step) renews its lease for that many seconds; creating one more episode
+  when all slots are taken evicts only an idle episode whose lease has lapsed (its task was
+  abandoned), and otherwise fails with :class:`CapacityError` (HTTP 429 with ``Retry-After``): a live
+  task's episode is never evicted, a new task waits for a slot. Without a lease (library use, tests)
+  the least recently used idle episode is evicted. Busy episodes are never evicted.
+- A closed episode's pybullet clients are disconnected and the freed heap is handed back to the
+  operating system (``malloc_trim``), so the process's RSS returns near its baseline after a burst.
 
 Nothing here imports FastAPI; the app maps the exceptions to HTTP answers.
 """
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import logging
 import math
 import threading
@@ -50,7 +57,23 @@ class EpisodeNotFoundError(KeyError):
 
 
 class CapacityError(RuntimeError):
-    """Every episode slot is busy executing a step; nothing could be evicted."""
+    """Every episode slot is held (busy, or idle with a live lease); nothing could be evicted.
+
+    ``retry_after_s`` is when the earliest lease lapses (or a short wait when all are busy).
+    """
+
+    def __init__(self, message: str, retry_after_s: float = 5.0) -> None:
+        super().__init__(message)
+        self.retry_after_s = retry_after_s
+
+
+def _malloc_trim() -> None:
+    """Return freed heap pages to the OS (glibc only; a no-op elsewhere)."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        libc.malloc_trim(0)
+    except (OSError, AttributeError):  # not glibc
+        pass
 
 
 @dataclass
@@ -89,14 +112,20 @@ class EpisodeManager:
         max_episodes: int = DEFAULT_MAX_EPISODES,
         backend: str = "sim",
         driver_factory: Callable[[SceneSpec, int], Driver] | None = None,
+        lease_s: float | None = None,
+        clock: Callable[[], float] = time.monotonic,
     ) -> None:
         if max_episodes < 1:
             raise ValueError("max_episodes must be at least 1")
+        if lease_s is not None and lease_s <= 0:
+            raise ValueError("lease_s must be positive (or None: evict the least recently used idle episode)")
         if driver_factory is None:
             if backend not in DRIVERS:
                 raise ValueError(f"unknown executor backend {backend!r}; known: {', '.join(sorted(DRIVERS))}")
             driver_factory = DRIVERS[backend]
         self.max_episodes = max_episodes
+        self.lease_s = lease_s
+        self._clock = clock
         self._factory = driver_factory
         self._episodes: dict[str, Episode] = {}
         self._lock = threading.Lock()  # guards the dict, never held while a step runs
@@ -116,7 +145,7 @@ class EpisodeManager:
             ep = self._episodes.get(episode_id)
             if ep is None:
                 raise EpisodeNotFoundError(episode_id)
-            ep.last_used = time.monotonic()
+            ep.last_used = self._clock()
             return ep
 
     # -- operations ---------------------------------------------------------------------------
@@ -126,11 +155,11 @@ class EpisodeManager:
         with self._lock:
             existing = self._episodes.get(request.episode_id)
             if existing is not None:
-                existing.last_used = time.monotonic()
+                existing.last_used = self._clock()
             else:
                 self._make_room()
                 driver = self._factory(request.scene, request.seed)
-                existing = Episode(request.episode_id, request.scene, request.seed, driver)
+                existing = Episode(request.episode_id, request.scene, request.seed, driver, last_used=self._clock())
                 self._episodes[request.episode_id] = existing
                 with existing.lock:
                     return existing.info(), True
@@ -139,21 +168,66 @@ class EpisodeManager:
             return existing.info(), False
 
     def _make_room(self) -> None:
-        """Evict least recently used idle episodes until one slot is free (caller holds ``_lock``)."""
+        """Free one slot if all are taken (caller holds ``_lock``), or raise :class:`CapacityError`.
+
+        Only idle episodes are evicted: with a lease, only those whose lease lapsed (oldest first);
+        without one, the least recently used.
+        """
         while len(self._episodes) >= self.max_episodes:
+            now = self._clock()
             for ep in sorted(self._episodes.values(), key=lambda e: e.last_used):
+                if self.lease_s is not None and now - ep.last_used < self.lease_s:
+                    continue
                 if ep.lock.acquire(blocking=False):
                     try:
                         del self._episodes[ep.episode_id]
+                        log.info("evicted episode %s (idle %.0f s)", ep.episode_id, now - ep.last_used)
                         self._close(ep)
                     finally:
                         ep.lock.release()
                     break
             else:
+                if self.lease_s is None:
+                    raise CapacityError(
+                        f"all {self.max_episodes} episode slots are executing steps; retry when one finishes, "
+                        "or raise EXECUTOR_MAX_EPISODES"
+                    )
+                oldest = min(e.last_used for e in self._episodes.values())
+                wait = max(1.0, min(30.0, oldest + self.lease_s - now))
                 raise CapacityError(
-                    f"all {self.max_episodes} episode slots are executing steps; retry when one finishes, "
-                    "or raise EXECUTOR_MAX_EPISODES"
+                    f"all {self.max_episodes} episode slots hold live tasks (each episode's lease is "
+                    f"{self.lease_s:g} s from its last use); retry after a task finishes and deletes its episode, "
+                    "or raise EXECUTOR_MAX_EPISODES",
+                    retry_after_s=wait,
                 )
+
+    def sweep(self) -> list[str]:
+        """Close idle episodes whose lease lapsed (abandoned by their task); returns their ids."""
+        if self.lease_s is None:
+            return []
+        with self._lock:
+            now = self._clock()
+            lapsed = [e for e in self._episodes.values() if now - e.last_used >= self.lease_s]
+            closed = []
+            for ep in lapsed:
+                if ep.lock.acquire(blocking=False):
+                    try:
+                        del self._episodes[ep.episode_id]
+                        self._close(ep)
+                        closed.append(ep.episode_id)
+                    finally:
+                        ep.lock.release()
+        if closed:
+            log.info("closed %d episode(s) whose lease lapsed: %s", len(closed), ", ".join(closed))
+        return closed
+
+    def leases(self) -> list[tuple[str, float]]:
+        """``(episode_id, idle seconds)`` of every live episode, least recently used first."""
+        with self._lock:
+            now = self._clock()
+            return [
+                (e.episode_id, now - e.last_used) for e in sorted(self._episodes.values(), key=lambda e: e.last_used)
+            ]
 
     def info(self, episode_id: str) -> EpisodeInfo:
         """The episode's step count and simulated time."""
@@ -211,6 +285,7 @@ class EpisodeManager:
                 log=lines[-50:],
             )
             ep.feedback[request.step_id] = feedback
+            ep.last_used = self._clock()  # a long step renews the lease from its end
             return feedback
 
     def delete(self, episode_id: str) -> None:
@@ -238,6 +313,8 @@ class EpisodeManager:
         if not ep.closed:
             ep.closed = True
             ep.driver.close()
+            ep.feedback.clear()
+            _malloc_trim()
 
     @staticmethod
     def _check_open(ep: Episode) -> None:

@@ -17,7 +17,16 @@ class ExecutorSettings(BaseSettings):
     port: Annotated[int, Field(ge=1, le=65535)] = Field(default=8003, description="TCP port of the HTTP server.")
     max_episodes: Annotated[int, Field(ge=1, le=256)] = Field(
         default=8,
-        description="Live episodes kept at once; creating one more evicts the least recently used idle episode.",
+        description="Live episodes kept at once. Beyond it a create is answered 429 with Retry-After (the gateway "
+        "keeps the task queued and retries); only an idle episode whose lease lapsed is evicted to make room.",
+    )
+    episode_lease_s: Annotated[float, Field(gt=0, le=86400)] = Field(
+        default=1800.0,
+        description="Seconds an episode stays reserved for its task after its last use (create, observe, step); "
+        "after that an idle episode counts as abandoned: it is closed by the periodic sweep or evicted for a new one.",
+    )
+    sweep_interval_s: Annotated[float, Field(gt=0, le=3600)] = Field(
+        default=30.0, description="Seconds between sweeps that close idle episodes whose lease lapsed."
     )
     backend: Literal["sim"] = Field(
         default="sim",

@@ -48,6 +48,7 @@ from services.common.http import ServiceError, _json_safe_errors, _problem, crea
 from services.gateway.jobs.chain import first_job
 from services.gateway.jobs.runner import JobRunner
 from services.gateway.queue import JobQueue
+from services.gateway.reaper import Reaper
 from services.gateway.settings import GatewaySettings
 from services.gateway.store import (
     TERMINAL_TASK_EVENTS,
@@ -114,6 +115,22 @@ def _sse(event: Event) -> str:
     return f"id: {event.id}\nevent: {event.type}\ndata: {data}\n\n"
 
 
+def _distributed_reaper(s: GatewaySettings, store: Store, q: JobQueue) -> Reaper:
+    """The reaper of distributed mode: the broker's view from kombu's keys, its own executor client."""
+    from services.gateway.worker import broker_pending
+
+    executor = Clients.from_urls(s.planner_url, s.twin_url, s.executor_url).executor if s.cleanup_episodes else None
+    return Reaper(
+        store,
+        q,
+        interval_s=s.reaper_interval_s,
+        grace_s=s.reaper_grace_s,
+        max_runs=s.max_job_runs,
+        pending=broker_pending(store.r, s.key_prefix),
+        executor=executor,
+    )
+
+
 def create_app(
     settings: GatewaySettings | None = None,
     *,
@@ -141,6 +158,7 @@ def create_app(
         from services.gateway.worker import CeleryQueue
 
         q = CeleryQueue()
+    reaper = None if queue is not None else _distributed_reaper(s, store, q)
     cl = clients if clients is not None else Clients.from_urls(s.planner_url, s.twin_url, s.executor_url)
     runner = JobRunner(
         store, q, cl, s.artifact_dir, cleanup_episodes=s.cleanup_episodes, planning_budget_s=s.planning_budget_s
@@ -151,7 +169,11 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        if reaper is not None:
+            reaper.start()  # a pass at start-up, then every GATEWAY_REAPER_INTERVAL_S
         yield
+        if reaper is not None:
+            reaper.stop()
         if own_clients:
             cl.close()
 
@@ -171,6 +193,19 @@ def create_app(
     app.state.queue = q
     app.state.clients = cl
     app.state.runner = runner
+    app.state.reaper = reaper
+
+    @app.exception_handler(redis_lib.ConnectionError)
+    @app.exception_handler(redis_lib.TimeoutError)
+    async def _redis_down(_: Request, exc: redis_lib.RedisError) -> JSONResponse:
+        log.warning("Redis unavailable: %s", exc)  # the address goes to the log, never to the client
+        response = _problem(
+            503,
+            "the gateway's record store (Redis) is unavailable; nothing was changed, retry in a few seconds",
+            ErrorCode.service_unavailable,
+        )
+        response.headers["Retry-After"] = "5"
+        return response
 
     @app.post(
         "/v1/tasks",

@@ -15,13 +15,22 @@ Keys, all under the configured prefix ``P``:
 ``P:job:<id>``                     the :class:`Job` record (JSON)
 ``P:job:<id>:output``              the job's full output for its successors (JSON, expires)
 ``P:idem:<sha256(key)>``           an Idempotency-Key: ``{"task_id", "body_hash"}`` (expires)
+``P:active``                       set of the ids of tasks not finished yet (the reaper's work list)
+``P:lease:<job_id>``               a running job's lease: its run token, expires unless renewed
+``P:deferred``                     sorted set: job id -> when a deferred job is due (unix seconds)
+``P:redriven``                     hash: job id -> when the reaper last re-enqueued it (unix seconds)
 =================================  ===========================================================
+
+Leases (like a visibility timeout per job, renewed by a heartbeat): a worker that starts a job
+takes its lease; while the lease lives nobody else starts it; when the worker dies or loses Redis the
+lease lapses and the reaper (:mod:`services.gateway.reaper`) re-drives the job.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import time
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
@@ -68,11 +77,18 @@ class IdempotencyConflictError(StoreError):
         self.task_id = task_id
 
 
+class RecordsLostError(StoreError):
+    """A record that must exist is gone (Redis restarted without persistence, or a key was deleted)."""
+
+
 class TaskNotFoundError(StoreError):
     """No task with that id."""
 
     def __init__(self, task_id: str) -> None:
-        super().__init__(f"no task {task_id!r}; create one with POST /v1/tasks")
+        super().__init__(
+            f"no task {task_id!r}: it never existed, or its records were lost (a Redis restart without "
+            "persistence loses every task); create one with POST /v1/tasks"
+        )
         self.task_id = task_id
 
 
@@ -147,6 +163,103 @@ class Store:
 
     def idempotency_key(self, key: str) -> str:
         return f"{self.prefix}:idem:{hashlib.sha256(key.encode()).hexdigest()}"
+
+    @property
+    def active_key(self) -> str:
+        return f"{self.prefix}:active"
+
+    def lease_key(self, job_id: str) -> str:
+        return f"{self.prefix}:lease:{job_id}"
+
+    @property
+    def deferred_key(self) -> str:
+        return f"{self.prefix}:deferred"
+
+    @property
+    def redriven_key(self) -> str:
+        return f"{self.prefix}:redriven"
+
+    # -- active tasks, leases, deferred jobs --------------------------------------------------------
+    def active_task_ids(self) -> list[str]:
+        """Ids of the tasks not finished yet (as the store knows them)."""
+        return sorted(_text(v) for v in self.r.smembers(self.active_key))
+
+    def count_active(self) -> int:
+        """How many tasks are not finished yet."""
+        return int(self.r.scard(self.active_key))
+
+    def forget_active(self, task_id: str) -> None:
+        """Drop a task from the active set (it finished, or its record is gone)."""
+        self.r.srem(self.active_key, task_id)
+
+    def renew_lease(self, job_id: str, token: str, lease_s: float) -> bool:
+        """Extend the job's lease if ``token`` still holds it; False when it lapsed or another run took it."""
+        key = self.lease_key(job_id)
+        ms = max(1, int(lease_s * 1000))
+        held = self.r.get(key)
+        if held is None or _text(held) != token:
+            return False
+        return bool(self.r.pexpire(key, ms))
+
+    def lease_alive(self, job_id: str) -> bool:
+        """Whether some run holds the job's lease."""
+        return bool(self.r.exists(self.lease_key(job_id)))
+
+    def drop_lease(self, job_id: str, token: str) -> None:
+        """Release the job's lease if ``token`` holds it."""
+        key = self.lease_key(job_id)
+        held = self.r.get(key)
+        if held is not None and _text(held) == token:
+            self.r.delete(key)
+
+    def defer_job(self, job_id: str, *, delay_s: float, reason: str, waited_s: float) -> Job | None:
+        """Put a running job back to ``queued``, due in ``delay_s`` (a slot or a service was not available).
+
+        The job's summary keeps ``waiting_since`` (unix seconds of its first deferral) so the runner can bound
+        the total wait; a ``job.deferred`` event says why. The reaper enqueues it when due.
+        """
+        job_key = self.job_key(job_id)
+
+        def txn(pipe: Any) -> Job | None:
+            job: Job | None = self._get_model(pipe, job_key, Job)
+            if job is None or job.status.terminal:
+                return None
+            since = job.summary.get("waiting_since", time.time() - waited_s)
+            summary = job.summary | {"waiting_since": since, "deferrals": int(job.summary.get("deferrals", 0)) + 1}
+            job = job.model_copy(update={"status": Status.queued, "summary": summary})
+            pipe.multi()
+            pipe.set(job_key, job.model_dump_json())
+            pipe.zadd(self.deferred_key, {job_id: time.time() + delay_s})
+            pipe.delete(self.lease_key(job_id))
+            data = self._job_event_data(job) | {"reason": reason, "retry_in_s": round(delay_s, 1)}
+            self._xadd(pipe, job.task_id, "job.deferred", job.id, data)
+            return job
+
+        return self.r.transaction(txn, job_key, value_from_callable=True)
+
+    def due_deferred(self, now: float | None = None) -> list[str]:
+        """Deferred job ids now due, removed from the deferred set (the caller enqueues them)."""
+        now = time.time() if now is None else now
+        ids = [_text(v) for v in self.r.zrangebyscore(self.deferred_key, "-inf", now)]
+        return [i for i in ids if self.r.zrem(self.deferred_key, i)]
+
+    def is_deferred(self, job_id: str) -> bool:
+        """Whether the job waits in the deferred set."""
+        return self.r.zscore(self.deferred_key, job_id) is not None
+
+    def note_redriven(self, job_id: str) -> None:
+        """Remember when the reaper re-enqueued a job (so it waits a grace period before doing it again)."""
+        self.r.hset(self.redriven_key, job_id, time.time())
+
+    def redriven_at(self, job_id: str) -> float | None:
+        """When the reaper last re-enqueued the job (unix seconds), or None."""
+        raw = self.r.hget(self.redriven_key, job_id)
+        return None if raw is None else float(raw)
+
+    def forget_redriven(self, job_ids: Iterable[str]) -> None:
+        ids = list(job_ids)
+        if ids:
+            self.r.hdel(self.redriven_key, *ids)
 
     # -- reads ------------------------------------------------------------------------------------
     def _get_model(self, client: Any, key: str, model: type[BaseModel]) -> Any:
@@ -273,6 +386,7 @@ class Store:
             pipe.set(self.scene_key(task.id), scene.model_dump_json())
             pipe.set(self.job_key(first_job.id), first_job.model_dump_json())
             pipe.rpush(self.jobs_key(task.id), first_job.id)
+            pipe.sadd(self.active_key, task.id)
             self._xadd(pipe, task.id, "task.queued", data={"instruction": task.instruction})
             self._xadd(pipe, task.id, "job.queued", first_job.id, self._job_event_data(first_job))
             return task.id, True
@@ -288,24 +402,29 @@ class Store:
             data["parent_id"] = job.parent_id
         return data
 
-    def start_job(self, job_id: str) -> Job | None:
+    def start_job(self, job_id: str, *, lease_token: str | None = None, lease_s: float = 30.0) -> Job | None:
         """Mark a job running (``runs`` + 1) and its task running; None when it should not run.
 
         Returns None (writing nothing) when the job is unknown or already terminal. When the task
         is already terminal (finished or cancelled) the job is marked ``cancelled`` and None is
-        returned. A job found ``running`` is a redelivery after a lost worker and is started again.
+        returned. A job found ``running`` is a redelivery after a lost worker and is started again,
+        unless another run still holds its lease. With ``lease_token`` the job's lease is taken for
+        ``lease_s`` seconds (renew it with :meth:`renew_lease`).
         """
         job_key = self.job_key(job_id)
         job0 = self.get_job(job_id)
         if job0 is None:
             return None
         task_key = self.task_key(job0.task_id)
+        lease_key = self.lease_key(job_id)
 
         def txn(pipe: Any) -> Job | None:
             job: Job | None = self._get_model(pipe, job_key, Job)
             task: Task | None = self._get_model(pipe, task_key, Task)
             if job is None or task is None or job.status.terminal:
                 return None
+            if job.status is Status.running and pipe.exists(lease_key):
+                return None  # another live run holds it
             now = utcnow()
             if task.status.terminal:
                 job = job.model_copy(update={"status": Status.cancelled, "finished_at": now})
@@ -324,13 +443,16 @@ class Store:
             pipe.multi()
             pipe.set(job_key, job.model_dump_json())
             pipe.set(task_key, task.model_dump_json())
+            pipe.zrem(self.deferred_key, job_id)
+            if lease_token is not None:
+                pipe.set(lease_key, lease_token, px=max(1, int(lease_s * 1000)))
             if was_queued:
                 self._xadd(pipe, task.id, "task.running")
             data = self._job_event_data(job) | {"runs": job.runs}
             self._xadd(pipe, task.id, "job.started", job.id, data)
             return job
 
-        return self.r.transaction(txn, job_key, task_key, value_from_callable=True)
+        return self.r.transaction(txn, job_key, task_key, lease_key, value_from_callable=True)
 
     def finish_job(
         self,
@@ -356,7 +478,7 @@ class Store:
             raise ValueError(f"finish_job needs a terminal status, not {status.value}")
         job0 = self.get_job(job_id)
         if job0 is None:
-            raise StoreError(f"no job {job_id!r}")
+            raise RecordsLostError(f"no job {job_id!r}: its records are gone (Redis lost them?)")
         job_key = self.job_key(job_id)
         task_key = self.task_key(job0.task_id)
         succ_keys = [self.job_key(s.id) for s in successors]
@@ -365,6 +487,8 @@ class Store:
         def txn(pipe: Any) -> FinishResult:
             job: Job = self._get_model(pipe, job_key, Job)
             task: Task = self._get_model(pipe, task_key, Task)
+            if job is None or task is None:
+                raise RecordsLostError(f"job {job_id!r} or its task {job0.task_id!r} is gone (Redis lost them?)")
             existing = [self._get_model(pipe, k, Job) for k in succ_keys]
             if job.status.terminal:
                 queued = [s.id for s in self._successors_in(pipe, job) if s.status is Status.queued]
@@ -397,6 +521,8 @@ class Store:
                 created = []
             pipe.multi()
             pipe.set(job_key, job.model_dump_json())
+            pipe.delete(self.lease_key(job_id))
+            pipe.hdel(self.redriven_key, job_id)
             if output is not None:
                 pipe.set(self.output_key(job.id), json.dumps(output, separators=(",", ":")), ex=self.event_ttl_s)
             data = self._job_event_data(job)
@@ -421,6 +547,8 @@ class Store:
                     data={"result": result, "error": err, "message": task_update.message if task_update else ""},
                 )
                 pipe.expire(self.events_key(task.id), self.event_ttl_s)
+            if task.status.terminal:
+                pipe.srem(self.active_key, task.id)
             return FinishResult(job=job, enqueue=enqueue, applied=True, task=task)
 
         return self.r.transaction(txn, job_key, task_key, *succ_keys, value_from_callable=True)
@@ -450,6 +578,7 @@ class Store:
             pipe.set(task_key, task.model_dump_json())
             self._xadd(pipe, task_id, "task.cancelled", data={"message": "cancelled on request"})
             pipe.expire(self.events_key(task_id), self.event_ttl_s)
+            pipe.srem(self.active_key, task_id)
             return task
 
         return self.r.transaction(txn, task_key, value_from_callable=True)
@@ -479,6 +608,7 @@ class Store:
                 },
             )
             pipe.expire(self.events_key(task_id), self.event_ttl_s)
+            pipe.srem(self.active_key, task_id)
             return task
 
         return self.r.transaction(txn, task_key, value_from_callable=True)

@@ -15,8 +15,10 @@ while it runs; worker processes recycled after ``worker_max_tasks_per_child`` jo
 
 from __future__ import annotations
 
+import json
 import logging
 import threading
+from collections.abc import Callable
 from typing import Any
 
 from celery import Celery, signals
@@ -55,6 +57,36 @@ class CeleryQueue:
 
     def enqueue(self, job_id: str) -> None:
         self._celery_task().apply_async(args=[job_id], task_id=job_id, queue=self.queue)
+
+
+def broker_pending(client: Any, key_prefix: str, queue: str = EPISODES_QUEUE) -> Callable[[], set[str]]:
+    """A function answering the job ids the broker holds: waiting in ``queue`` or reserved (unacked) by a worker.
+
+    Reads kombu's Redis keys (``<prefix>:celery:<queue>``, its priority sub-queues and ``<prefix>:celery:unacked``);
+    the reaper re-enqueues a queued job only when it is in neither.
+    """
+    base = f"{key_prefix}:celery:"
+
+    def pending() -> set[str]:
+        ids: set[str] = set()
+        raws: list[Any] = []
+        for key in client.scan_iter(match=f"{base}{queue}*", count=100):
+            if client.type(key) in (b"list", "list"):
+                raws.extend(client.lrange(key, 0, -1))
+        raws.extend(client.hvals(f"{base}unacked"))
+        for raw in raws:
+            try:
+                message = json.loads(raw)
+                if isinstance(message, list):  # unacked: [message, exchange, routing_key]
+                    message = message[0]
+                job_id = message.get("headers", {}).get("id")
+            except (ValueError, AttributeError, IndexError, TypeError):
+                continue
+            if job_id:
+                ids.add(str(job_id))
+        return ids
+
+    return pending
 
 
 def make_celery(settings: GatewaySettings | None = None) -> Celery:
@@ -101,7 +133,11 @@ def get_runner() -> JobRunner:
                 event_ttl_s=s.event_ttl_s,
                 idempotency_ttl_s=s.idempotency_ttl_s,
             )
+            from services.gateway.jobs.recovery import DeferPolicy
+
             clients = Clients.from_urls(s.planner_url, s.twin_url, s.executor_url)
+            for client in (clients.planner, clients.twin, clients.executor):
+                client.retries, client.backoff_s = s.call_retries, s.call_backoff_s
             _runner = JobRunner(
                 store,
                 CeleryQueue(),
@@ -109,6 +145,9 @@ def get_runner() -> JobRunner:
                 s.artifact_dir,
                 cleanup_episodes=s.cleanup_episodes,
                 planning_budget_s=s.planning_budget_s,
+                lease_s=s.job_lease_s,
+                defer=DeferPolicy(max_wait_s=s.defer_max_s),
+                defer_via_store=True,
             )
         return _runner
 

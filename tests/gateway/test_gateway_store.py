@@ -58,6 +58,7 @@ def test_create_task_writes_task_scene_job_and_events_together(store: Store, red
     task, job = make_task(), first_job("task-1")
     assert store.create_task(task, make_scene(), job) == ("task-1", True)
     assert keys(redis) == {
+        "s:active",  # the unfinished tasks, the reaper's work list
         "s:task:task-1",
         "s:task:task-1:scene",
         "s:task:task-1:jobs",

@@ -20,10 +20,11 @@ from __future__ import annotations
 
 import logging
 import time
+import uuid
 from collections.abc import Callable
 from pathlib import Path
 
-from adaptpnp.contracts import ErrorCode, ErrorInfo, Job, JobKind, SceneSpec, Status, Task, TaskResult
+from adaptpnp.contracts import EpisodeCreate, ErrorCode, ErrorInfo, Job, JobKind, SceneSpec, Status, Task, TaskResult
 from adaptpnp.errors import REFLECTABLE
 from services.common.clients import Clients, ServiceCallError
 from services.common.logging import bind
@@ -33,13 +34,22 @@ from services.gateway.jobs.context import PLANNING_S_KEY, JobContext, JobOutcome
 from services.gateway.jobs.execute import run_execute
 from services.gateway.jobs.keypoint import run_keypoint
 from services.gateway.jobs.plan import run_plan
+from services.gateway.jobs.recovery import DeferPolicy, Heartbeat, episode_lost, recorded_scene, retry_redis
 from services.gateway.jobs.reflect import run_reflect
 from services.gateway.jobs.sample import run_sample
 from services.gateway.jobs.select import run_select
 from services.gateway.queue import JobQueue
-from services.gateway.store import Store, TaskUpdate
+from services.gateway.store import RecordsLostError, Store, TaskUpdate
 
 log = logging.getLogger("adaptpnp.gateway.loop")
+
+
+class _Deferred(Exception):  # noqa: N818  # control flow, not an error
+    """The job went back to the queue (``job`` is its record)."""
+
+    def __init__(self, job: Job) -> None:
+        super().__init__(job.id)
+        self.job = job
 
 
 class JobRunner(JobContext):
@@ -59,10 +69,23 @@ class JobRunner(JobContext):
         cleanup_episodes: bool = True,
         planning_budget_s: float | None = None,
         clock: Callable[[], float] = time.monotonic,
+        lease_s: float = 30.0,
+        defer: DeferPolicy | None = None,
+        defer_via_store: bool = False,
+        redis_retry_s: float = 60.0,
     ) -> None:
         super().__init__(store, clients, artifact_dir, planning_budget_s=planning_budget_s, clock=clock)
         self.queue = queue
         self.cleanup_episodes = cleanup_episodes
+        #: Seconds a running job's lease lasts unless its heartbeat renews it.
+        self.lease_s = lease_s
+        #: When a transient failure sends the job back to the queue (None: never; it fails at once).
+        self.defer = defer
+        #: True: a deferred job waits in the store's deferred set and the reaper enqueues it when due
+        #: (distributed mode); False: the runner sleeps the delay and enqueues it itself (inline queues).
+        self.defer_via_store = defer_via_store
+        #: Seconds of backoff a store call may spend waiting for Redis to come back.
+        self.redis_retry_s = redis_retry_s
 
     def run(self, job_id: str) -> Job | None:
         """Run the job ``job_id`` (at-least-once safe); returns its record afterwards, None if unknown.
@@ -76,7 +99,7 @@ class JobRunner(JobContext):
             return self._run(job_id)
 
     def _run(self, job_id: str) -> Job | None:
-        job = self.store.get_job(job_id)
+        job = retry_redis(lambda: self.store.get_job(job_id), what=f"job {job_id}", max_wait_s=self.redis_retry_s)
         if job is None:
             log.warning("job %s is unknown; dropping it", job_id)
             return None
@@ -87,16 +110,29 @@ class JobRunner(JobContext):
                 if succ.status is Status.queued:
                     self.queue.enqueue(succ.id)
             return job
-        started = self.store.start_job(job_id)
+        token = uuid.uuid4().hex
+        started = retry_redis(
+            lambda: self.store.start_job(job_id, lease_token=token, lease_s=self.lease_s),
+            what=f"start job {job_id}",
+            max_wait_s=self.redis_retry_s,
+        )
         if started is None:
             return self.store.get_job(job_id)
+        with Heartbeat(self.store, job_id, token, self.lease_s):
+            return self._run_started(started)
+
+    def _run_started(self, started: Job) -> Job | None:
+        """Run a started job (lease held), commit its outcome (retried while Redis is down), enqueue what follows."""
+        job_id = started.id
         task = self.store.require_task(started.task_id)
         scene = self.store.get_scene(started.task_id)
         self._local.planning_s = 0.0
         try:
             if scene is None:
                 raise RuntimeError(f"task {task.id} has no scene record")
-            outcome = self._dispatch(started, task, scene)
+            outcome = self._dispatch_recovering(started, task, scene)
+        except _Deferred as deferred:
+            return deferred.job
         except PlanningBudgetError as exc:
             log.info("job %s (%s): %s", job_id, started.kind.value, exc)
             outcome = self._end_task(started, task, exc.error, JobOutcome(Status.failed, error=exc.error))
@@ -114,16 +150,26 @@ class JobRunner(JobContext):
             outcome = self._end_task(started, task, error, JobOutcome(Status.failed, error=error))
         if self._local.planning_s > 0.0:
             outcome.summary[PLANNING_S_KEY] = round(self._local.planning_s, 4)
-        result = self.store.finish_job(
-            job_id,
-            status=outcome.status,
-            summary=outcome.summary,
-            error=outcome.error,
-            output=outcome.output,
-            successors=outcome.successors,
-            task_update=outcome.task_update,
-            progress=outcome.progress,
-        )
+        try:
+            result = retry_redis(
+                lambda: self.store.finish_job(
+                    job_id,
+                    status=outcome.status,
+                    summary=outcome.summary,
+                    error=outcome.error,
+                    output=outcome.output,
+                    successors=outcome.successors,
+                    task_update=outcome.task_update,
+                    progress=outcome.progress,
+                ),
+                what=f"commit job {job_id}",
+                max_wait_s=self.redis_retry_s,
+            )
+        except RecordsLostError as exc:
+            # Redis came back without the task (no persistence): nothing can be recorded; free the episode.
+            log.warning("job %s: %s; deleting the task's executor episode", job_id, exc)
+            self._cleanup(task)
+            return None
         for succ_id in result.enqueue:
             self.queue.enqueue(succ_id)
         if result.applied:
@@ -138,6 +184,57 @@ class JobRunner(JobContext):
             observe_task(result.task)
             self._cleanup(result.task)
         return result.job
+
+    def _dispatch_recovering(self, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
+        """:meth:`_dispatch`, recreating a lost executor episode once and deferring transient failures."""
+        try:
+            try:
+                return self._dispatch(job, task, scene)
+            except ServiceCallError as exc:
+                if not episode_lost(exc):
+                    raise
+                self._recreate_episode(job, task, scene)
+                return self._dispatch(job, task, scene)
+        except ServiceCallError as exc:
+            if self.defer is None or not self.defer.transient(exc):
+                raise
+            deferred = self._defer(job, exc)
+            if deferred is None:
+                raise
+            raise _Deferred(deferred) from exc
+
+    def _recreate_episode(self, job: Job, task: Task, scene: SceneSpec) -> None:
+        """Create the task's episode again, its objects where the last recorded step left them."""
+        world, steps = recorded_scene(self.store, task.id, scene)
+        log.warning(
+            "job %s: the executor lost episode %s; recreating it from the records (%d executed step(s))",
+            job.id,
+            task.id,
+            steps,
+        )
+        self.clients.executor.create_episode(EpisodeCreate(episode_id=task.id, scene=world, seed=task.seed))
+        self.store.add_event(
+            task.id,
+            "task.progress",
+            job_id=job.id,
+            data={"message": f"the executor lost the episode; recreated it as recorded after {steps} step(s)"},
+        )
+
+    def _defer(self, job: Job, exc: ServiceCallError) -> Job | None:
+        """Send the job back to the queue to try again later; None when it has waited long enough."""
+        assert self.defer is not None
+        since = job.summary.get("waiting_since")
+        waited = 0.0 if since is None else max(0.0, time.time() - float(since))
+        delay = self.defer.delay(int(job.summary.get("deferrals", 0)), waited)
+        if delay is None:
+            return None
+        reason = f"{exc.service} {exc.status}: {exc.error.message}"
+        log.info("job %s deferred %.1f s: %s", job.id, delay, reason)
+        deferred = self.store.defer_job(job.id, delay_s=delay, reason=reason, waited_s=waited)
+        if deferred is not None and not self.defer_via_store:
+            time.sleep(delay)
+            self.queue.enqueue(job.id)
+        return deferred
 
     def _dispatch(self, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:
         """Run the job kind's handler; a failed outcome gets its successor or task update here."""
