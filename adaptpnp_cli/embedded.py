@@ -230,5 +230,7 @@ def run_demo(
         flush=True,
     )
     if report["status"] not in ("succeeded", "failed") or report["infrastructure_error"]:
+        # the system could not run the task (a misconfigured planner endpoint, a service down): say what to fix
+        print(f"error: the task could not run: {report['message']}", file=sys.stderr)
         return 2
     return 0 if report["success"] else 1
