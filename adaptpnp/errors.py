@@ -33,6 +33,8 @@ class ErrorCode(StrEnum):
     invalid_request = "invalid_request"
     service_unavailable = "service_unavailable"
     internal_error = "internal_error"
+    unauthorized = "unauthorized"  # no valid API key or internal token (never a task error)
+    rate_limited = "rate_limited"  # the caller's rate limit or concurrent-task bound is reached
 
 
 @dataclass(frozen=True)
@@ -68,6 +70,8 @@ TAXONOMY: dict[ErrorCode, ErrorClass] = {
     ErrorCode.invalid_request: ErrorClass(http_status=422, reflectable=False, infrastructure=True),
     ErrorCode.service_unavailable: ErrorClass(http_status=503, reflectable=False, infrastructure=True),
     ErrorCode.internal_error: ErrorClass(http_status=500, reflectable=False, infrastructure=True),
+    ErrorCode.unauthorized: ErrorClass(http_status=401, reflectable=False, infrastructure=True),
+    ErrorCode.rate_limited: ErrorClass(http_status=429, reflectable=False, infrastructure=True),
 }
 
 #: Failures the reflector can reason about; anything else ends the task.

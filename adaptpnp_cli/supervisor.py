@@ -3,6 +3,10 @@
 Starts the four HTTP services (uvicorn) and the Celery workers (episode jobs, twin sampling)
 against one Redis, waits until the gateway is ready, and stops every process (and its
 children) on Ctrl-C or SIGTERM, or when any of them dies.
+
+Every process gets the stack's internal token ``ADAPTPNP_INTERNAL_TOKEN`` (a random one when none
+is set, so the planner, twin and executor answer only the gateway and its workers) and inherits
+``GATEWAY_API_KEYS``; bound beyond loopback, the stack refuses to start without API keys.
 """
 
 from __future__ import annotations
@@ -20,6 +24,8 @@ from typing import IO
 import httpx
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from services.common.auth import INTERNAL_TOKEN_ENV, new_token
 
 
 class StackConfig(BaseSettings):
@@ -164,10 +170,23 @@ class Stack:
         self.extra_env = extra_env or {}
         self.procs: list[_Proc] = []
         self._stopping = False
+        self._token: str | None = None
+
+    def process_environment(self) -> dict[str, str]:
+        """The environment of every process: ours, the stack's settings, ``extra_env``, and one internal token.
+
+        The token is the one set in ``ADAPTPNP_INTERNAL_TOKEN``, or a random one made once per stack (never
+        printed), so the planner, twin and executor answer only the gateway and its workers.
+        """
+        env = {**os.environ, **self.config.environment(), **self.extra_env}
+        if not env.get(INTERNAL_TOKEN_ENV, "").strip():
+            self._token = self._token or new_token()
+            env[INTERNAL_TOKEN_ENV] = self._token
+        return env
 
     def start(self) -> None:
         """Start every process (each in its own process group, so its children stop with it)."""
-        env = {**os.environ, **self.config.environment(), **self.extra_env}
+        env = self.process_environment()
         if self.config.log_dir is not None:
             self.config.log_dir.mkdir(parents=True, exist_ok=True)
         for name, cmd in self.config.commands().items():
@@ -177,6 +196,23 @@ class Stack:
             )
             self.procs.append(_Proc(name, popen, log))
             print(f"[up] started {name} (pid {popen.pid})", flush=True)
+
+    def exposure_refusal(self) -> str | None:
+        """Why the stack must not start on its host (beyond loopback without API keys), or ``None``."""
+        from services.common.auth import ExposureError, check_exposure
+        from services.gateway.auth import KeyFileError, Keyring
+        from services.gateway.settings import GatewaySettings
+
+        try:
+            keys = Keyring.from_settings(GatewaySettings(**self._gateway_overrides()))
+            check_exposure("stack", self.config.host, protected=keys.enabled, variable="GATEWAY_API_KEYS")
+        except (ExposureError, KeyFileError) as exc:
+            return str(exc)
+        return None
+
+    def _gateway_overrides(self) -> dict[str, str]:
+        names = {"GATEWAY_API_KEYS": "api_keys", "GATEWAY_API_KEYS_FILE": "api_keys_file"}
+        return {field: self.extra_env[env] for env, field in names.items() if env in self.extra_env}
 
     def wait_ready(self) -> bool:
         """Poll the gateway's /readyz until every dependency answers, a process dies, or the timeout passes."""
@@ -231,6 +267,10 @@ class Stack:
             raise KeyboardInterrupt
 
         signal.signal(signal.SIGTERM, _signal)
+        refusal = self.exposure_refusal()
+        if refusal is not None:
+            print(f"[up] {refusal}", file=sys.stderr, flush=True)
+            return 2
         self.start()
         try:
             if not self.wait_ready():

@@ -261,6 +261,8 @@ components:
       - invalid_request
       - service_unavailable
       - internal_error
+      - unauthorized
+      - rate_limited
       title: ErrorCode
       type: string
     ErrorInfo:
@@ -1066,6 +1068,11 @@ components:
           type: number
       title: Tolerances
       type: object
+  securitySchemes:
+    InternalToken:
+      description: The stack's service-to-service token (ADAPTPNP_INTERNAL_TOKEN), required when it is set.
+      scheme: bearer
+      type: http
 info:
   description: 'The execution environment of AdaptPNP: a Franka Panda in pybullet with the scene of a task, and the
 
@@ -1202,6 +1209,13 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': &id001
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'No valid credentials: the `Authorization: Bearer` header is missing or wrong (header `WWW-Authenticate`
+            says which scheme).'
         '404':
           content:
             application/json:
@@ -1232,6 +1246,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: Every episode slot is busy.
+      security:
+      - InternalToken: []
       summary: Create an episode (idempotent by id)
   /v1/episodes/{episode_id}:
     delete:
@@ -1253,6 +1269,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1277,6 +1294,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
       summary: Delete an episode
     get:
       description: Steps executed and simulated time of an episode.
@@ -1301,6 +1320,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1325,6 +1345,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
       summary: Get an episode
   /v1/episodes/{episode_id}/observation:
     get:
@@ -1359,6 +1381,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1383,6 +1406,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
       summary: Observe an episode
   /v1/episodes/{episode_id}/steps:
     post:
@@ -1416,6 +1441,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1440,4 +1466,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
       summary: Execute a plan step (idempotent by step_id)

@@ -192,6 +192,8 @@ components:
       - invalid_request
       - service_unavailable
       - internal_error
+      - unauthorized
+      - rate_limited
       title: ErrorCode
       type: string
     ErrorInfo:
@@ -807,6 +809,13 @@ components:
         options:
           $ref: '#/components/schemas/TaskOptions'
           description: Episode options.
+        owner:
+          anyOf:
+          - type: string
+          - type: 'null'
+          description: Id of the API key that created the task (16 hex digits of its SHA-256, never the key); only that key
+            can see the task. Null when the gateway runs without API keys.
+          title: Owner
         result:
           anyOf:
           - $ref: '#/components/schemas/TaskResult'
@@ -979,6 +988,11 @@ components:
           type: number
       title: Tolerances
       type: object
+  securitySchemes:
+    ApiKey:
+      description: An API key of GATEWAY_API_KEYS (or GATEWAY_API_KEYS_FILE), required when keys are configured.
+      scheme: bearer
+      type: http
 info:
   description: 'Public REST API of AdaptPNP: submit a manipulation task (an instruction plus a benchmark
 
@@ -1096,6 +1110,13 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': &id001
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'No valid credentials: the `Authorization: Bearer` header is missing or wrong (header `WWW-Authenticate`
+            says which scheme).'
         '404':
           content:
             application/json:
@@ -1120,6 +1141,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - ApiKey: []
       summary: List benchmark tasks
   /v1/tasks:
     post:
@@ -1128,7 +1151,9 @@ paths:
 
         The scene is `{"benchmark": name, "seed": n}` (an unknown name is answered 404 listing the known
 
-        ones) or `{"spec": SceneSpec}`. Nothing is written when the request is rejected.'
+        ones) or `{"spec": SceneSpec}`. Nothing is written when the request is rejected. With API keys
+
+        configured, each key has a rate limit and a bound on its unfinished tasks (429 with Retry-After).'
       operationId: create_task
       parameters:
       - description: 'Optional client key (1-255 printable ASCII characters): resending the same key with the same body answers
@@ -1163,6 +1188,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1187,12 +1213,26 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The body or parameters failed validation; `errors` says where.
+        '429':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The API key is over its rate limit (GATEWAY_RATE_LIMIT_PER_MIN) or has as many unfinished tasks as
+            it may (GATEWAY_MAX_ACTIVE_TASKS); header Retry-After says how many seconds to wait.
+          headers:
+            Retry-After:
+              description: Seconds to wait before retrying.
+              schema:
+                type: integer
         '500':
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - ApiKey: []
       summary: Submit a task
   /v1/tasks/{task_id}:
     get:
@@ -1221,6 +1261,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1245,6 +1286,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - ApiKey: []
       summary: Read a task
   /v1/tasks/{task_id}/cancel:
     post:
@@ -1273,6 +1316,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1303,6 +1347,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - ApiKey: []
       summary: Cancel a task
   /v1/tasks/{task_id}/events:
     get:
@@ -1342,6 +1388,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1366,6 +1413,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - ApiKey: []
       summary: Follow a task's events
   /v1/tasks/{task_id}/jobs:
     get:
@@ -1394,6 +1443,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1418,4 +1468,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - ApiKey: []
       summary: List a task's jobs

@@ -199,6 +199,8 @@ components:
       - invalid_request
       - service_unavailable
       - internal_error
+      - unauthorized
+      - rate_limited
       title: ErrorCode
       type: string
     FixtureSpec:
@@ -850,6 +852,11 @@ components:
           type: number
       title: Tolerances
       type: object
+  securitySchemes:
+    InternalToken:
+      description: The stack's service-to-service token (ADAPTPNP_INTERNAL_TOKEN), required when it is set.
+      scheme: bearer
+      type: http
 info:
   description: 'Digital twin of AdaptPNP: samples sub-goal object poses for a plan step around an anchor point,
 
@@ -982,6 +989,13 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'No valid credentials: the `Authorization: Bearer` header is missing or wrong (header `WWW-Authenticate`
+            says which scheme).'
         '404':
           content:
             application/json:
@@ -1018,4 +1032,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The twin workers did not finish in time.
+      security:
+      - InternalToken: []
       summary: Sample, settle, filter, rank and render sub-goal candidates for one plan step

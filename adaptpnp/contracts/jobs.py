@@ -41,9 +41,7 @@ class BenchmarkScene(Contract):
     """A benchmark task's scene, reset with a seed."""
 
     benchmark: str = Field(description="Benchmark task name, see GET /v1/benchmarks.")
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1, strict=True)] = Field(
-        default=0, description="Seed of the task's reset (an integer, not a string or boolean)."
-    )
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = Field(default=0, description="Seed of the task's reset.")
 
 
 class CustomScene(Contract):
@@ -55,13 +53,11 @@ class CustomScene(Contract):
 class TaskOptions(Contract):
     """Knobs of one episode."""
 
-    max_replans: Annotated[int, Field(ge=0, le=10, strict=True)] = Field(
+    max_replans: Annotated[int, Field(ge=0, le=10)] = Field(
         default=3, description="Replans allowed after the first plan."
     )
-    n_candidates: Annotated[int, Field(ge=1, le=4096, strict=True)] = Field(
-        default=64, description="Sub-goal candidates per step."
-    )
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1, strict=True)] | None = Field(
+    n_candidates: Annotated[int, Field(ge=1, le=4096)] = Field(default=64, description="Sub-goal candidates per step.")
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] | None = Field(
         default=None, description="Seed of sampling and skills; default: the scene seed."
     )
     subgoals: Literal["pose", "keypoint"] = Field(
@@ -115,6 +111,11 @@ class Task(Contract):
     updated_at: datetime = Field(description="Last change (UTC).")
     result: TaskResult | None = Field(default=None, description="Outcome, once finished.")
     error: ErrorInfo | None = Field(default=None, description="Why the task could not run, if it errored.")
+    owner: str | None = Field(
+        default=None,
+        description="Id of the API key that created the task (16 hex digits of its SHA-256, never the key); only "
+        "that key can see the task. Null when the gateway runs without API keys.",
+    )
 
 
 class Job(Contract):

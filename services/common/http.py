@@ -7,17 +7,21 @@ Routes stay thin: they parse contracts, call domain code and map :class:`Service
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Callable
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import FastAPI, Request
+from fastapi import Depends, FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, Response
 from fastapi.routing import APIRoute
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
 from adaptpnp.contracts.common import ErrorCode, Problem
+from services.common.auth import INTERNAL_TOKEN_ENV, OPEN_PATHS, check_exposure, token_matches
+from services.common.auth import internal_token as env_internal_token
 from services.common.limits import DEFAULT_MAX_BODY_BYTES
 from services.common.logging import ContextMiddleware
 from services.common.metrics import RequestMetrics, metrics_response
@@ -61,6 +65,60 @@ def _json_safe_errors(errors: Any) -> list[dict[str, Any]]:
         item["loc"] = [str(p) for p in item.get("loc", [])]
         out.append(item)
     return out
+
+
+_internal_bearer = HTTPBearer(
+    auto_error=False,
+    scheme_name="InternalToken",
+    description="The stack's service-to-service token (ADAPTPNP_INTERNAL_TOKEN), required when it is set.",
+)
+
+#: Default of :func:`create_service_app`'s ``internal_token``: read ``ADAPTPNP_INTERNAL_TOKEN``.
+TOKEN_FROM_ENV = "env"
+
+
+def require_internal_token(
+    request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_internal_bearer)]
+) -> None:
+    """Route dependency: 401 unless the request carries the app's internal token (open when it has none)."""
+    expected = getattr(request.app.state, "internal_token", None)
+    if expected is None or request.url.path in OPEN_PATHS:
+        return
+    if credentials is None or not token_matches(expected, credentials.credentials):
+        raise HTTPException(
+            401,
+            "missing or wrong internal token: send Authorization: Bearer <ADAPTPNP_INTERNAL_TOKEN>",
+            headers={"WWW-Authenticate": 'Bearer realm="adaptpnp-internal"'},
+        )
+
+
+#: App-wide dependency of the planner, twin and executor (the probes of ``OPEN_PATHS`` pass without a token).
+INTERNAL_AUTH = [Depends(require_internal_token)]
+
+UNAUTHORIZED_RESPONSE: dict[str, Any] = {
+    "description": "No valid credentials: the `Authorization: Bearer` header is missing or wrong (header "
+    "`WWW-Authenticate` says which scheme).",
+    "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Problem"}}},
+}
+
+
+def _document_security(app: FastAPI) -> None:
+    """Make ``app.openapi()`` say the truth: open probes need no credentials; secured operations may answer 401."""
+    generate = app.openapi
+
+    def openapi() -> dict[str, Any]:
+        first = app.openapi_schema is None
+        schema = generate()
+        if first:
+            for path, operations in schema.get("paths", {}).items():
+                for operation in operations.values():
+                    if path in OPEN_PATHS:
+                        operation.pop("security", None)
+                    elif operation.get("security"):
+                        operation.setdefault("responses", {}).setdefault("401", UNAUTHORIZED_RESPONSE)
+        return schema
+
+    app.openapi = openapi  # type: ignore[method-assign]
 
 
 class BodySizeLimit:
@@ -154,12 +212,16 @@ def create_service_app(
     max_body_bytes: int = DEFAULT_MAX_BODY_BYTES,
     lifespan: Callable[[FastAPI], Any] | None = None,
     service: str | None = None,
+    internal_token: str | None = TOKEN_FROM_ENV,
 ) -> FastAPI:
     """A FastAPI app with the project's error model, body limit and stable operation ids.
 
     Also ``GET /metrics`` (Prometheus text format, not in the OpenAPI document), request counts and latencies
     per route labelled ``service`` (default: the title's last word, lower case), and the task context ids of
     the ``X-AdaptPNP-*`` headers bound for each request's log lines (:mod:`services.common.logging`).
+    ``internal_token`` (default: ``ADAPTPNP_INTERNAL_TOKEN``, checked only when set) is required as a bearer
+    token by every route but the probes (``OPEN_PATHS``); ``None`` installs no check (the gateway, which has
+    its own API keys). It is kept on ``app.state.internal_token``.
     """
     app = FastAPI(
         title=title,
@@ -168,7 +230,9 @@ def create_service_app(
         generate_unique_id_function=_operation_id,
         responses=PROBLEM_RESPONSES,
         lifespan=lifespan,
+        dependencies=INTERNAL_AUTH if internal_token is not None else None,
     )
+    _document_security(app)
 
     @app.exception_handler(ServiceError)
     async def _service_error(_: Request, exc: ServiceError) -> JSONResponse:
@@ -184,6 +248,7 @@ def create_service_app(
     @app.exception_handler(StarletteHTTPException)
     async def _http_error(_: Request, exc: StarletteHTTPException) -> JSONResponse:
         code = ErrorCode.invalid_request if exc.status_code < 500 else ErrorCode.internal_error
+        code = {401: ErrorCode.unauthorized, 429: ErrorCode.rate_limited}.get(exc.status_code, code)
         response = _problem(exc.status_code, str(exc.detail), code)
         for name, value in (exc.headers or {}).items():  # e.g. Allow on a 405
             response.headers[name] = value
@@ -192,13 +257,21 @@ def create_service_app(
     @app.exception_handler(Exception)
     async def _unexpected(_: Request, exc: Exception) -> JSONResponse:
         log.exception("unhandled error")
-        return _problem(500, f"internal error: {type(exc).__name__}: {exc}", ErrorCode.internal_error)
+        # the exception's text stays in the log: it may hold addresses or credentials (a Redis URL, say)
+        return _problem(
+            500, f"internal error ({type(exc).__name__}); the service's log has the details", ErrorCode.internal_error
+        )
 
     @app.get("/metrics", include_in_schema=False)
     def metrics() -> Response:
         body, content_type = metrics_response()
         return Response(content=body, media_type=content_type)
 
+    app.state.internal_token = env_internal_token() if internal_token == TOKEN_FROM_ENV else (internal_token or None)
+    if internal_token is not None:  # an internal service: open only on loopback (its settings' HOST variable)
+        name = service or title.split()[-1].lower()
+        host = os.environ.get(f"{name.upper()}_HOST", "127.0.0.1")
+        check_exposure(name, host, protected=app.state.internal_token is not None, variable=INTERNAL_TOKEN_ENV)
     app.add_middleware(BodySizeLimit, max_bytes=max_body_bytes)
     app.add_middleware(ContextMiddleware)
     app.add_middleware(RequestMetrics, service=service or title.split()[-1].lower())

@@ -18,13 +18,15 @@ import time
 import uuid
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from dataclasses import dataclass
 from typing import Annotated, Any
 
 import redis as redis_lib
-from fastapi import FastAPI, Header, Path, Request, Response
+from fastapi import Depends, FastAPI, Header, HTTPException, Path, Request, Response
 from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, StreamingResponse
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from adaptpnp.contracts import (
     BenchmarkInfo,
@@ -43,12 +45,13 @@ from adaptpnp.contracts import (
     TaskCreate,
 )
 from adaptpnp.errors import http_status
+from services.common.auth import check_exposure
 from services.common.clients import Clients, ServiceCallError
 from services.common.http import ServiceError, _json_safe_errors, _problem, create_service_app
+from services.gateway.auth import Keyring, LimitExceededError, TaskQuota
 from services.gateway.jobs.chain import first_job
 from services.gateway.jobs.runner import JobRunner
 from services.gateway.queue import JobQueue
-from services.gateway.reaper import Reaper
 from services.gateway.settings import GatewaySettings
 from services.gateway.store import (
     TERMINAL_TASK_EVENTS,
@@ -75,6 +78,48 @@ TaskId = Annotated[str, Path(pattern=TASK_ID_PATTERN, description="Task id, as a
 
 def _problem_response(description: str) -> dict[str, Any]:
     return {"model": Problem, "description": description}
+
+
+_api_key = HTTPBearer(
+    auto_error=False,
+    scheme_name="ApiKey",
+    description="An API key of GATEWAY_API_KEYS (or GATEWAY_API_KEYS_FILE), required when keys are configured.",
+)
+
+
+@dataclass(frozen=True)
+class Caller:
+    """Who is calling: the id of their API key (``None`` when the gateway runs without keys)."""
+
+    owner: str | None
+
+
+def current_caller(
+    request: Request, credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_api_key)]
+) -> Caller:
+    """Route dependency: the caller's key id; 401 with ``WWW-Authenticate`` when keys are on and none is valid."""
+    keyring: Keyring = request.app.state.keyring
+    if not keyring.enabled:
+        return Caller(owner=None)
+    owner = keyring.identify(credentials.credentials if credentials is not None else None)
+    if owner is None:
+        challenge = 'Bearer realm="adaptpnp"' + (', error="invalid_token"' if credentials is not None else "")
+        raise HTTPException(
+            401,
+            "missing or unknown API key: send Authorization: Bearer <key> with a key of GATEWAY_API_KEYS",
+            headers={"WWW-Authenticate": challenge},
+        )
+    return Caller(owner=owner)
+
+
+CurrentCaller = Annotated[Caller, Depends(current_caller)]
+
+RATE_LIMITED = {
+    "model": Problem,
+    "description": "The API key is over its rate limit (GATEWAY_RATE_LIMIT_PER_MIN) or has as many unfinished tasks "
+    "as it may (GATEWAY_MAX_ACTIVE_TASKS); header Retry-After says how many seconds to wait.",
+    "headers": {"Retry-After": {"description": "Seconds to wait before retrying.", "schema": {"type": "integer"}}},
+}
 
 
 def _resolve_benchmark(name: str, seed: int) -> SceneSpec:
@@ -115,22 +160,6 @@ def _sse(event: Event) -> str:
     return f"id: {event.id}\nevent: {event.type}\ndata: {data}\n\n"
 
 
-def _distributed_reaper(s: GatewaySettings, store: Store, q: JobQueue) -> Reaper:
-    """The reaper of distributed mode: the broker's view from kombu's keys, its own executor client."""
-    from services.gateway.worker import broker_pending
-
-    executor = Clients.from_urls(s.planner_url, s.twin_url, s.executor_url).executor if s.cleanup_episodes else None
-    return Reaper(
-        store,
-        q,
-        interval_s=s.reaper_interval_s,
-        grace_s=s.reaper_grace_s,
-        max_runs=s.max_job_runs,
-        pending=broker_pending(store.r, s.key_prefix),
-        executor=executor,
-    )
-
-
 def create_app(
     settings: GatewaySettings | None = None,
     *,
@@ -148,6 +177,8 @@ def create_app(
     ``queue``, ``runner``, ``clients``, ``settings``).
     """
     s = settings or GatewaySettings()
+    keyring = Keyring.from_settings(s)
+    check_exposure("gateway", s.host, protected=keyring.enabled, variable="GATEWAY_API_KEYS or GATEWAY_API_KEYS_FILE")
     own_clients = clients is None
     r = redis if redis is not None else redis_lib.Redis.from_url(s.redis_url)
     store = Store(r, s.key_prefix, event_ttl_s=s.event_ttl_s, idempotency_ttl_s=s.idempotency_ttl_s)
@@ -158,7 +189,6 @@ def create_app(
         from services.gateway.worker import CeleryQueue
 
         q = CeleryQueue()
-    reaper = None if queue is not None else _distributed_reaper(s, store, q)
     cl = clients if clients is not None else Clients.from_urls(s.planner_url, s.twin_url, s.executor_url)
     runner = JobRunner(
         store, q, cl, s.artifact_dir, cleanup_episodes=s.cleanup_episodes, planning_budget_s=s.planning_budget_s
@@ -169,17 +199,31 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
-        if reaper is not None:
-            reaper.start()  # a pass at start-up, then every GATEWAY_REAPER_INTERVAL_S
         yield
-        if reaper is not None:
-            reaper.stop()
         if own_clients:
             cl.close()
 
     app = create_service_app(
-        title="AdaptPNP gateway", description=DESCRIPTION, max_body_bytes=s.max_body_bytes, lifespan=lifespan
+        title="AdaptPNP gateway",
+        description=DESCRIPTION,
+        max_body_bytes=s.max_body_bytes,
+        lifespan=lifespan,
+        internal_token=None,  # the public API: API keys (current_caller), not the internal token
     )
+    quota = TaskQuota(
+        r, s.key_prefix, rate_per_min=s.rate_limit_per_min, max_active=s.max_active_tasks, active_ttl_s=s.event_ttl_s
+    )
+
+    def owned_task(task_id: str, caller: Caller) -> Task:
+        """The task if this caller created it; otherwise 404 as for a missing one (its existence stays hidden)."""
+        task = store.get_task(task_id)
+        if task is None or task.owner != caller.owner:
+            raise ServiceError(404, ErrorCode.invalid_request, str(TaskNotFoundError(task_id)))
+        return task
+
+    def is_active(task_id: str) -> bool:
+        task = store.get_task(task_id)
+        return task is not None and not task.status.terminal
 
     @app.exception_handler(RequestValidationError)
     async def _validation_error(_: Request, exc: RequestValidationError) -> JSONResponse:
@@ -193,30 +237,23 @@ def create_app(
     app.state.queue = q
     app.state.clients = cl
     app.state.runner = runner
-    app.state.reaper = reaper
-
-    @app.exception_handler(redis_lib.ConnectionError)
-    @app.exception_handler(redis_lib.TimeoutError)
-    async def _redis_down(_: Request, exc: redis_lib.RedisError) -> JSONResponse:
-        log.warning("Redis unavailable: %s", exc)  # the address goes to the log, never to the client
-        response = _problem(
-            503,
-            "the gateway's record store (Redis) is unavailable; nothing was changed, retry in a few seconds",
-            ErrorCode.service_unavailable,
-        )
-        response.headers["Retry-After"] = "5"
-        return response
+    app.state.keyring = keyring
+    app.state.quota = quota
 
     @app.post(
         "/v1/tasks",
         status_code=202,
         response_model=TaskAccepted,
-        responses={409: _problem_response("The Idempotency-Key was used before with a different body.")},
+        responses={
+            409: _problem_response("The Idempotency-Key was used before with a different body."),
+            429: RATE_LIMITED,
+        },
         summary="Submit a task",
     )
     def create_task(
         body: TaskCreate,
         response: Response,
+        caller: CurrentCaller,
         idempotency_key: Annotated[
             str,  # noqa: RUF013  # optional header typed str so its schema is a plain string, not string|null
             Header(
@@ -231,8 +268,14 @@ def create_app(
         """Accept a task: resolve its scene, record it with its first plan job, and enqueue that job.
 
         The scene is `{"benchmark": name, "seed": n}` (an unknown name is answered 404 listing the known
-        ones) or `{"spec": SceneSpec}`. Nothing is written when the request is rejected.
+        ones) or `{"spec": SceneSpec}`. Nothing is written when the request is rejected. With API keys
+        configured, each key has a rate limit and a bound on its unfinished tasks (429 with Retry-After).
         """
+        if caller.owner is not None:
+            try:
+                quota.check(caller.owner, is_active)
+            except LimitExceededError as exc:
+                raise HTTPException(429, exc.message, headers={"Retry-After": str(exc.retry_after_s)}) from exc
         if isinstance(body.scene, BenchmarkScene):
             scene = _resolve_benchmark(body.scene.benchmark, body.scene.seed)
             source, benchmark, scene_seed = "benchmark", body.scene.benchmark, body.scene.seed
@@ -249,6 +292,7 @@ def create_app(
             status=Status.queued,
             created_at=now,
             updated_at=now,
+            owner=caller.owner,
         )
         job = first_job(task.id)
         try:
@@ -256,7 +300,10 @@ def create_app(
                 task,
                 scene,
                 job,
-                idempotency_key=idempotency_key,
+                # each key has its own Idempotency-Key space: another key's equal key must not replay this task
+                idempotency_key=idempotency_key
+                if idempotency_key is None or caller.owner is None
+                else f"{caller.owner}:{idempotency_key}",
                 request_hash=body_hash(body.model_dump(mode="json")),
             )
         except IdempotencyConflictError as exc:
@@ -265,13 +312,15 @@ def create_app(
         if not created:
             response.headers["Idempotent-Replayed"] = "true"
             return TaskAccepted(task_id=task_id)
+        if caller.owner is not None:
+            quota.add_active(caller.owner, task_id)
         try:
             q.enqueue(job.id)
         except Exception as exc:
             log.exception("could not enqueue job %s", job.id)
             error = ErrorInfo(
                 code=ErrorCode.service_unavailable,
-                message=f"the job queue did not accept the task's first job ({type(exc).__name__}: {exc}); "
+                message=f"the job queue did not accept the task's first job ({type(exc).__name__}); "
                 "check the Redis broker and retry with a new request",
             )
             store.fail_task(task_id, error)
@@ -281,18 +330,14 @@ def create_app(
         return TaskAccepted(task_id=task_id)
 
     @app.get("/v1/tasks/{task_id}", response_model=Task, summary="Read a task")
-    def get_task(task_id: TaskId) -> Task:
+    def get_task(task_id: TaskId, caller: CurrentCaller) -> Task:
         """The task record: status, current attempt, result once finished."""
-        try:
-            return store.require_task(task_id)
-        except TaskNotFoundError as exc:
-            raise ServiceError(404, ErrorCode.invalid_request, str(exc)) from exc
+        return owned_task(task_id, caller)
 
     @app.get("/v1/tasks/{task_id}/jobs", response_model=JobList, summary="List a task's jobs")
-    def list_jobs(task_id: TaskId) -> JobList:
+    def list_jobs(task_id: TaskId, caller: CurrentCaller) -> JobList:
         """The task's jobs (plan, sample, select, execute, reflect) in creation order."""
-        if store.get_task(task_id) is None:
-            raise ServiceError(404, ErrorCode.invalid_request, str(TaskNotFoundError(task_id)))
+        owned_task(task_id, caller)
         return JobList(jobs=store.list_jobs(task_id))
 
     @app.post(
@@ -301,8 +346,9 @@ def create_app(
         responses={409: _problem_response("The task already succeeded or failed.")},
         summary="Cancel a task",
     )
-    def cancel_task(task_id: TaskId) -> Task:
+    def cancel_task(task_id: TaskId, caller: CurrentCaller) -> Task:
         """Cancel a queued or running task: its pending jobs are skipped. Cancelling twice is harmless."""
+        owned_task(task_id, caller)
         try:
             return store.cancel_task(task_id)
         except TaskNotFoundError as exc:
@@ -326,6 +372,7 @@ def create_app(
     async def task_events(
         task_id: TaskId,
         request: Request,
+        caller: CurrentCaller,
         last_event_id: Annotated[
             str,  # noqa: RUF013  # optional header typed str so its schema is a plain string, not string|null
             Header(
@@ -337,8 +384,7 @@ def create_app(
         ] = None,  # type: ignore[assignment]
     ) -> StreamingResponse:
         """Replay the task's events (all, or after `Last-Event-ID`), then follow live until it ends."""
-        if await run_in_threadpool(store.get_task, task_id) is None:
-            raise ServiceError(404, ErrorCode.invalid_request, str(TaskNotFoundError(task_id)))
+        await run_in_threadpool(owned_task, task_id, caller)
         start = last_event_id or "0-0"
         heartbeat_s = s.sse_heartbeat_s
         block_ms = max(50, int(min(1.0, heartbeat_s) * 1000))
@@ -375,7 +421,7 @@ def create_app(
         )
 
     @app.get("/v1/benchmarks", response_model=BenchmarkList, summary="List benchmark tasks")
-    def list_benchmarks() -> BenchmarkList:
+    def list_benchmarks(_caller: CurrentCaller) -> BenchmarkList:
         """The benchmark tasks a scene can name, with a default instruction for each."""
         from adaptpnp.benchmarks import REGISTRY
 
@@ -405,8 +451,8 @@ def create_app(
             try:
                 r.ping()
                 return "ok"
-            except redis_lib.RedisError as exc:
-                return f"unavailable: {type(exc).__name__}: {exc}"
+            except redis_lib.RedisError as exc:  # named, never addressed: /readyz is open to anyone
+                return f"unavailable: Redis did not answer ({type(exc).__name__})"
 
         def ping(client: Any) -> str:
             try:

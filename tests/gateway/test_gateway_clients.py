@@ -60,7 +60,8 @@ def test_non_problem_error_body_is_still_a_clear_error() -> None:
     with pytest.raises(ServiceCallError) as info:
         client.healthz()
     assert info.value.status == 502 and info.value.error.code is ErrorCode.internal_error
-    assert "twin answered 502" in info.value.error.message and "bad gateway" in info.value.error.message
+    assert "twin answered 502" in info.value.error.message and "11 bytes, text/plain" in info.value.error.message
+    assert "bad gateway" not in info.value.error.message  # upstream bodies are summarised, never echoed
 
 
 def test_invalid_success_body_is_an_error_not_a_crash() -> None:
@@ -78,7 +79,7 @@ def test_readyz_returns_the_503_health_body() -> None:
     assert health.status == "unavailable" and health.checks == {"redis": "down"}
 
 
-def test_connection_refused_is_service_unavailable_naming_service_and_url() -> None:
+def test_connection_refused_is_service_unavailable_naming_the_service_not_its_url() -> None:
     with socket.socket() as sock:  # a port nobody listens on
         sock.bind(("127.0.0.1", 0))
         port = sock.getsockname()[1]
@@ -87,7 +88,8 @@ def test_connection_refused_is_service_unavailable_naming_service_and_url() -> N
     assert info.value.error.code is ErrorCode.service_unavailable
     assert info.value.status == 503
     message = info.value.error.message
-    assert "executor" in message and f"http://127.0.0.1:{port}/v1/episodes/ep" in message
+    assert "executor" in message and str(port) not in message  # the dependency is named, its address is not
+    assert info.value.url == f"http://127.0.0.1:{port}/v1/episodes/ep"  # kept for the logs
 
 
 def test_read_timeout_is_a_timeout_error() -> None:
