@@ -261,8 +261,6 @@ components:
       - invalid_request
       - service_unavailable
       - internal_error
-      - unauthorized
-      - rate_limited
       title: ErrorCode
       type: string
     ErrorInfo:
@@ -718,6 +716,7 @@ components:
       - grasp
       - moveto
       - release
+      - poke
       title: Primitive
       type: string
     Problem:
@@ -1068,11 +1067,6 @@ components:
           type: number
       title: Tolerances
       type: object
-  securitySchemes:
-    InternalToken:
-      description: The stack's service-to-service token (ADAPTPNP_INTERNAL_TOKEN), required when it is set.
-      scheme: bearer
-      type: http
 info:
   description: 'The execution environment of AdaptPNP: a Franka Panda in pybullet with the scene of a task, and the
 
@@ -1209,13 +1203,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
-        '401': &id001
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/Problem'
-          description: 'No valid credentials: the `Authorization: Bearer` header is missing or wrong (header `WWW-Authenticate`
-            says which scheme).'
         '404':
           content:
             application/json:
@@ -1246,8 +1233,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: Every episode slot is busy.
-      security:
-      - InternalToken: []
       summary: Create an episode (idempotent by id)
   /v1/episodes/{episode_id}:
     delete:
@@ -1269,7 +1254,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
-        '401': *id001
         '404':
           content:
             application/json:
@@ -1294,8 +1278,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
-      security:
-      - InternalToken: []
       summary: Delete an episode
     get:
       description: Steps executed and simulated time of an episode.
@@ -1320,7 +1302,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
-        '401': *id001
         '404':
           content:
             application/json:
@@ -1345,8 +1326,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
-      security:
-      - InternalToken: []
       summary: Get an episode
   /v1/episodes/{episode_id}/observation:
     get:
@@ -1381,7 +1360,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
-        '401': *id001
         '404':
           content:
             application/json:
@@ -1406,8 +1384,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
-      security:
-      - InternalToken: []
       summary: Observe an episode
   /v1/episodes/{episode_id}/steps:
     post:
@@ -1441,7 +1417,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
-        '401': *id001
         '404':
           content:
             application/json:
@@ -1466,6 +1441,4 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
-      security:
-      - InternalToken: []
       summary: Execute a plan step (idempotent by step_id)

@@ -199,8 +199,6 @@ components:
       - invalid_request
       - service_unavailable
       - internal_error
-      - unauthorized
-      - rate_limited
       title: ErrorCode
       type: string
     FixtureSpec:
@@ -426,6 +424,40 @@ components:
       - primitive
       title: PlanStep
       type: object
+    PokeAction:
+      additionalProperties: false
+      description: One straight fingertip stroke on the table, in the world frame.
+      properties:
+        heading:
+          description: 'Direction of the stroke: yaw of the motion in the xy plane, radians.'
+          title: Heading
+          type: number
+        length:
+          description: Distance the fingertips travel from start, metres.
+          exclusiveMinimum: 0.0
+          maximum: 0.3
+          title: Length
+          type: number
+        start:
+          description: Where the fingertips come down (x, y), metres; it must be clear of every body.
+          maxItems: 2
+          minItems: 2
+          prefixItems:
+          - type: number
+          - type: number
+          title: Start
+          type: array
+        tip_z:
+          description: World height of the fingertip bottoms during the stroke, metres.
+          title: Tip Z
+          type: number
+      required:
+      - start
+      - heading
+      - length
+      - tip_z
+      title: PokeAction
+      type: object
     Pose:
       additionalProperties: false
       description: 'A rigid pose in the world frame: position in metres, orientation as a unit quaternion (x, y, z, w).
@@ -471,6 +503,7 @@ components:
       - grasp
       - moveto
       - release
+      - poke
       title: Primitive
       type: string
     Problem:
@@ -549,6 +582,135 @@ components:
           default: panda
           description: Arm model.
       title: RobotSpec
+      type: object
+    RolloutOutcome:
+      additionalProperties: false
+      description: What one sequence did in the twin.
+      properties:
+        blocked:
+          description: 'Per poke: the fingertips could not come down at its start (something there); nothing moved.'
+          items:
+            type: boolean
+          title: Blocked
+          type: array
+        poses:
+          description: Every movable object's pose after each poke, in order.
+          items:
+            additionalProperties:
+              $ref: '#/components/schemas/Pose'
+            type: object
+          title: Poses
+          type: array
+        sequence_id:
+          description: Index of the sequence in the request.
+          minimum: 0.0
+          title: Sequence Id
+          type: integer
+      required:
+      - sequence_id
+      - poses
+      - blocked
+      title: RolloutOutcome
+      type: object
+    RolloutRequest:
+      additionalProperties: false
+      description: Simulate sequences of pokes from the current object poses, each sequence from the same start state.
+      properties:
+        chunk_size:
+          default: 8
+          description: Sequences per unit of work (one Celery task in celery mode).
+          maximum: 1024.0
+          minimum: 1.0
+          title: Chunk Size
+          type: integer
+        object_poses:
+          additionalProperties:
+            $ref: '#/components/schemas/Pose'
+          description: Current pose of each movable object; missing ones start at the scene's.
+          title: Object Poses
+          type: object
+        pusher_half_extents:
+          default:
+          - 0.011
+          - 0.026
+          - 0.023
+          description: Half extents of the pusher box along the stroke, across it and vertically, metres.
+          maxItems: 3
+          minItems: 3
+          prefixItems:
+          - type: number
+          - type: number
+          - type: number
+          title: Pusher Half Extents
+          type: array
+        scene:
+          $ref: '#/components/schemas/SceneSpec'
+          description: The scene (its fixtures and objects); poses below override its objects'.
+        sequences:
+          description: Poke sequences to roll out, each from the current poses.
+          items:
+            items:
+              $ref: '#/components/schemas/PokeAction'
+            maxItems: 8
+            minItems: 1
+            type: array
+          maxItems: 1024
+          minItems: 1
+          title: Sequences
+          type: array
+        settle_s:
+          default: 0.4
+          description: Simulated seconds after each stroke (pusher withdrawn) for the objects to come to rest.
+          maximum: 5.0
+          minimum: 0.0
+          title: Settle S
+          type: number
+        speed_mps:
+          default: 0.12
+          description: Fingertip speed during a stroke, m/s.
+          exclusiveMinimum: 0.0
+          maximum: 0.5
+          title: Speed Mps
+          type: number
+      required:
+      - scene
+      - sequences
+      title: RolloutRequest
+      type: object
+    RolloutResult:
+      additionalProperties: false
+      description: Every sequence's outcome, in request order.
+      properties:
+        chunks:
+          description: Units of work the sequences were cut into.
+          title: Chunks
+          type: integer
+        elapsed_s:
+          default: 0.0
+          description: Wall time of the request in the twin, seconds.
+          title: Elapsed S
+          type: number
+        outcomes:
+          description: One outcome per sequence, in request order.
+          items:
+            $ref: '#/components/schemas/RolloutOutcome'
+          title: Outcomes
+          type: array
+        sim_elapsed_s:
+          default: 0.0
+          description: Seconds spent simulating, summed over the chunks.
+          title: Sim Elapsed S
+          type: number
+        workers:
+          description: Process ids that simulated the chunks.
+          items:
+            type: integer
+          title: Workers
+          type: array
+      required:
+      - outcomes
+      - chunks
+      title: RolloutResult
       type: object
     SampleRequest:
       additionalProperties: false
@@ -852,11 +1014,6 @@ components:
           type: number
       title: Tolerances
       type: object
-  securitySchemes:
-    InternalToken:
-      description: The stack's service-to-service token (ADAPTPNP_INTERNAL_TOKEN), required when it is set.
-      scheme: bearer
-      type: http
 info:
   description: 'Digital twin of AdaptPNP: samples sub-goal object poses for a plan step around an anchor point,
 
@@ -959,29 +1116,25 @@ paths:
                 $ref: '#/components/schemas/Health'
           description: 'Not ready: a dependency is missing.'
       summary: Readiness
-  /v1/sample:
+  /v1/rollouts:
     post:
-      description: 'Feasible sub-goal poses around the anchor, best first, the top ones with visual prompts.
+      description: 'Every sequence simulated from the given poses with a kinematic fingertip; the poses after each poke.
 
 
-        422 with code ``invalid_request`` for a bad request (unknown object, anchor off the support
-
-        surface, a primitive without a sampler) and with code ``no_feasible_subgoal`` when every
-
-        candidate was rejected (the message gives the counts by reason).'
-      operationId: sample_subgoals
+        422 with code ``invalid_request`` for poses of objects the scene does not have.'
+      operationId: rollouts
       requestBody:
         content:
           application/json:
             schema:
-              $ref: '#/components/schemas/SampleRequest'
+              $ref: '#/components/schemas/RolloutRequest'
         required: true
       responses:
         '200':
           content:
             application/json:
               schema:
-                $ref: '#/components/schemas/SampleResult'
+                $ref: '#/components/schemas/RolloutResult'
           description: Successful Response
         '400':
           content:
@@ -989,13 +1142,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
-        '401':
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/Problem'
-          description: 'No valid credentials: the `Authorization: Bearer` header is missing or wrong (header `WWW-Authenticate`
-            says which scheme).'
         '404':
           content:
             application/json:
@@ -1032,6 +1178,71 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The twin workers did not finish in time.
-      security:
-      - InternalToken: []
+      summary: Roll out end-effector poke sequences from the current poses (the MPPI baseline's model)
+  /v1/sample:
+    post:
+      description: 'Feasible sub-goal poses around the anchor, best first, the top ones with visual prompts.
+
+
+        422 with code ``invalid_request`` for a bad request (unknown object, anchor off the support
+
+        surface, a primitive without a sampler) and with code ``no_feasible_subgoal`` when every
+
+        candidate was rejected (the message gives the counts by reason).'
+      operationId: sample_subgoals
+      requestBody:
+        content:
+          application/json:
+            schema:
+              $ref: '#/components/schemas/SampleRequest'
+        required: true
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/SampleResult'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+        '503':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The twin workers or their Redis cannot be reached.
+        '504':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The twin workers did not finish in time.
       summary: Sample, settle, filter, rank and render sub-goal candidates for one plan step

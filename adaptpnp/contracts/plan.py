@@ -21,6 +21,9 @@ class Primitive(StrEnum):
     grasp = "grasp"
     moveto = "moveto"
     release = "release"
+    #: A raw end-effector stroke with explicit geometry (``params`` of :class:`adaptpnp.contracts.rollouts.PokeAction`),
+    #: no sub-goal: what the MPPI baseline executes. Planners do not offer it (their prompts list the five above).
+    poke = "poke"
 
 
 #: Primitives that act on no object.

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from adaptpnp_cli.bench.paper import ABLATIONS
 from adaptpnp_cli.bench.reports import combined_table_markdown, results_text_table, write_results
-from adaptpnp_cli.bench.runner import PLANNERS, BenchConfig, BenchError, resolve_tasks, run_benchmark
+from adaptpnp_cli.bench.runner import METHODS, PLANNERS, BenchConfig, BenchError, resolve_tasks, run_benchmark
 from adaptpnp_cli.bench.task_docs import DOCS_PATH, embed_results, refresh_docs
 
 # ------------------------------------------------------------------------------ command line
@@ -18,6 +18,14 @@ from adaptpnp_cli.bench.task_docs import DOCS_PATH, embed_results, refresh_docs
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The ``adaptpnp bench`` options."""
     p.add_argument("--planner", default="oracle", choices=PLANNERS, help="planner backend of every episode")
+    p.add_argument(
+        "--method",
+        default="adaptpnp",
+        choices=METHODS,
+        help="'adaptpnp' (the full loop), 'mppi' (the MPC baseline: pokes optimised against the twin, no planner; "
+        "MPPI_* settings) or 'keypoint' (the MOKA-style baseline: keypoint sub-goals, no reflection); "
+        "see docs/baselines.md",
+    )
     p.add_argument("--tasks", default="all", help="'all' or a comma list of task names, e.g. box,edge")
     p.add_argument("--trials", type=int, default=10, help="trials per task (trial i uses seed seed-base + i)")
     p.add_argument("--seed-base", type=int, default=1000, help="seed of each task's first trial")
@@ -52,7 +60,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run_command(args: argparse.Namespace) -> int:
     """``adaptpnp bench``: exit 0 when every trial ran (whatever the success rate), 2 on errors running it."""
     ablation = getattr(args, "ablation", None)
+    method = getattr(args, "method", "adaptpnp")
     try:
+        if method != "adaptpnp" and ablation is not None:
+            raise BenchError(f"--ablation applies to the full loop only, not to --method {method}")
         if args.trials < 1 or args.workers < 1 or args.max_replans < 0 or args.seed_base < 0:
             raise BenchError("--trials and --workers must be at least 1, --max-replans and --seed-base at least 0")
         if ablation is not None and ablation not in ABLATIONS:
@@ -88,14 +99,16 @@ def run_command(args: argparse.Namespace) -> int:
         seed_base=args.seed_base,
         workers=args.workers,
         out=Path(args.out),
-        max_replans=0 if ablation == "no-reflection" else args.max_replans,
+        max_replans=0 if ablation == "no-reflection" or method != "adaptpnp" else args.max_replans,
         ablation=ablation,
         tasks_arg=args.tasks,
         scene_form=scene_form,
         spec_file=spec_file,
+        method=method,
     )
     print(
         f"AdaptPNP bench: {len(tasks)} task(s) x {trials} trials ({scene_form} scenes), planner {args.planner}"
+        + (f", method {method}" if method != "adaptpnp" else "")
         + (f", ablation {ablation}" if ablation else "")
         + ", "
         f"seeds {args.seed_base}..{args.seed_base + trials - 1}, {args.workers} workers -> {config.out}",

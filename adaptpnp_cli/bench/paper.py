@@ -53,5 +53,11 @@ ABLATION_PAPER_ROWS: dict[str, str] = {
     "no-pose": "AdaptPNP w/o pose",
 }
 
+#: The paper's Table II row each ``--method`` corresponds to (ours measured, theirs quoted).
+METHOD_PAPER_ROWS: dict[str, str] = {"adaptpnp": "AdaptPNP", "mppi": "MPC", "keypoint": "MOKA"}
+
+#: How the results tables name each method's measured row.
+METHOD_LABELS: dict[str, str] = {"adaptpnp": "AdaptPNP", "mppi": "MPPI", "keypoint": "keypoint VLM (MOKA-style)"}
+
 #: Paper rows every results table shows: Table II, then Table IV's ablation rows.
 PAPER_ROWS: tuple[str, ...] = (*PAPER_TABLE_II, "AdaptPNP w/o pose", "AdaptPNP w/o reflection")

@@ -12,6 +12,8 @@ from typing import Any
 
 from adaptpnp_cli.bench.paper import (
     ABLATIONS,
+    METHOD_LABELS,
+    METHOD_PAPER_ROWS,
     PAPER_ROWS,
     PAPER_TABLE_II,
     PAPER_TABLE_IV,
@@ -29,7 +31,11 @@ def label(task: str) -> str:
 
 
 def _ours_name(results: dict[str, Any]) -> str:
-    return f"ours: {results['planner']} planner" + (f", {results['ablation']}" if results.get("ablation") else "")
+    method = results.get("method") or "adaptpnp"
+    if method == "mppi":  # no planner in the loop
+        return "measured: MPPI"
+    head = "ours:" if method == "adaptpnp" else f"measured: {METHOD_LABELS.get(method, method)},"
+    return f"{head} {results['planner']} planner" + (f", {results['ablation']}" if results.get("ablation") else "")
 
 
 def _ours_cells(results: dict[str, Any], tasks: Sequence[str]) -> list[str]:
@@ -70,10 +76,11 @@ def combined_table_markdown(runs: Sequence[dict[str, Any]], rows: Sequence[str] 
 
 def results_text_table(results: dict[str, Any]) -> str:
     """Plain text: per task our successes beside the paper's AdaptPNP row."""
-    lines = [f"{'task':<12} {'ours':>7} {'paper AdaptPNP':>15}"]
+    row = METHOD_PAPER_ROWS.get(results.get("method") or "adaptpnp", "AdaptPNP")
+    lines = [f"{'task':<12} {'ours':>7} {'paper ' + row:>15}"]
     for t in results["tasks_run"]:
         p = results["tasks"][t]
-        paper = PAPER_TABLE_II["AdaptPNP"].get(t)
+        paper = PAPER_TABLE_II[row].get(t)
         paper_text = f"{paper}/{PAPER_TRIALS}" if paper is not None else "-"
         errored = f"  ({p['errored']} errored)" if p["errored"] else ""
         lines.append(f"{t:<12} {p['successes']:>3}/{p['trials']:<3} {paper_text:>15}{errored}")
@@ -89,7 +96,9 @@ def results_markdown(results: dict[str, Any]) -> str:
     ablation = results.get("ablation")
     return "\n".join(
         [
-            f"# Benchmark results: {results['planner']} planner" + (f", ablation {ablation}" if ablation else ""),
+            f"# Benchmark results: {results['planner']} planner" + (f", ablation {ablation}" if ablation else "")
+            if (results.get("method") or "adaptpnp") == "adaptpnp"
+            else f"# Benchmark results: {_ours_name(results).removeprefix('measured: ')}",
             "",
             results_table_markdown(results, rows=PAPER_ROWS),
             "",

@@ -28,6 +28,9 @@ from adaptpnp_cli.bench.paper import ABLATIONS, PAPER_TABLE_II, PAPER_TABLE_IV, 
 
 #: Planner backends the benchmark can use.
 PLANNERS: tuple[str, ...] = ("oracle", "offline", "openai")
+#: Methods the benchmark can run: the full loop, the MPPI baseline (the paper's MPC row) and the keypoint baseline
+#: (its MOKA row); see docs/baselines.md.
+METHODS: tuple[str, ...] = ("adaptpnp", "mppi", "keypoint")
 
 
 # ------------------------------------------------------------------------------ configuration
@@ -44,6 +47,7 @@ class TrialSpec:
     ablation: str | None = None
     scene_form: str = "benchmark"
     spec_file: str | None = None  # scene_form "file": the spec file of every trial
+    method: str = "adaptpnp"
 
 
 @dataclass(frozen=True)
@@ -61,10 +65,13 @@ class BenchConfig:
     tasks_arg: str | None = None
     scene_form: str = "benchmark"  # "family": task variants (--family); "file": a spec file (--spec)
     spec_file: str | None = None
+    method: str = "adaptpnp"
 
     def command(self) -> str:
         """The ``adaptpnp bench`` command line that runs this configuration."""
         parts = ["adaptpnp", "bench", "--planner", self.planner, "--tasks", self.tasks_arg or ",".join(self.tasks)]
+        if self.method != "adaptpnp":
+            parts += ["--method", self.method]
         parts += ["--trials", str(self.trials), "--seed-base", str(self.seed_base), "--workers", str(self.workers)]
         parts += ["--out", str(self.out), "--max-replans", str(self.max_replans)]
         if self.ablation is not None:
@@ -89,6 +96,7 @@ class BenchConfig:
                 ablation=self.ablation,
                 scene_form=self.scene_form,
                 spec_file=self.spec_file,
+                method=self.method,
             )
             for t in self.tasks
             for i in range(self.trials)
@@ -166,6 +174,10 @@ def task_body(spec: TrialSpec, instruction: str) -> dict[str, Any]:
         options["max_replans"] = 0
     elif spec.ablation == "no-pose":
         options["subgoals"] = "keypoint"
+    if spec.method == "keypoint":
+        from adaptpnp_cli.baselines.keypoint import keypoint_options
+
+        options = keypoint_options(options)
     return {"instruction": instruction, "scene": scene, "options": options}
 
 
@@ -260,6 +272,10 @@ def _run_trial(spec: TrialSpec) -> dict[str, Any]:
     try:
         if _STACK is None or spec.planner != _STACK_PLANNER:
             raise RuntimeError(f"worker {os.getpid()} has no embedded stack for planner {spec.planner!r}")
+        if spec.method == "mppi":
+            from adaptpnp_cli.baselines.bench import run_mppi_trial
+
+            return run_mppi_trial(_STACK, spec)
         return run_trial_on(_STACK, spec)
     except Exception as exc:
         return crashed_trial(spec, f"{type(exc).__name__}: {exc}", time.monotonic() - started, traceback.format_exc())
@@ -335,6 +351,7 @@ class BenchRun:
             "command": c.command(),
             "argv": list(self.argv),
             "planner": c.planner,
+            "method": c.method,
             "ablation": c.ablation,
             "tasks_run": list(c.tasks),
             "trials_per_task": c.trials,

@@ -1,6 +1,7 @@
-"""HTTP adapter of the twin: ``POST /v1/sample``, ``/healthz``, ``/readyz``.
+"""HTTP adapter of the twin: ``POST /v1/sample``, ``POST /v1/rollouts``, ``/healthz``, ``/readyz``.
 
-Routes parse the contract, call :func:`services.twin.pipeline.sample` and map
+Routes parse the contract, call :func:`services.twin.pipeline.sample` (or
+:func:`services.twin.rollouts.rollout_all`) and map
 :class:`~services.twin.types.TwinError` onto a ``Problem`` answer.
 Run with ``uvicorn --factory services.twin.app:create_app --port 8002``.
 """
@@ -15,9 +16,11 @@ from fastapi.responses import JSONResponse
 
 from adaptpnp.contracts.common import Problem
 from adaptpnp.contracts.jobs import Health
+from adaptpnp.contracts.rollouts import RolloutRequest, RolloutResult
 from adaptpnp.contracts.twin import SampleRequest, SampleResult
 from services.common.http import ServiceError, create_service_app
 from services.twin.pipeline import InlineRunner, Runner, sample
+from services.twin.rollouts import InlineRolloutRunner, RolloutRunner, RolloutWorldCache, rollout_all
 from services.twin.settings import TwinSettings
 from services.twin.types import TwinError
 from services.twin.world_cache import WorldCache
@@ -108,6 +111,31 @@ def create_app(settings: TwinSettings | None = None, runner: Runner | None = Non
         """
         try:
             return sample(request, active_runner, cache=cache)
+        except TwinError as exc:
+            raise ServiceError(exc.status, exc.code, exc.message) from exc
+
+    rollout_runner: RolloutRunner = (
+        active_runner  # type: ignore[assignment]  # the CeleryRunner fans rollouts out too
+        if hasattr(active_runner, "run_rollouts")
+        else InlineRolloutRunner(RolloutWorldCache(2))
+    )
+
+    @app.post(
+        "/v1/rollouts",
+        response_model=RolloutResult,
+        responses={
+            503: {"model": Problem, "description": "The twin workers or their Redis cannot be reached."},
+            504: {"model": Problem, "description": "The twin workers did not finish in time."},
+        },
+        summary="Roll out end-effector poke sequences from the current poses (the MPPI baseline's model)",
+    )
+    def rollouts(request: RolloutRequest) -> RolloutResult:
+        """Every sequence simulated from the given poses with a kinematic fingertip; the poses after each poke.
+
+        422 with code ``invalid_request`` for poses of objects the scene does not have.
+        """
+        try:
+            return rollout_all(request, rollout_runner)
         except TwinError as exc:
             raise ServiceError(exc.status, exc.code, exc.message) from exc
 

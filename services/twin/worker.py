@@ -33,10 +33,12 @@ from celery.exceptions import TimeoutError as CeleryTimeoutError
 from kombu.exceptions import OperationalError
 
 from adaptpnp.contracts.common import ErrorCode
+from adaptpnp.contracts.rollouts import RolloutRequest
 from adaptpnp.contracts.twin import SampleRequest
 from services.common.logging import configure_logging, install_celery_context
 from services.common.queueing import reliable_celery_conf
 from services.twin.pipeline import evaluate_chunk
+from services.twin.rollouts import RolloutChunk, RolloutWorldCache, simulate_chunk
 from services.twin.settings import TwinSettings
 from services.twin.types import ChunkResult, TwinError
 from services.twin.world_cache import WorldCache
@@ -49,6 +51,8 @@ signals.setup_logging.connect(lambda **_: configure_logging("twin-worker"), weak
 
 #: Name of the chunk task: ``twin.evaluate_chunk(request_json: dict, sample_ids: list[int]) -> dict``.
 TASK_NAME = "twin.evaluate_chunk"
+#: Name of the rollout task: ``twin.rollout_chunk(request_json: dict, sequence_ids: list[int]) -> dict``.
+ROLLOUT_TASK_NAME = "twin.rollout_chunk"
 
 #: Seconds between checks for finished chunks while gathering (each poll's wait adds to a job's latency).
 POLL_INTERVAL_S = 0.01
@@ -136,6 +140,14 @@ def create_celery_app(settings: TwinSettings | None = None) -> Celery:
         result.hostname = self.request.hostname
         return result.model_dump(mode="json")
 
+    rollout_worlds = RolloutWorldCache()  # the MPPI baseline's worlds, apart from the sampler's
+
+    @app.task(name=ROLLOUT_TASK_NAME, shared=False, acks_late=True, reject_on_worker_lost=True)
+    def rollout_chunk_task(request_json: dict[str, Any], sequence_ids: list[int]) -> dict[str, Any]:
+        """Roll out one chunk of poke sequences of a request; the RolloutChunk as JSON."""
+        request = RolloutRequest.model_validate(request_json)
+        return simulate_chunk(request, sequence_ids, cache=rollout_worlds).model_dump(mode="json")
+
     return app
 
 
@@ -177,14 +189,23 @@ class CeleryRunner:
 
     def run(self, request: SampleRequest, chunks: list[list[int]]) -> list[ChunkResult]:
         """Send one task per chunk, wait for all, return their results in chunk order."""
+        raw = self._gather(TASK_NAME, request.model_dump(mode="json"), chunks, "twin chunk")
+        return [ChunkResult.model_validate(r) for r in raw]
+
+    def run_rollouts(self, request: RolloutRequest, chunks: list[list[int]]) -> list[RolloutChunk]:
+        """The same fan-out for poke rollouts: one ``twin.rollout_chunk`` task per chunk of sequence ids."""
+        raw = self._gather(ROLLOUT_TASK_NAME, request.model_dump(mode="json"), chunks, "twin rollout")
+        return [RolloutChunk.model_validate(r) for r in raw]
+
+    def _gather(self, task_name: str, payload: dict[str, Any], chunks: list[list[int]], what: str) -> list[Any]:
+        """Send a group of ``task_name`` tasks (one per chunk) and wait for all; their raw results in order."""
         self._check_broker()
-        payload = request.model_dump(mode="json")
-        sigs = [self.app.signature(TASK_NAME, args=(payload, ids), queue=self.queue) for ids in chunks]
+        sigs = [self.app.signature(task_name, args=(payload, ids), queue=self.queue) for ids in chunks]
         try:
             pending = group(sigs).apply_async()
         except (OperationalError, redis.RedisError, OSError, RuntimeError) as exc:
             raise TwinError(
-                ErrorCode.service_unavailable, f"cannot queue twin chunk tasks on {self.broker}: {exc}"
+                ErrorCode.service_unavailable, f"cannot queue {what} tasks on {self.broker}: {exc}"
             ) from exc
         try:
             raw = pending.get(timeout=self.gather_timeout_s, propagate=True, interval=POLL_INTERVAL_S)
@@ -193,7 +214,7 @@ class CeleryRunner:
             pending.revoke()
             raise TwinError(
                 ErrorCode.timeout,
-                f"only {done} of {len(chunks)} twin chunk tasks finished within {self.gather_timeout_s:.0f} s; "
+                f"only {done} of {len(chunks)} {what} tasks finished within {self.gather_timeout_s:.0f} s; "
                 f"check that twin workers run (`celery -A services.twin.worker worker -Q {self.queue}`) "
                 f"against {self.broker}, or raise TWIN_GATHER_TIMEOUT_S",
             ) from exc
@@ -203,12 +224,12 @@ class CeleryRunner:
             ) from exc
         except Exception as exc:
             pending.revoke()
-            raise TwinError(ErrorCode.internal_error, f"a twin chunk task failed: {type(exc).__name__}: {exc}") from exc
+            raise TwinError(ErrorCode.internal_error, f"a {what} task failed: {type(exc).__name__}: {exc}") from exc
         try:
             pending.forget()
         except Exception as exc:  # results expire anyway
             log.debug("could not forget group results: %s", exc)
-        return [ChunkResult.model_validate(r) for r in raw]
+        return list(raw)
 
 
 def ping_workers(app: Celery, timeout_s: float, queue: str | None = None) -> list[str]:

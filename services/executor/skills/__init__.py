@@ -14,11 +14,13 @@ from collections.abc import Callable
 from adaptpnp.contracts.common import ErrorCode
 from adaptpnp.contracts.execution import StepRequest
 from adaptpnp.contracts.plan import NEEDS_SUBGOAL, OBJECTLESS, Primitive
+from adaptpnp.contracts.rollouts import PokeAction
 from adaptpnp.sim.world import World
 from services.executor.arm import Arm
 from services.executor.skills.base import SkillResult
 from services.executor.skills.grasp import grasp
 from services.executor.skills.moveto import moveto
+from services.executor.skills.poke import poke
 from services.executor.skills.push import PushConfig, push
 from services.executor.skills.release import release
 from services.executor.skills.rotate import rotate
@@ -92,6 +94,15 @@ def _rotate(world: World, arm: Arm, request: StepRequest, seed: int) -> SkillRes
     return rotate(world, arm, request.step.object, request.subgoal, time_budget_s=request.time_budget_s, seed=seed)
 
 
+def _poke(world: World, arm: Arm, request: StepRequest, seed: int) -> SkillResult:
+    assert request.step.object is not None
+    try:
+        action = PokeAction.from_params(request.step.params)
+    except ValueError as exc:
+        return SkillResult.fail(ErrorCode.invalid_plan, f"bad poke step: {exc}")
+    return poke(world, arm, request.step.object, action)
+
+
 #: A skill: runs one validated step on the arm; ``seed`` seeds whatever the skill draws at random.
 Skill = Callable[[World, Arm, StepRequest, int], SkillResult]
 
@@ -102,6 +113,7 @@ SKILLS: dict[Primitive, Skill] = {
     Primitive.grasp: _grasp,
     Primitive.moveto: _moveto,
     Primitive.release: _release,
+    Primitive.poke: _poke,
 }
 
 

@@ -1,0 +1,115 @@
+"""End-effector pokes and the twin's parallel rollouts of poke sequences (the MPPI baseline's model).
+
+A :class:`PokeAction` is one straight fingertip stroke at a fixed height: the closed fingertips, hand pointing down,
+come down at ``start`` (clear of everything), move ``length`` metres along ``heading`` at the stroke speed, and
+retract. The executor runs it as the ``poke`` primitive (its parameters travel in ``PlanStep.params``, see
+:meth:`PokeAction.to_params`); the twin simulates sequences of them with a kinematic pusher body in a pybullet
+world of the scene (``POST /v1/rollouts``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any
+
+from pydantic import Field
+
+from adaptpnp.contracts.common import Contract, FiniteFloat, Pose
+from adaptpnp.contracts.scene import SceneSpec
+
+#: The closed Panda fingertips as a pusher box: half extents along the stroke, across it and vertical, metres
+#: (the flat face across the closing axis is 5.2 cm wide; the fingers are 4.6 cm tall above their tips).
+PUSHER_HALF_EXTENTS_M: tuple[float, float, float] = (0.011, 0.026, 0.023)
+#: Fingertip speed during a stroke, m/s (the executor's push skill speed).
+POKE_SPEED_MPS = 0.12
+#: Longest stroke a poke may ask for, metres.
+MAX_POKE_LENGTH_M = 0.3
+
+
+class PokeAction(Contract):
+    """One straight fingertip stroke on the table, in the world frame."""
+
+    start: tuple[FiniteFloat, FiniteFloat] = Field(
+        description="Where the fingertips come down (x, y), metres; it must be clear of every body."
+    )
+    heading: FiniteFloat = Field(description="Direction of the stroke: yaw of the motion in the xy plane, radians.")
+    length: Annotated[float, Field(gt=0.0, le=MAX_POKE_LENGTH_M)] = Field(
+        description="Distance the fingertips travel from start, metres."
+    )
+    tip_z: FiniteFloat = Field(description="World height of the fingertip bottoms during the stroke, metres.")
+
+    def end(self) -> tuple[float, float]:
+        """Where the stroke stops (x, y)."""
+        return (
+            self.start[0] + self.length * math.cos(self.heading),
+            self.start[1] + self.length * math.sin(self.heading),
+        )
+
+    def to_params(self) -> dict[str, float]:
+        """The action as a ``poke`` plan step's ``params`` (floats only, as ``PlanStep.params`` carries)."""
+        return {
+            "x": float(self.start[0]),
+            "y": float(self.start[1]),
+            "heading": float(self.heading),
+            "length": float(self.length),
+            "tip_z": float(self.tip_z),
+        }
+
+    @classmethod
+    def from_params(cls, params: dict[str, Any]) -> PokeAction:
+        """Parse a ``poke`` step's ``params``; raises ``ValueError`` naming what is missing or wrong."""
+        missing = [k for k in ("x", "y", "heading", "length", "tip_z") if k not in params]
+        if missing:
+            raise ValueError(f"a poke step needs params x, y, heading, length and tip_z; missing {', '.join(missing)}")
+        return cls(
+            start=(float(params["x"]), float(params["y"])),
+            heading=float(params["heading"]),
+            length=float(params["length"]),
+            tip_z=float(params["tip_z"]),
+        )
+
+
+class RolloutRequest(Contract):
+    """Simulate sequences of pokes from the current object poses, each sequence from the same start state."""
+
+    scene: SceneSpec = Field(description="The scene (its fixtures and objects); poses below override its objects'.")
+    object_poses: dict[str, Pose] = Field(
+        default_factory=dict, description="Current pose of each movable object; missing ones start at the scene's."
+    )
+    sequences: list[Annotated[list[PokeAction], Field(min_length=1, max_length=8)]] = Field(
+        min_length=1, max_length=1024, description="Poke sequences to roll out, each from the current poses."
+    )
+    chunk_size: Annotated[int, Field(ge=1, le=1024)] = Field(
+        default=8, description="Sequences per unit of work (one Celery task in celery mode)."
+    )
+    speed_mps: Annotated[float, Field(gt=0.0, le=0.5)] = Field(
+        default=POKE_SPEED_MPS, description="Fingertip speed during a stroke, m/s."
+    )
+    settle_s: Annotated[float, Field(ge=0.0, le=5.0)] = Field(
+        default=0.4,
+        description="Simulated seconds after each stroke (pusher withdrawn) for the objects to come to rest.",
+    )
+    pusher_half_extents: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(
+        default=PUSHER_HALF_EXTENTS_M,
+        description="Half extents of the pusher box along the stroke, across it and vertically, metres.",
+    )
+
+
+class RolloutOutcome(Contract):
+    """What one sequence did in the twin."""
+
+    sequence_id: Annotated[int, Field(ge=0)] = Field(description="Index of the sequence in the request.")
+    poses: list[dict[str, Pose]] = Field(description="Every movable object's pose after each poke, in order.")
+    blocked: list[bool] = Field(
+        description="Per poke: the fingertips could not come down at its start (something there); nothing moved."
+    )
+
+
+class RolloutResult(Contract):
+    """Every sequence's outcome, in request order."""
+
+    outcomes: list[RolloutOutcome] = Field(description="One outcome per sequence, in request order.")
+    chunks: int = Field(description="Units of work the sequences were cut into.")
+    workers: list[int] = Field(default_factory=list, description="Process ids that simulated the chunks.")
+    sim_elapsed_s: FiniteFloat = Field(default=0.0, description="Seconds spent simulating, summed over the chunks.")
+    elapsed_s: FiniteFloat = Field(default=0.0, description="Wall time of the request in the twin, seconds.")
