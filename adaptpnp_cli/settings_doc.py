@@ -13,6 +13,7 @@ SETTINGS_CLASSES = (
     ("Planner", "services.planner.settings", "PlannerSettings"),
     ("Twin", "services.twin.settings", "TwinSettings"),
     ("Executor", "services.executor.settings", "ExecutorSettings"),
+    ("Every service (internal token)", "services.common.auth", "InternalAuthSettings"),
     ("`adaptpnp up`", "adaptpnp_cli.supervisor", "StackConfig"),
     ("MPPI baseline (`adaptpnp bench --method mppi`)", "adaptpnp_cli.baselines.mppi", "MPPISettings"),
 )

@@ -210,7 +210,9 @@ components:
           description: The scene to build.
         seed:
           default: 0
-          description: Seed for any randomness in the episode.
+          description: Seed for any randomness in the episode (0..2^31-1).
+          maximum: 2147483647.0
+          minimum: 0.0
           title: Seed
           type: integer
       required:
@@ -240,6 +242,49 @@ components:
       - sim_time_s
       title: EpisodeInfo
       type: object
+    EpisodeLease:
+      additionalProperties: false
+      description: A live episode and how long it has been idle.
+      properties:
+        episode_id:
+          description: Episode id (the task id).
+          title: Episode Id
+          type: string
+        idle_s:
+          description: Seconds since its last create, observe or step.
+          title: Idle S
+          type: number
+      required:
+      - episode_id
+      - idle_s
+      title: EpisodeLease
+      type: object
+    EpisodeLeases:
+      additionalProperties: false
+      description: The executor's live episodes, least recently used first.
+      properties:
+        episodes:
+          description: Live episodes.
+          items:
+            $ref: '#/components/schemas/EpisodeLease'
+          title: Episodes
+          type: array
+        lease_s:
+          anyOf:
+          - type: number
+          - type: 'null'
+          description: Seconds an idle episode stays reserved for its task.
+          title: Lease S
+        max_episodes:
+          description: Slots (EXECUTOR_MAX_EPISODES).
+          title: Max Episodes
+          type: integer
+      required:
+      - episodes
+      - max_episodes
+      - lease_s
+      title: EpisodeLeases
+      type: object
     ErrorCode:
       description: The closed set of failure codes any service reports. Each comes with a human message.
       enum:
@@ -261,6 +306,8 @@ components:
       - invalid_request
       - service_unavailable
       - internal_error
+      - unauthorized
+      - rate_limited
       title: ErrorCode
       type: string
     ErrorInfo:
@@ -1067,6 +1114,11 @@ components:
           type: number
       title: Tolerances
       type: object
+  securitySchemes:
+    InternalToken:
+      description: The stack's service-to-service token (ADAPTPNP_INTERNAL_TOKEN), required when it is set.
+      scheme: bearer
+      type: http
 info:
   description: 'The execution environment of AdaptPNP: a Franka Panda in pybullet with the scene of a task, and the
 
@@ -1175,6 +1227,56 @@ paths:
           description: Service Unavailable
       summary: Readiness
   /v1/episodes:
+    get:
+      description: The live episodes and their idle times (the gateway's reaper deletes those of finished or lost tasks).
+      operationId: list_episodes
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/EpisodeLeases'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '401': &id001
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'No valid credentials: the `Authorization: Bearer` header is missing or wrong (header `WWW-Authenticate`
+            says which scheme).'
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No such resource.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
+      summary: List live episodes
     post:
       description: Build the scene with the arm; a repeated id answers 200 with the existing episode (nothing rebuilt).
       operationId: create_episode
@@ -1203,6 +1305,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1221,18 +1324,20 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The body or parameters failed validation; `errors` says where.
+        '429':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: Every episode slot is held by a live task; retry after the Retry-After seconds.
         '500':
           content:
             application/json:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
-        '503':
-          content:
-            application/json:
-              schema:
-                $ref: '#/components/schemas/Problem'
-          description: Every episode slot is busy.
+      security:
+      - InternalToken: []
       summary: Create an episode (idempotent by id)
   /v1/episodes/{episode_id}:
     delete:
@@ -1254,6 +1359,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1278,6 +1384,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
       summary: Delete an episode
     get:
       description: Steps executed and simulated time of an episode.
@@ -1302,6 +1410,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1326,6 +1435,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
       summary: Get an episode
   /v1/episodes/{episode_id}/observation:
     get:
@@ -1360,6 +1471,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1384,6 +1496,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
       summary: Observe an episode
   /v1/episodes/{episode_id}/steps:
     post:
@@ -1417,6 +1531,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1441,4 +1556,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
       summary: Execute a plan step (idempotent by step_id)

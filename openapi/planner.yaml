@@ -233,6 +233,8 @@ components:
       - invalid_request
       - service_unavailable
       - internal_error
+      - unauthorized
+      - rate_limited
       title: ErrorCode
       type: string
     ErrorInfo:
@@ -894,6 +896,11 @@ components:
       - backend
       title: SelectResponse
       type: object
+  securitySchemes:
+    InternalToken:
+      description: The stack's service-to-service token (ADAPTPNP_INTERNAL_TOKEN), required when it is set.
+      scheme: bearer
+      type: http
 info:
   description: "Task planner, reflector and sub-goal selector of AdaptPNP.\n\n- `POST /v1/plan`: a plan skeleton (primitives\
     \ push, rotate, grasp, moveto, release with discrete parameters)\n  for an instruction, an observation and the earlier\
@@ -1019,6 +1026,13 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': &id001
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'No valid credentials: the `Authorization: Bearer` header is missing or wrong (header `WWW-Authenticate`
+            says which scheme).'
         '404':
           content:
             application/json:
@@ -1050,6 +1064,8 @@ paths:
                 $ref: '#/components/schemas/Problem'
           description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
             planner_error or service_unavailable); the detail says what was wrong.'
+      security:
+      - InternalToken: []
       summary: Ground
       tags:
       - planner
@@ -1076,6 +1092,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1107,6 +1124,8 @@ paths:
                 $ref: '#/components/schemas/Problem'
           description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
             planner_error or service_unavailable); the detail says what was wrong.'
+      security:
+      - InternalToken: []
       summary: Plan
       tags:
       - planner
@@ -1133,6 +1152,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1164,6 +1184,8 @@ paths:
                 $ref: '#/components/schemas/Problem'
           description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
             planner_error or service_unavailable); the detail says what was wrong.'
+      security:
+      - InternalToken: []
       summary: Reflect
       tags:
       - planner
@@ -1190,6 +1212,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1221,6 +1244,8 @@ paths:
                 $ref: '#/components/schemas/Problem'
           description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
             planner_error or service_unavailable); the detail says what was wrong.'
+      security:
+      - InternalToken: []
       summary: Select
       tags:
       - planner

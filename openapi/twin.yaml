@@ -199,6 +199,8 @@ components:
       - invalid_request
       - service_unavailable
       - internal_error
+      - unauthorized
+      - rate_limited
       title: ErrorCode
       type: string
     FixtureSpec:
@@ -1014,6 +1016,11 @@ components:
           type: number
       title: Tolerances
       type: object
+  securitySchemes:
+    InternalToken:
+      description: The stack's service-to-service token (ADAPTPNP_INTERNAL_TOKEN), required when it is set.
+      scheme: bearer
+      type: http
 info:
   description: 'Digital twin of AdaptPNP: samples sub-goal object poses for a plan step around an anchor point,
 
@@ -1142,6 +1149,13 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': &id001
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: 'No valid credentials: the `Authorization: Bearer` header is missing or wrong (header `WWW-Authenticate`
+            says which scheme).'
         '404':
           content:
             application/json:
@@ -1178,6 +1192,8 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The twin workers did not finish in time.
+      security:
+      - InternalToken: []
       summary: Roll out end-effector poke sequences from the current poses (the MPPI baseline's model)
   /v1/sample:
     post:
@@ -1209,6 +1225,7 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The request could not be processed as sent.
+        '401': *id001
         '404':
           content:
             application/json:
@@ -1245,4 +1262,6 @@ paths:
               schema:
                 $ref: '#/components/schemas/Problem'
           description: The twin workers did not finish in time.
+      security:
+      - InternalToken: []
       summary: Sample, settle, filter, rank and render sub-goal candidates for one plan step

@@ -3,7 +3,9 @@
 One method per endpoint, taking and returning the wire contracts. Every call has an explicit
 timeout. A 4xx/5xx answer raises :class:`ServiceCallError` carrying the ``ErrorInfo`` parsed
 from the service's ``Problem`` body; a connection failure or timeout raises it with code
-``service_unavailable`` (connection) or ``timeout`` and a message naming the service and URL.
+``service_unavailable`` (connection) or ``timeout`` and a message naming the service (never its address:
+messages reach API clients; the URL is on the exception's ``url`` for logs). Every call carries the
+stack's internal token (:mod:`services.common.auth`) when one is set.
 
 Embedded mode passes an in-process ``httpx`` transport (or a ready ``httpx.Client``), so the
 same client code talks to an ASGI app in this process or to a server across the network::
@@ -42,6 +44,7 @@ from adaptpnp.contracts import (
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.rollouts import RolloutRequest, RolloutResult
+from services.common.auth import bearer_headers, internal_token
 from services.common.logging import context_headers
 
 M = TypeVar("M", bound=BaseModel)
@@ -72,11 +75,13 @@ def _error_from_response(service: str, response: httpx.Response) -> ErrorInfo:
         problem = Problem.model_validate_json(response.content)
         return ErrorInfo(code=problem.code, message=problem.detail)
     except ValidationError:
-        snippet = response.text[:300].strip() or "(empty body)"
+        # summarised, never echoed: an upstream body may quote addresses, headers or credentials
+        kind = response.headers.get("content-type", "").split(";")[0].strip() or "no content type"
+        snippet = f"{len(response.content)} bytes, {kind}"
         code = ErrorCode.internal_error if response.status_code >= 500 else ErrorCode.invalid_request
         return ErrorInfo(
             code=code,
-            message=f"{service} answered {response.status_code} without a Problem body: {snippet}",
+            message=f"{service} answered {response.status_code} without a Problem body ({snippet})",
         )
 
 
@@ -98,12 +103,15 @@ class ServiceClient:
         client: httpx.Client | None = None,
         transport: httpx.BaseTransport | None = None,
         timeout_s: float | None = None,
+        token: str | None = None,
     ) -> None:
         if client is not None and transport is not None:
             raise ValueError("give either client or transport, not both")
         self.base_url = base_url.rstrip("/")
         self.timeout_s = float(timeout_s if timeout_s is not None else self.default_timeout_s)
         self._owns_client = client is None
+        # the stack's internal token (ADAPTPNP_INTERNAL_TOKEN unless given), sent on every call
+        self._auth = bearer_headers(token if token is not None else internal_token())
         self._client = client or httpx.Client(transport=transport)
 
     # -- plumbing -------------------------------------------------------------------------------
@@ -123,6 +131,7 @@ class ServiceClient:
         url = f"{self.base_url}{path}"
         content = body.model_dump_json().encode() if body is not None else None
         headers = {"content-type": "application/json"} if content is not None else {}
+        headers.update(self._auth)
         headers.update(context_headers())  # the task's ids, for the log lines of the service's work on it
         try:
             response = self._client.request(
@@ -140,7 +149,7 @@ class ServiceClient:
                 503,
                 ErrorInfo(
                     code=ErrorCode.timeout,
-                    message=f"{self.service} at {url} did not answer in time ({type(exc).__name__}); "
+                    message=f"{self.service} did not answer in time ({type(exc).__name__}); "
                     "check that it is running and not overloaded, or raise its timeout",
                 ),
                 service=self.service,
@@ -159,7 +168,7 @@ class ServiceClient:
             503,
             ErrorInfo(
                 code=ErrorCode.service_unavailable,
-                message=f"cannot reach the {self.service} service at {url} ({type(exc).__name__}: {exc}); "
+                message=f"cannot reach the {self.service} service ({type(exc).__name__}); "
                 "start it or fix its URL in the settings",
             ),
             service=self.service,
@@ -174,7 +183,7 @@ class ServiceClient:
                 502,
                 ErrorInfo(
                     code=ErrorCode.internal_error,
-                    message=f"{self.service} at {response.request.url} answered a body that is not a valid "
+                    message=f"{self.service} answered a body that is not a valid "
                     f"{model.__name__}: {exc.errors()[0]['msg'] if exc.errors() else exc}",
                 ),
                 service=self.service,
