@@ -9,6 +9,7 @@ from typing import Annotated, Any, Literal
 from pydantic import Field
 
 from adaptpnp.contracts.common import Contract, ErrorInfo, FiniteFloat
+from adaptpnp.contracts.plan import ModelUsage
 from adaptpnp.contracts.scene import SceneSpec
 
 
@@ -94,6 +95,10 @@ class TaskResult(Contract):
     in_region: bool | None = Field(default=None, description="For region targets: whether the object is inside.")
     replans: int = Field(default=0, description="Replans used.")
     message: str = Field(default="", description="Summary for people.")
+    usage: ModelUsage | None = Field(
+        default=None,
+        description="Model cost of the task's planner calls summed over its jobs (VLM backends; none for offline).",
+    )
 
 
 class Task(Contract):

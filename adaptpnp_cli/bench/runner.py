@@ -193,6 +193,15 @@ def _init_worker(planner: str, artifact_dir: str) -> None:
     _STACK_PLANNER = planner
 
 
+def usage_sum(rows: list[dict[str, Any]]) -> dict[str, int] | None:
+    """The model usage (requests, prompt/completion tokens, images) summed over trial records; None without any."""
+    total: dict[str, int] = {}
+    for r in rows:
+        for k, v in (r.get("model_usage") or {}).items():
+            total[k] = total.get(k, 0) + int(v)
+    return total or None
+
+
 def trial_errors(stack: Any, task: Any) -> list[dict[str, Any]]:
     """Every error met on the way, in job order: attempt, job kind, step, code and message."""
     errors: list[dict[str, Any]] = []
@@ -254,6 +263,7 @@ def run_trial_on(stack: Any, spec: TrialSpec) -> dict[str, Any]:
         "orientation_error_deg": result.orientation_error_deg if result else None,
         "in_region": result.in_region if result else None,
         "replans": result.replans if result else task.attempt,
+        "model_usage": result.usage.model_dump() if result is not None and result.usage is not None else None,
         "errors": trial_errors(stack, task),
         "status": task.status.value,
         "message": result.message if result else (task.error.message if task.error else ""),
@@ -329,6 +339,7 @@ class BenchRun:
                 "successes": sum(1 for r in rows if r["success"]),
                 "trials": len(rows),
                 "errored": sum(1 for r in rows if r["infrastructure_error"]),
+                "model_usage": usage_sum(rows),
                 "paper_adaptpnp": PAPER_TABLE_II["AdaptPNP"].get(t),
                 "paper_trials": PAPER_TRIALS,
             }

@@ -48,6 +48,8 @@ SUMMARY_TEXT_CHARS = 600
 
 #: Job-summary key of the seconds a job spent waiting on planner calls.
 PLANNING_S_KEY = "planning_s"
+#: Job-summary key of the model usage (requests, prompt/completion tokens, images) of a job's planner calls.
+USAGE_KEY = "model_usage"
 
 
 class PlanningBudgetError(Exception):
@@ -156,6 +158,10 @@ class JobContext:
         finally:
             elapsed = max(0.0, self.clock() - start)
             self._local.planning_s += elapsed
+        usage = getattr(answer, "usage", None)
+        if usage is not None:  # a VLM's tokens and images: summed into the job's summary (USAGE_KEY)
+            spent = getattr(self._local, "usage", None) or {}
+            self._local.usage = {k: spent.get(k, 0) + v for k, v in usage.model_dump().items()}
         if budget is not None and before + elapsed > budget:
             raise PlanningBudgetError(self._budget_error(job, what, before + elapsed, jobs + 1, late=True))
         return answer

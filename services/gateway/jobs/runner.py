@@ -25,12 +25,13 @@ from collections.abc import Callable
 from pathlib import Path
 
 from adaptpnp.contracts import EpisodeCreate, ErrorCode, ErrorInfo, Job, JobKind, SceneSpec, Status, Task, TaskResult
+from adaptpnp.contracts.plan import ModelUsage
 from adaptpnp.errors import REFLECTABLE
 from services.common.clients import Clients, ServiceCallError
 from services.common.logging import bind
 from services.common.metrics import observe_job, observe_task
 from services.gateway.jobs.chain import new_job
-from services.gateway.jobs.context import PLANNING_S_KEY, JobContext, JobOutcome, PlanningBudgetError, failed
+from services.gateway.jobs.context import PLANNING_S_KEY, USAGE_KEY, JobContext, JobOutcome, PlanningBudgetError, failed
 from services.gateway.jobs.execute import run_execute
 from services.gateway.jobs.keypoint import run_keypoint
 from services.gateway.jobs.plan import run_plan
@@ -127,6 +128,7 @@ class JobRunner(JobContext):
         task = self.store.require_task(started.task_id)
         scene = self.store.get_scene(started.task_id)
         self._local.planning_s = 0.0
+        self._local.usage = {}
         try:
             if scene is None:
                 raise RuntimeError(f"task {task.id} has no scene record")
@@ -150,6 +152,9 @@ class JobRunner(JobContext):
             outcome = self._end_task(started, task, error, JobOutcome(Status.failed, error=error))
         if self._local.planning_s > 0.0:
             outcome.summary[PLANNING_S_KEY] = round(self._local.planning_s, 4)
+        if self._local.usage:
+            outcome.summary[USAGE_KEY] = dict(self._local.usage)
+        self._add_usage(started, outcome)
         try:
             result = retry_redis(
                 lambda: self.store.finish_job(
@@ -278,6 +283,19 @@ class JobRunner(JobContext):
             outcome.successors.append(new_job(task.id, JobKind.reflect, job.attempt, parent_id=job.id))
             return outcome
         return self._end_task(job, task, error, outcome)
+
+    def _add_usage(self, job: Job, outcome: JobOutcome) -> None:
+        """A task result's model usage: the sum over the task's jobs' summaries (this one included)."""
+        update = outcome.task_update
+        if update is None or update.result is None:
+            return
+        total: dict[str, int] = {}
+        summaries = [j.summary for j in self.store.list_jobs(job.task_id) if j.id != job.id] + [outcome.summary]
+        for summary in summaries:
+            for k, v in (summary.get(USAGE_KEY) or {}).items():
+                total[k] = total.get(k, 0) + int(v)
+        if total:
+            update.result = update.result.model_copy(update={"usage": ModelUsage(**total)})
 
     def _end_task(self, job: Job, task: Task, error: ErrorInfo, outcome: JobOutcome) -> JobOutcome:
         message = f"task failed in attempt {job.attempt} ({job.kind.value} job): {error.code.value}: {error.message}"
