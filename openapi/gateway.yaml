@@ -421,6 +421,36 @@ components:
       - jobs
       title: JobList
       type: object
+    ModelUsage:
+      additionalProperties: false
+      description: 'What a planner answer cost at the model: requests, tokens the server reported, images sent.'
+      properties:
+        completion_tokens:
+          default: 0
+          description: Completion tokens the server reported.
+          minimum: 0.0
+          title: Completion Tokens
+          type: integer
+        images:
+          default: 0
+          description: Images sent (counted per request).
+          minimum: 0.0
+          title: Images
+          type: integer
+        prompt_tokens:
+          default: 0
+          description: Prompt tokens the server reported.
+          minimum: 0.0
+          title: Prompt Tokens
+          type: integer
+        requests:
+          default: 0
+          description: HTTP requests to the model endpoint.
+          minimum: 0.0
+          title: Requests
+          type: integer
+      title: ModelUsage
+      type: object
     ObjectSpec:
       additionalProperties: false
       description: A movable object.
@@ -964,6 +994,11 @@ components:
           description: Whether the target condition was met.
           title: Success
           type: boolean
+        usage:
+          anyOf:
+          - $ref: '#/components/schemas/ModelUsage'
+          - type: 'null'
+          description: Model cost of the task's planner calls summed over its jobs (VLM backends; none for offline).
       required:
       - success
       title: TaskResult
