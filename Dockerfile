@@ -13,27 +13,30 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PATH=/opt/venv/bin:$PATH
 
 WORKDIR /app
-COPY pyproject.toml README.md ./
 # An optional wheelhouse: when the build context has a .wheelhouse/ directory of wheels (the smoke test
 # puts one there, built on the host), everything installs from it with no network; otherwise from PyPI.
-# README.md is listed so the COPY has a source when there is no wheelhouse.
-COPY README.md .wheelhouse* /tmp/wheelhouse/
+# pyproject.toml is listed so the COPY has a source when there is no wheelhouse. The dependencies install in
+# a layer of their own, before the source is copied, so a source change rebuilds only the last step.
+COPY pyproject.toml .wheelhouse* /tmp/wheelhouse/
 
 # A compiler only when a package must be built from source and no wheel was supplied (pybullet on some
 # platforms); a base image that already has gcc, or a wheelhouse, skips the apt step (and the network).
 RUN set -eu; \
-    if ! ls /tmp/wheelhouse/*.whl >/dev/null 2>&1 && ! command -v gcc >/dev/null; then \
+    python3 -m venv /opt/venv; \
+    if ls /tmp/wheelhouse/*.whl >/dev/null 2>&1; then \
+        pip install --no-index /tmp/wheelhouse/*.whl; \
+    elif ! command -v gcc >/dev/null; then \
         apt-get update && apt-get install -y --no-install-recommends build-essential \
         && rm -rf /var/lib/apt/lists/*; \
-    fi; \
-    python3 -m venv /opt/venv
+    fi
 
+COPY pyproject.toml README.md ./
 COPY adaptpnp ./adaptpnp
 COPY services ./services
 COPY adaptpnp_cli ./adaptpnp_cli
 RUN set -eu; \
     if ls /tmp/wheelhouse/*.whl >/dev/null 2>&1; then \
-        pip install --no-index --find-links /tmp/wheelhouse . ; \
+        pip install --no-index --find-links /tmp/wheelhouse --no-build-isolation . ; \
     else \
         pip install . ; \
     fi; \

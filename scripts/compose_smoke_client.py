@@ -102,7 +102,8 @@ def box(base: str, api_key: str | None, seed: int, timeout_s: float) -> int:
     result = task.get("result") or {}
     ok = task["status"] == "succeeded" and bool(result.get("success"))
     _, jobs = _request("GET", f"{base}/v1/tasks/{task_id}/jobs", headers=headers)
-    kinds = [j.get("kind") for j in jobs] if isinstance(jobs, list) else jobs
+    listed = jobs.get("jobs") if isinstance(jobs, dict) else jobs
+    kinds = [j.get("kind") for j in listed] if isinstance(listed, list) else None
     summary = {
         "box": "succeeded" if ok else "failed",
         "task_id": task_id,

@@ -246,7 +246,7 @@ def test_dockerfile_copies_every_package_it_installs() -> None:
     packages = sorted(p.name for p in ROOT.iterdir() if (p / "__init__.py").exists() and p.name != "tests")
     for package in packages:
         assert f"COPY {package} ./{package}" in text, f"the image would lack the {package} package"
-    assert "pip install --no-index --find-links /tmp/wheelhouse ." in text and "pip install ." in text
+    assert "--find-links /tmp/wheelhouse" in text and "pip install ." in text
 
 
 def test_smoke_script_is_valid_bash() -> None:
