@@ -64,6 +64,28 @@ class StepRequest(Contract):
     )
 
 
+class MotionFrame(Contract):
+    """One sample of a step's motion: the arm's joints and every movable object's pose."""
+
+    t: FiniteFloat = Field(description="Simulated seconds since the step started.")
+    joints: list[FiniteFloat] = Field(
+        description="Joint angles (radians) or finger positions (metres), in the order of the recording's "
+        "joint_indices."
+    )
+    objects: dict[str, list[FiniteFloat]] = Field(
+        description="Pose of each movable object: [x, y, z] in metres (world frame) then the unit quaternion "
+        "[x, y, z, w]."
+    )
+
+
+class MotionRecording(Contract):
+    """A step's motion sampled at a modest rate, enough to replay it (not to re-simulate it)."""
+
+    rate_hz: FiniteFloat = Field(description="Samples per simulated second.")
+    joint_indices: list[int] = Field(description="pybullet joint indices of the Panda URDF the joints fill.")
+    frames: list[MotionFrame] = Field(default_factory=list, description="Samples in time order.")
+
+
 class ExecutionFeedback(Contract):
     """What a step did: success, or a closed-set error code with a message."""
 
@@ -78,3 +100,8 @@ class ExecutionFeedback(Contract):
     actions: int = Field(default=0, description="Low-level actions (e.g. pushes) the skill made.")
     sim_time_s: FiniteFloat = Field(default=0.0, description="Simulated time the step took, seconds.")
     log: list[str] = Field(default_factory=list, description="Short progress lines from the skill.")
+    motion: MotionRecording | None = Field(
+        default=None,
+        description="The step's recorded motion (arm joints and object poses at EXECUTOR_RECORD_HZ), for replays; "
+        "null when recording is off.",
+    )

@@ -42,7 +42,9 @@ class BenchmarkScene(Contract):
     """A benchmark task's scene, reset with a seed."""
 
     benchmark: str = Field(description="Benchmark task name, see GET /v1/benchmarks.")
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] = Field(default=0, description="Seed of the task's reset.")
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1, strict=True)] = Field(
+        default=0, description="Seed of the task's reset (an integer, not a string or boolean)."
+    )
 
 
 class CustomScene(Contract):
@@ -54,11 +56,13 @@ class CustomScene(Contract):
 class TaskOptions(Contract):
     """Knobs of one episode."""
 
-    max_replans: Annotated[int, Field(ge=0, le=10)] = Field(
+    max_replans: Annotated[int, Field(ge=0, le=10, strict=True)] = Field(
         default=3, description="Replans allowed after the first plan."
     )
-    n_candidates: Annotated[int, Field(ge=1, le=4096)] = Field(default=64, description="Sub-goal candidates per step.")
-    seed: Annotated[int, Field(ge=0, le=2**31 - 1)] | None = Field(
+    n_candidates: Annotated[int, Field(ge=1, le=4096, strict=True)] = Field(
+        default=64, description="Sub-goal candidates per step."
+    )
+    seed: Annotated[int, Field(ge=0, le=2**31 - 1, strict=True)] | None = Field(
         default=None, description="Seed of sampling and skills; default: the scene seed."
     )
     subgoals: Literal["pose", "keypoint"] = Field(

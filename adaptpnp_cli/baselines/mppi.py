@@ -17,7 +17,9 @@ current height). The stroke starts :data:`APPROACH_GAP_M` behind the footprint.
 
 The cost of a sequence is ``sum_t c(x_t) + c(x_H)`` with ``c = position error / position tolerance + orientation
 error / orientation tolerance`` (symmetry-aware; a region target: distance outside the region / 3 cm), plus
-:data:`FELL_COST` for an object below the table top and :data:`BLOCKED_COST` per blocked poke.
+:data:`FELL_COST` for an object below the table top, :data:`BLOCKED_COST` per blocked poke and
+:data:`UNREACHABLE_COST` per poke the arm cannot reach (the Panda's reach from its shoulder: the arm's one
+constraint the pusher-only model leaves out; the rollout itself moves the objects as if it could).
 An episode ends at success (3 cm / 10 degrees, the benchmark's criterion), after ``step_budget`` executed pokes,
 or when ``time_budget_s`` of wall time is spent (the episode is then judged where it stands).
 """
@@ -38,6 +40,7 @@ from adaptpnp.contracts import EpisodeCreate, PlanStep, Pose, SceneSpec, StepReq
 from adaptpnp.contracts.rollouts import PokeAction, RolloutRequest, RolloutResult
 from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
 from adaptpnp.geometry import box_corners
+from adaptpnp.panda import FINGERTIP_BELOW_TCP_M, MAX_REACH_M, SHOULDER_HEIGHT_M
 
 #: Gap between the fingertips and the object's footprint where a stroke starts, metres.
 APPROACH_GAP_M = 0.02
@@ -46,6 +49,9 @@ MIN_TIP_HEIGHT_M = 0.006
 #: Cost of an object that fell below the table top, and of a blocked poke (in tolerance units).
 FELL_COST = 100.0
 BLOCKED_COST = 1.0
+#: Cost of a poke the arm cannot reach (its start or end beyond :data:`REACH_MARGIN` of the Panda's reach).
+UNREACHABLE_COST = 5.0
+REACH_MARGIN = 0.97
 #: Parameter bounds: offset (fraction of the half width), depth (m), height (fraction of the object's height).
 OFFSET_BOUNDS = (-0.9, 0.9)
 HEIGHT_BOUNDS = (0.1, 0.9)
@@ -143,6 +149,16 @@ def to_poke(scene: SceneSpec, poses: dict[str, Pose], params: np.ndarray) -> Pok
     )
 
 
+def reachable(scene: SceneSpec, poke: PokeAction) -> bool:
+    """Whether the arm's tool centre point reaches the poke's start and end (the executor's IK reach limit)."""
+    shoulder = np.asarray(scene.robot.base_pose.position, dtype=float) + np.array([0.0, 0.0, SHOULDER_HEIGHT_M])
+    z = poke.tip_z + FINGERTIP_BELOW_TCP_M
+    return all(
+        float(np.linalg.norm(np.array([x, y, z]) - shoulder)) <= REACH_MARGIN * MAX_REACH_M
+        for x, y in (poke.start, poke.end())
+    )
+
+
 def clip_params(a: np.ndarray, settings: MPPISettings) -> np.ndarray:
     """Parameters inside their bounds (headings wrapped to (-pi, pi])."""
     out = a.copy()
@@ -184,12 +200,13 @@ class MPPIController:
             params[1 : 1 + n_explore, :, 0] = self.rng.uniform(-math.pi, math.pi, size=(n_explore, s.horizon))
         return clip_params(params, s)
 
-    def costs(self, result: RolloutResult) -> np.ndarray:
-        """The cost of every rolled-out sequence."""
+    def costs(self, result: RolloutResult, sequences: list[list[PokeAction]]) -> np.ndarray:
+        """The cost of every rolled-out sequence (with the penalties of its blocked and unreachable pokes)."""
         out = []
-        for o in result.outcomes:
+        for o, seq in zip(result.outcomes, sequences, strict=True):
             steps = [state_cost(self.scene, poses) for poses in o.poses]
-            out.append(sum(steps) + steps[-1] + BLOCKED_COST * sum(o.blocked))
+            unreachable = sum(not reachable(self.scene, poke) for poke in seq)
+            out.append(sum(steps) + steps[-1] + BLOCKED_COST * sum(o.blocked) + UNREACHABLE_COST * unreachable)
         return np.asarray(out)
 
     def update(self, params: np.ndarray, costs: np.ndarray) -> None:
@@ -249,7 +266,7 @@ def run_episode(
                 )
                 rollout_wall += time.monotonic() - t0
                 rollouts += len(seqs)
-                ctl.update(params, ctl.costs(result))
+                ctl.update(params, ctl.costs(result, seqs))
             action = to_poke(scene, poses, ctl.mean[0])
             step = PlanStep(primitive="poke", object=scene.target.object, params=action.to_params())
             feedback = executor.step(episode_id, StepRequest(step_id=f"{episode_id}-poke{k}", step=step))

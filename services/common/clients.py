@@ -17,6 +17,8 @@ same client code talks to an ASGI app in this process or to a server across the 
 from __future__ import annotations
 
 import os
+import random
+import time
 from dataclasses import dataclass
 from typing import Any, Self, TypeVar
 
@@ -42,6 +44,7 @@ from adaptpnp.contracts import (
     SelectResponse,
     StepRequest,
 )
+from adaptpnp.contracts.execution import EpisodeLeases
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.rollouts import RolloutRequest, RolloutResult
 from services.common.auth import bearer_headers, internal_token
@@ -118,7 +121,29 @@ class ServiceClient:
     def _timeout(self, read_s: float) -> httpx.Timeout:
         return httpx.Timeout(read_s, connect=min(CONNECT_TIMEOUT_S, read_s))
 
-    def _request(
+    #: Extra tries of a call that found the service unreachable or answering 503 ``service_unavailable``
+    #: (a service starting or restarting); every call here is idempotent, so a retry is safe. Set per
+    #: instance (the gateway sets GATEWAY_CALL_RETRIES); 0 keeps one try.
+    retries: int = 0
+    #: First backoff between tries, seconds (doubling, full jitter, capped at 8 s).
+    backoff_s: float = 0.5
+
+    def _request(self, method: str, path: str, **kwargs: Any) -> httpx.Response:
+        """One call, tried again up to ``retries`` times with backoff and jitter while the service is unavailable."""
+        attempt = 0
+        while True:
+            try:
+                return self._request_once(method, path, **kwargs)
+            except ServiceCallError as exc:
+                probe = path in ("/healthz", "/readyz")  # a probe reports the state now, it does not wait
+                if probe or attempt >= self.retries or exc.status != 503:
+                    raise
+                if exc.error.code is not ErrorCode.service_unavailable:
+                    raise
+                time.sleep(min(8.0, self.backoff_s * 2**attempt) * (0.5 + 0.5 * random.random()))
+                attempt += 1
+
+    def _request_once(
         self,
         method: str,
         path: str,
@@ -298,6 +323,10 @@ class ExecutorClient(ServiceClient):
     def step(self, episode_id: str, request: StepRequest) -> ExecutionFeedback:
         """``POST /v1/episodes/{episode_id}/steps``: execute one step (idempotent by ``step_id``)."""
         return self._call(ExecutionFeedback, "POST", f"/v1/episodes/{episode_id}/steps", body=request)
+
+    def list_episodes(self) -> EpisodeLeases:
+        """``GET /v1/episodes``: the live episodes and how long each has been idle."""
+        return self._call(EpisodeLeases, "GET", "/v1/episodes", timeout_s=30.0)
 
     def delete_episode(self, episode_id: str) -> None:
         """``DELETE /v1/episodes/{episode_id}``: free the episode's simulation."""

@@ -16,7 +16,7 @@ from typing import Protocol
 import numpy as np
 
 from adaptpnp.contracts.common import Pose
-from adaptpnp.contracts.execution import StepRequest
+from adaptpnp.contracts.execution import MotionRecording, StepRequest
 from adaptpnp.contracts.observation import HeldObject, Observation
 from adaptpnp.contracts.scene import SceneSpec
 from adaptpnp.geometry import quat_to_matrix
@@ -24,6 +24,7 @@ from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
 from services.executor.arm import HOME_JOINTS, Arm, MotionError
 from services.executor.motion import MotionPlanner
+from services.executor.recording import DEFAULT_RATE_HZ, MotionRecorder
 from services.executor.skills import SkillResult, run_step, validate_step
 
 log = logging.getLogger("adaptpnp.executor")
@@ -61,9 +62,12 @@ class Driver(Protocol):
 class SimDriver:
     """The pybullet simulation: the scene from the spec, a Franka Panda, and the skill library."""
 
-    def __init__(self, spec: SceneSpec, *, seed: int = 0) -> None:
+    def __init__(self, spec: SceneSpec, *, seed: int = 0, record_hz: float = DEFAULT_RATE_HZ) -> None:
         self.spec = spec
         self.world = World(spec)
+        #: Samples per simulated second of each step's motion (0: none); the last step's is ``last_motion``.
+        self.record_hz = record_hz
+        self.last_motion: MotionRecording | None = None
         try:
             self.arm = Arm(self.world, seed=seed)
             self.world.settle(max_steps=240)
@@ -89,6 +93,16 @@ class SimDriver:
         validate_step(self.world, request)
 
     def execute(self, request: StepRequest, *, seed: int) -> SkillResult:
+        """Run the step (:meth:`_execute`) while recording its motion into ``last_motion``."""
+        self.last_motion = None
+        recorder = MotionRecorder(self.world, self.arm, self.record_hz)
+        try:
+            with recorder:
+                return self._execute(request, seed=seed)
+        finally:
+            self.last_motion = recorder.recording()  # also of a step that crashed, up to the crash
+
+    def _execute(self, request: StepRequest, *, seed: int) -> SkillResult:
         result = run_step(self.world, self.arm, request, seed=seed)
         if self.arm.holding is None:
             # leave the camera's view clear for the next observation

@@ -283,6 +283,7 @@ class EpisodeManager:
                 actions=actions,
                 sim_time_s=ep.driver.time_s - t0,
                 log=lines[-50:],
+                motion=getattr(ep.driver, "last_motion", None),  # the step's recorded motion, for replays
             )
             ep.feedback[request.step_id] = feedback
             ep.last_used = self._clock()  # a long step renews the lease from its end

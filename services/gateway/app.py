@@ -49,6 +49,7 @@ from services.common.auth import check_exposure
 from services.common.clients import Clients, ServiceCallError
 from services.common.http import ServiceError, _json_safe_errors, _problem, create_service_app
 from services.gateway.auth import Keyring, LimitExceededError, TaskQuota
+from services.gateway.dashboard.routes import dashboard_router
 from services.gateway.jobs.chain import first_job
 from services.gateway.jobs.runner import JobRunner
 from services.gateway.queue import JobQueue
@@ -237,6 +238,8 @@ def create_app(
     app.state.queue = q
     app.state.clients = cl
     app.state.runner = runner
+    # the dashboard: GET / and its read-only views (services/gateway/dashboard)
+    app.include_router(dashboard_router(store, s.artifact_dir))
     app.state.keyring = keyring
     app.state.quota = quota
 

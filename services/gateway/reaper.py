@@ -152,7 +152,7 @@ class Reaper:
                     return
             elif broker is None:
                 continue  # a queued job: without the broker's view it may simply be waiting its turn
-            self.store.note_redriven(job.id)
+            self.store.note_redriven(job.id, self.clock())
             self.queue.enqueue(job.id)
             report.redriven.append(job.id)
             log.warning("reaper: re-enqueued orphaned %s job %s of task %s", job.status.value, job.id, task_id)

@@ -126,6 +126,44 @@ class FinishResult:
     task: Task | None = None
 
 
+def _parse_events(reply: Any) -> list[Event]:
+    events: list[Event] = []
+    if not reply:
+        return events
+    entries = reply[0][1] if isinstance(reply, list) else next(iter(reply.values()))[0]
+    for event_id, fields in entries:
+        body = fields.get(b"event", fields.get("event"))
+        events.append(Event(id=_text(event_id), **json.loads(body)))
+    return events
+
+
+class AsyncEventReader:
+    """The event-stream reads of :class:`Store` over ``redis.asyncio``: a blocked read holds no thread.
+
+    Server-sent event streams use it, so a hundred open streams cost the event loop nothing while they
+    wait (a thread-pool read would hold one of the pool's threads per stream and starve the other routes).
+    """
+
+    def __init__(self, client: Any, prefix: str = "adaptpnp") -> None:
+        self.r = client
+        self.prefix = prefix
+
+    async def get_task(self, task_id: str) -> Task | None:
+        """The task record, or None."""
+        raw = await self.r.get(f"{self.prefix}:task:{task_id}")
+        return None if raw is None else Task.model_validate_json(raw)
+
+    async def read_events(
+        self, task_id: str, after: str = "0-0", *, block_ms: int | None = None, count: int = 200
+    ) -> list[Event]:
+        """As :meth:`Store.read_events`."""
+        key = f"{self.prefix}:task:{task_id}:events"
+        return _parse_events(await self.r.xread({key: after}, count=count, block=block_ms))
+
+    async def close(self) -> None:
+        await self.r.aclose()
+
+
 class Store:
     """Redis-backed records of tasks, jobs, job outputs, events and idempotency keys."""
 
@@ -247,9 +285,9 @@ class Store:
         """Whether the job waits in the deferred set."""
         return self.r.zscore(self.deferred_key, job_id) is not None
 
-    def note_redriven(self, job_id: str) -> None:
+    def note_redriven(self, job_id: str, now: float | None = None) -> None:
         """Remember when the reaper re-enqueued a job (so it waits a grace period before doing it again)."""
-        self.r.hset(self.redriven_key, job_id, time.time())
+        self.r.hset(self.redriven_key, job_id, time.time() if now is None else now)
 
     def redriven_at(self, job_id: str) -> float | None:
         """When the reaper last re-enqueued the job (unix seconds), or None."""
@@ -339,15 +377,7 @@ class Store:
 
         With ``block_ms`` waits up to that long for new events when there are none yet.
         """
-        reply = self.r.xread({self.events_key(task_id): after}, count=count, block=block_ms)
-        events: list[Event] = []
-        if not reply:
-            return events
-        entries = reply[0][1] if isinstance(reply, list) else next(iter(reply.values()))[0]
-        for event_id, fields in entries:
-            body = fields.get(b"event", fields.get("event"))
-            events.append(Event(id=_text(event_id), **json.loads(body)))
-        return events
+        return _parse_events(self.r.xread({self.events_key(task_id): after}, count=count, block=block_ms))
 
     # -- writes -----------------------------------------------------------------------------------
     def create_task(

@@ -181,3 +181,27 @@ def test_a_crashing_skill_is_recorded_as_an_internal_error(manager: EpisodeManag
     assert "RuntimeError: skill bug" in fb.error.message
     assert fb.log == []
     assert manager.execute("ep", short_push(box_scene(0))) == fb, "the crash is stored like any feedback"
+
+
+def test_with_a_lease_a_live_episode_is_never_evicted_and_a_full_executor_says_when_to_retry() -> None:
+    """Leases: beyond max_episodes a create fails with CapacityError (HTTP 429) instead of evicting a live task's
+    episode; once an idle episode's lease lapsed it is evicted (or swept) to make room."""
+    from services.executor.episodes import CapacityError
+
+    now = [0.0]
+    manager = EpisodeManager(max_episodes=1, lease_s=60, clock=lambda: now[0])
+    try:
+        manager.create(EpisodeCreate(episode_id="a", scene=box_scene(0)))
+        now[0] = 30.0
+        with pytest.raises(CapacityError) as info:
+            manager.create(EpisodeCreate(episode_id="b", scene=box_scene(1)))
+        assert 1.0 <= info.value.retry_after_s <= 30.0 and "EXECUTOR_MAX_EPISODES" in str(info.value)
+        assert manager.ids() == ["a"]
+        assert manager.sweep() == []
+        now[0] = 61.0  # a's task went away: its lease lapsed
+        manager.create(EpisodeCreate(episode_id="b", scene=box_scene(1)))
+        assert manager.ids() == ["b"]
+        now[0] = 200.0
+        assert manager.sweep() == ["b"] and len(manager) == 0
+    finally:
+        manager.close()
