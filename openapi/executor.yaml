@@ -346,6 +346,12 @@ components:
             type: string
           title: Log
           type: array
+        motion:
+          anyOf:
+          - $ref: '#/components/schemas/MotionRecording'
+          - type: 'null'
+          description: The step's recorded motion (arm joints and object poses at EXECUTOR_RECORD_HZ), for replays; null when
+            recording is off.
         object_poses:
           additionalProperties:
             $ref: '#/components/schemas/Pose'
@@ -507,6 +513,60 @@ components:
       - object
       - in_hand
       title: HeldObject
+      type: object
+    MotionFrame:
+      additionalProperties: false
+      description: 'One sample of a step''s motion: the arm''s joints and every movable object''s pose.'
+      properties:
+        joints:
+          description: Joint angles (radians) or finger positions (metres), in the order of the recording's joint_indices.
+          items:
+            type: number
+          title: Joints
+          type: array
+        objects:
+          additionalProperties:
+            items:
+              type: number
+            type: array
+          description: 'Pose of each movable object: [x, y, z] in metres (world frame) then the unit quaternion [x, y, z,
+            w].'
+          title: Objects
+          type: object
+        t:
+          description: Simulated seconds since the step started.
+          title: T
+          type: number
+      required:
+      - t
+      - joints
+      - objects
+      title: MotionFrame
+      type: object
+    MotionRecording:
+      additionalProperties: false
+      description: A step's motion sampled at a modest rate, enough to replay it (not to re-simulate it).
+      properties:
+        frames:
+          description: Samples in time order.
+          items:
+            $ref: '#/components/schemas/MotionFrame'
+          title: Frames
+          type: array
+        joint_indices:
+          description: pybullet joint indices of the Panda URDF the joints fill.
+          items:
+            type: integer
+          title: Joint Indices
+          type: array
+        rate_hz:
+          description: Samples per simulated second.
+          title: Rate Hz
+          type: number
+      required:
+      - rate_hz
+      - joint_indices
+      title: MotionRecording
       type: object
     ObjectDescription:
       additionalProperties: false
