@@ -16,6 +16,7 @@ SETTINGS_CLASSES = (
     ("Every service (internal token)", "services.common.auth", "InternalAuthSettings"),
     ("`adaptpnp up`", "adaptpnp_cli.supervisor", "StackConfig"),
     ("MPPI baseline (`adaptpnp bench --method mppi`)", "adaptpnp_cli.baselines.mppi", "MPPISettings"),
+    ("Logs (every process)", "services.common.logging", "LogSettings"),
 )
 
 

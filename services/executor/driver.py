@@ -24,7 +24,8 @@ from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
 from services.executor.arm import HOME_JOINTS, Arm, MotionError
 from services.executor.motion import MotionPlanner
-from services.executor.recording import DEFAULT_RATE_HZ, MotionRecorder
+from services.executor.recording import MotionRecorder
+from services.executor.settings import ExecutorSettings
 from services.executor.skills import SkillResult, run_step, validate_step
 
 log = logging.getLogger("adaptpnp.executor")
@@ -62,11 +63,12 @@ class Driver(Protocol):
 class SimDriver:
     """The pybullet simulation: the scene from the spec, a Franka Panda, and the skill library."""
 
-    def __init__(self, spec: SceneSpec, *, seed: int = 0, record_hz: float = DEFAULT_RATE_HZ) -> None:
+    def __init__(self, spec: SceneSpec, *, seed: int = 0, record_hz: float | None = None) -> None:
         self.spec = spec
         self.world = World(spec)
-        #: Samples per simulated second of each step's motion (0: none); the last step's is ``last_motion``.
-        self.record_hz = record_hz
+        #: Samples per simulated second of each step's motion (0: none; default EXECUTOR_RECORD_HZ); the last
+        #: step's recording is ``last_motion``.
+        self.record_hz = ExecutorSettings().record_hz if record_hz is None else record_hz
         self.last_motion: MotionRecording | None = None
         try:
             self.arm = Arm(self.world, seed=seed)

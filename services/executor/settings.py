@@ -33,3 +33,8 @@ class ExecutorSettings(BaseSettings):
         description="Execution backend: 'sim' (pybullet Franka Panda). A real arm driver plugs in through "
         "services.executor.driver.Driver and registers its own name.",
     )
+    record_hz: Annotated[float, Field(ge=0, le=240)] = Field(
+        default=10.0,
+        description="Samples per simulated second of each step's recorded motion (arm joints and object poses, "
+        "returned in the step's feedback; the dashboard and `adaptpnp demo` replay it); 0 records nothing.",
+    )
