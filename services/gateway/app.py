@@ -27,6 +27,7 @@ from fastapi.concurrency import run_in_threadpool
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, StreamingResponse
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from redis import asyncio as redis_asyncio
 
 from adaptpnp.contracts import (
     BenchmarkInfo,
@@ -53,9 +54,11 @@ from services.gateway.dashboard.routes import dashboard_router
 from services.gateway.jobs.chain import first_job
 from services.gateway.jobs.runner import JobRunner
 from services.gateway.queue import JobQueue
+from services.gateway.reaper import Reaper
 from services.gateway.settings import GatewaySettings
 from services.gateway.store import (
     TERMINAL_TASK_EVENTS,
+    AsyncEventReader,
     IdempotencyConflictError,
     Store,
     TaskFinishedError,
@@ -161,12 +164,42 @@ def _sse(event: Event) -> str:
     return f"id: {event.id}\nevent: {event.type}\ndata: {data}\n\n"
 
 
+class _ThreadedEvents:
+    """:class:`AsyncEventReader`'s reads over a sync store, in the thread pool (embedded mode, tests)."""
+
+    def __init__(self, store: Store) -> None:
+        self.store = store
+
+    async def get_task(self, task_id: str) -> Task | None:
+        return await run_in_threadpool(self.store.get_task, task_id)
+
+    async def read_events(self, task_id: str, after: str = "0-0", *, block_ms: int | None = None) -> list[Event]:
+        return await run_in_threadpool(self.store.read_events, task_id, after, block_ms=block_ms)
+
+
+def _distributed_reaper(s: GatewaySettings, store: Store, q: JobQueue) -> Reaper:
+    """The reaper of distributed mode: the broker's view from kombu's keys, its own executor client."""
+    from services.gateway.worker import broker_pending
+
+    executor = Clients.from_urls(s.planner_url, s.twin_url, s.executor_url).executor if s.cleanup_episodes else None
+    return Reaper(
+        store,
+        q,
+        interval_s=s.reaper_interval_s,
+        grace_s=s.reaper_grace_s,
+        max_runs=s.max_job_runs,
+        pending=broker_pending(store.r, s.key_prefix),
+        executor=executor,
+    )
+
+
 def create_app(
     settings: GatewaySettings | None = None,
     *,
     redis: redis_lib.Redis | None = None,
     queue: JobQueue | None = None,
     clients: Clients | None = None,
+    async_redis: Any | None = None,
 ) -> FastAPI:
     """The gateway app.
 
@@ -190,6 +223,14 @@ def create_app(
         from services.gateway.worker import CeleryQueue
 
         q = CeleryQueue()
+    reaper = None if queue is not None else _distributed_reaper(s, store, q)
+    # Event streams read over redis.asyncio (no thread held while a read blocks); an injected sync client
+    # without an async twin (embedded mode, tests) falls back to thread-pool reads.
+    if async_redis is None and redis is None:
+        async_redis = redis_asyncio.Redis.from_url(s.redis_url)
+    events_reader: Any = (
+        AsyncEventReader(async_redis, s.key_prefix) if async_redis is not None else _ThreadedEvents(store)
+    )
     cl = clients if clients is not None else Clients.from_urls(s.planner_url, s.twin_url, s.executor_url)
     runner = JobRunner(
         store, q, cl, s.artifact_dir, cleanup_episodes=s.cleanup_episodes, planning_budget_s=s.planning_budget_s
@@ -200,7 +241,13 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
+        if reaper is not None:
+            reaper.start()  # a pass at start-up, then every GATEWAY_REAPER_INTERVAL_S
         yield
+        if reaper is not None:
+            reaper.stop()
+        if isinstance(events_reader, AsyncEventReader):
+            await events_reader.close()
         if own_clients:
             cl.close()
 
@@ -238,6 +285,20 @@ def create_app(
     app.state.queue = q
     app.state.clients = cl
     app.state.runner = runner
+    app.state.reaper = reaper
+
+    @app.exception_handler(redis_lib.ConnectionError)
+    @app.exception_handler(redis_lib.TimeoutError)
+    async def _redis_down(_: Request, exc: redis_lib.RedisError) -> JSONResponse:
+        log.warning("Redis unavailable: %s", exc)  # the address goes to the log, never to the client
+        response = _problem(
+            503,
+            "the gateway's record store (Redis) is unavailable; nothing was changed, retry in a few seconds",
+            ErrorCode.service_unavailable,
+        )
+        response.headers["Retry-After"] = "5"
+        return response
+
     # the dashboard: GET / and its read-only views (services/gateway/dashboard)
     app.include_router(dashboard_router(store, s.artifact_dir))
     app.state.keyring = keyring
@@ -398,7 +459,7 @@ def create_app(
             while True:
                 if await request.is_disconnected():
                     return
-                events = await run_in_threadpool(store.read_events, task_id, last, block_ms=block_ms)
+                events = await events_reader.read_events(task_id, last, block_ms=block_ms)
                 for event in events:
                     yield _sse(event)
                     last = event.id
@@ -407,10 +468,10 @@ def create_app(
                         return
                 if events:
                     continue
-                task = await run_in_threadpool(store.get_task, task_id)
+                task = await events_reader.get_task(task_id)
                 if task is None or task.status.terminal:
                     # It ended between our reads (or its terminal event is before Last-Event-ID): flush and stop.
-                    for event in await run_in_threadpool(store.read_events, task_id, last):
+                    for event in await events_reader.read_events(task_id, last):
                         yield _sse(event)
                     return
                 if time.monotonic() - last_sent >= heartbeat_s:
