@@ -90,6 +90,14 @@ class TaskAccepted(Contract):
     task_id: str = Field(description="Id of the new (or, with a repeated Idempotency-Key, existing) task.")
 
 
+class MovedObject(Contract):
+    """A movable object other than the target that the episode moved (a side effect)."""
+
+    name: str = Field(description="Name of the object.")
+    distance_m: FiniteFloat = Field(description="Distance its centre moved from its start, metres.")
+    rotation_deg: FiniteFloat = Field(description="Angle it turned from its start, degrees (symmetry-aware).")
+
+
 class TaskResult(Contract):
     """How the episode ended against the target."""
 
@@ -99,6 +107,11 @@ class TaskResult(Contract):
     in_region: bool | None = Field(default=None, description="For region targets: whether the object is inside.")
     replans: int = Field(default=0, description="Replans used.")
     message: str = Field(default="", description="Summary for people.")
+    moved_objects: list[MovedObject] = Field(
+        default_factory=list,
+        description="Every movable object other than the target whose final pose is more than 2 cm or 10 degrees "
+        "from its start (side effects: shoved along, knocked over or off the table); tools used count too.",
+    )
     usage: ModelUsage | None = Field(
         default=None,
         description="Model cost of the task's planner calls summed over its jobs (VLM backends; none for offline).",

@@ -301,6 +301,14 @@ class SceneSpec(Contract):
                         f"{kind_a} {a.name!r} and {kind_b} {b.name!r} overlap by {1000 * depth:.1f} mm (at most "
                         f"{1000 * OVERLAP_TOLERANCE_M:.0f} mm); move them apart so they at most touch"
                     )
+        for i, obj in enumerate(self.objects):
+            relabel = canonical_box_axes(obj)
+            if relabel is None:
+                continue
+            size, perm = relabel
+            self.objects[i] = obj.model_copy(update={"size": size, "pose": _relabel_pose(obj.pose, perm)})
+            if self.target.object == obj.name and self.target.pose is not None:
+                self.target = self.target.model_copy(update={"pose": _relabel_pose(self.target.pose, perm)})
         return self
 
     def object(self, name: str) -> ObjectSpec:
@@ -313,6 +321,49 @@ class SceneSpec(Contract):
     def body_names(self) -> list[str]:
         """Names of all fixtures and movable objects."""
         return [b.name for b in self.fixtures] + [o.name for o in self.objects]
+
+
+def canonical_box_axes(obj: BodySpec) -> tuple[tuple[float, float, float], np.ndarray] | None:
+    """How to relabel a plain box's body axes into the benchmark's convention, or None when it already is.
+
+    The convention (what the eight tasks use, and what planner facts and skills read): body x is the longest
+    axis; body z is the other axis nearest world up (pointing up), or, when x itself points up (a box standing
+    on end), the thinnest other axis. A box described with its axes in another order (its thin axis along body
+    y, say) is the same physical box: it is relabelled by a proper rotation P of the body frame (a multiple of
+    90 degrees about body axes), size permuted, pose and target pose right-multiplied by P.
+    Returns the new size and P (old body frame from new), or None for boxes already in order, cylinders,
+    compounds and meshes; applying it twice changes nothing.
+    """
+    from adaptpnp.geometry import quat_to_matrix
+
+    if obj.shape is not Shape.box or obj.parts is not None:
+        return None
+    size = np.asarray(obj.size, dtype=float)
+    m = quat_to_matrix(obj.pose.orientation)
+    up = np.abs(m[2, :])
+    eps = 1e-6
+    ix = 0 if size[0] >= size.max() - eps else int(np.argmax(size))
+    rest = [k for k in range(3) if k != ix]
+    if up[ix] >= up.max() - eps:  # standing on end: z is the thinnest of the others (ties: keep body z)
+        iz = min(rest, key=lambda k: (size[k], k != 2))
+    else:
+        iz = max(rest, key=lambda k: (up[k], k == 2))
+    if (ix, iz) == (0, 2) and not m[2, 2] < -0.5:
+        return None  # in order, and body z is not pointing down
+    e = np.eye(3)
+    vx = e[ix]
+    vz = e[iz] * (1.0 if m[2, iz] >= 0 else -1.0)  # new z points up (in the old body frame's terms)
+    vy = np.cross(vz, vx)
+    perm = np.stack([vx, vy, vz], axis=1)  # columns: the new body axes in the old body frame
+    iy = 3 - ix - iz
+    return (float(size[ix]), float(size[iy]), float(size[iz])), perm
+
+
+def _relabel_pose(pose: Pose, perm: np.ndarray) -> Pose:
+    """The same pose with the body frame relabelled by ``perm`` (old body frame from new)."""
+    from adaptpnp.geometry import matrix_to_quat, quat_to_matrix
+
+    return Pose(position=pose.position, orientation=matrix_to_quat(quat_to_matrix(pose.orientation) @ perm))
 
 
 def _convex_boxes(body: BodySpec) -> list[list[tuple[np.ndarray, np.ndarray, np.ndarray]]]:

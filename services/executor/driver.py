@@ -15,7 +15,7 @@ from typing import Protocol
 
 import numpy as np
 
-from adaptpnp.contracts.common import Pose
+from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.execution import MotionRecording, StepRequest
 from adaptpnp.contracts.observation import HeldObject, Observation
 from adaptpnp.contracts.scene import SceneSpec
@@ -27,6 +27,7 @@ from services.executor.motion import MotionPlanner
 from services.executor.recording import MotionRecorder
 from services.executor.settings import ExecutorSettings
 from services.executor.skills import SkillResult, run_step, validate_step
+from services.executor.skills.base import objects_off_table
 
 log = logging.getLogger("adaptpnp.executor")
 
@@ -106,6 +107,10 @@ class SimDriver:
 
     def _execute(self, request: StepRequest, *, seed: int) -> SkillResult:
         result = run_step(self.world, self.arm, request, seed=seed)
+        off = objects_off_table(self.world, held=self.arm.holding)
+        if off and result.code is not ErrorCode.object_fell:
+            # an object left the table (often a neighbour the skill shoved): report it at once, by name
+            result = SkillResult.fail(ErrorCode.object_fell, "; ".join(off), actions=result.actions, log=result.log)
         if self.arm.holding is None:
             # leave the camera's view clear for the next observation
             try:

@@ -134,6 +134,37 @@ def fell_message(world: World, name: str, start: Pose) -> str | None:
     return None
 
 
+#: An object whose centre is this far beyond the table's edge (and not held) has left the table.
+OFF_TABLE_MARGIN_M = 0.02
+
+
+def objects_off_table(world: World, *, held: str | None = None) -> list[str]:
+    """One message per movable object (other than ``held``) that has left the table: below its top or beyond it.
+
+    Checked after every step for every object, so a side effect (a neighbour shoved off the edge) is reported
+    as ``object_fell`` naming the object at once, not found later by a planner still planning for it.
+    """
+    t = world.spec.table
+    out = []
+    for name in world.object_names:
+        if name == held:
+            continue
+        pose = world.get_pose(name)
+        x, y, z = pose.position
+        low = lowest_point_z(world.object_spec(name), pose)
+        beyond = max(abs(x - t.center[0]) - t.size[0] / 2, abs(y - t.center[1]) - t.size[1] / 2)
+        if low < t.height - 0.02:
+            out.append(
+                f"{name!r} fell off the table: it is at ({x:.3f}, {y:.3f}, {z:.3f}), "
+                f"{t.height - low:.2f} m below the top"
+            )
+        elif beyond > OFF_TABLE_MARGIN_M:
+            out.append(
+                f"{name!r} left the table: its centre ({x:.3f}, {y:.3f}) is {100 * beyond:.1f} cm beyond the edge"
+            )
+    return out
+
+
 def up_axis_change(a: Pose, b: Pose) -> float:
     """Angle (radians) between the body-frame directions that point up in two poses: 0 when resting on the same face."""
     ua, ub = quat_to_matrix(a.orientation)[2], quat_to_matrix(b.orientation)[2]
