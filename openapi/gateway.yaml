@@ -51,7 +51,7 @@ components:
           type: string
         seed:
           default: 0
-          description: Seed of the task's reset.
+          description: Seed of the task's reset (an integer, not a string or boolean).
           maximum: 2147483647.0
           minimum: 0.0
           title: Seed
@@ -450,6 +450,28 @@ components:
           title: Requests
           type: integer
       title: ModelUsage
+      type: object
+    MovedObject:
+      additionalProperties: false
+      description: A movable object other than the target that the episode moved (a side effect).
+      properties:
+        distance_m:
+          description: Distance its centre moved from its start, metres.
+          title: Distance M
+          type: number
+        name:
+          description: Name of the object.
+          title: Name
+          type: string
+        rotation_deg:
+          description: Angle it turned from its start, degrees (symmetry-aware).
+          title: Rotation Deg
+          type: number
+      required:
+      - name
+      - distance_m
+      - rotation_deg
+      title: MovedObject
       type: object
     ObjectSpec:
       additionalProperties: false
@@ -973,6 +995,13 @@ components:
           description: Summary for people.
           title: Message
           type: string
+        moved_objects:
+          description: 'Every movable object other than the target whose final pose is more than 2 cm or 10 degrees from its
+            start (side effects: shoved along, knocked over or off the table); tools used count too.'
+          items:
+            $ref: '#/components/schemas/MovedObject'
+          title: Moved Objects
+          type: array
         orientation_error_deg:
           anyOf:
           - type: number

@@ -83,6 +83,44 @@ class GatewaySettings(BaseSettings):
         "over every attempt) may take, seconds; when spent the task fails with error code 'timeout' and a message "
         "saying so (no reflection follows). PLANNER_BUDGET_S bounds a single planner call.",
     )
+    job_lease_s: float = Field(
+        default=30.0,
+        ge=3,
+        le=3600,
+        description="Seconds a running job's lease lasts; its worker renews it every third of that. A job whose "
+        "lease lapsed (worker died, or lost Redis) is re-driven by the reaper.",
+    )
+    reaper_interval_s: float = Field(
+        default=5.0,
+        gt=0,
+        le=3600,
+        description="Seconds between reaper passes (also run at start-up): due deferred jobs are enqueued, orphaned "
+        "jobs re-driven or their tasks failed, episodes of finished or lost tasks deleted.",
+    )
+    reaper_grace_s: float = Field(
+        default=30.0,
+        ge=1,
+        le=3600,
+        description="Seconds a new or re-driven job is left alone by the reaper before it can count as orphaned.",
+    )
+    max_job_runs: int = Field(
+        default=3, ge=1, le=100, description="Starts of one job after which an orphaned run fails its task instead."
+    )
+    call_retries: int = Field(
+        default=3,
+        ge=0,
+        le=20,
+        description="Extra tries of a planner/twin/executor call that finds the service unreachable or answering "
+        "503 (backoff from GATEWAY_CALL_BACKOFF_S, doubling, full jitter); then the job is deferred.",
+    )
+    call_backoff_s: float = Field(default=0.5, gt=0, le=60, description="First backoff between call retries, seconds.")
+    defer_max_s: float = Field(
+        default=900.0,
+        ge=0,
+        le=86400,
+        description="Seconds a job may keep waiting, re-queued with backoff, for an executor slot (429) or an "
+        "unavailable service before it fails with that error (distributed mode).",
+    )
     cleanup_episodes: bool = Field(
         default=True, description="Delete the executor episode when a task finishes (frees its simulation)."
     )
