@@ -78,3 +78,22 @@ def test_the_result_lists_non_target_objects_that_moved() -> None:
     final["crate"] = Pose(position=(0.3, 0.3, 0.03), orientation=quat_from_yaw(math.radians(30)))
     moved = evaluate_target(spec, final).result(success=True, replans=0, message="").moved_objects
     assert moved[0].name == "crate" and abs(moved[0].rotation_deg - 30.0) < 0.1
+
+
+def test_an_object_held_by_a_fixture_past_the_edge_has_not_fallen() -> None:
+    """A crate resting on a ledge fixture beyond the table's edge (as the Slot task's card stands in its slot)."""
+    from adaptpnp.sim.world import World
+    from services.executor.skills.base import objects_off_table
+
+    base = two_box_scene().model_dump(mode="json")
+    ledge = {"name": "ledge", "size": [0.2, 0.3, 0.02], "pose": {"position": [1.1, 0.3, -0.04]}}
+    base["fixtures"] = [ledge]
+    spec = SceneSpec.model_validate(base)
+    with World(spec) as world:
+        world.set_pose("crate", Pose(position=(1.1, 0.3, -0.03 + 0.03 + 0.0005)))
+        world.settle(["crate"], max_steps=240)
+        assert objects_off_table(world) == []
+        world.set_pose("crate", Pose(position=(1.1, 0.7, -0.3)))  # off the ledge, falling
+        world.step(2)
+        (message,) = objects_off_table(world)
+        assert "'crate' fell off the table" in message

@@ -139,12 +139,14 @@ OFF_TABLE_MARGIN_M = 0.02
 
 
 def objects_off_table(world: World, *, held: str | None = None) -> list[str]:
-    """One message per movable object (other than ``held``) that has left the table: below its top or beyond it.
+    """One message per movable object (other than ``held``) that has left the table: below its top or beyond it,
+    and not resting on or against a fixture (a card standing in a slot past the table's edge has not fallen).
 
     Checked after every step for every object, so a side effect (a neighbour shoved off the edge) is reported
     as ``object_fell`` naming the object at once, not found later by a planner still planning for it.
     """
     t = world.spec.table
+    fixtures = [f.name for f in world.spec.fixtures]
     out = []
     for name in world.object_names:
         if name == held:
@@ -153,6 +155,12 @@ def objects_off_table(world: World, *, held: str | None = None) -> list[str]:
         x, y, z = pose.position
         low = lowest_point_z(world.object_spec(name), pose)
         beyond = max(abs(x - t.center[0]) - t.size[0] / 2, abs(y - t.center[1]) - t.size[1] / 2)
+        if low >= t.height - 0.02 and beyond <= OFF_TABLE_MARGIN_M:
+            continue
+        # below the top or past the edge, but held by a fixture (a card standing in a slot past the edge)
+        far_down = low < t.height - t.thickness - 0.05
+        if not far_down and any(world.closest_points(name, f, distance=0.002) for f in fixtures):
+            continue
         if low < t.height - 0.02:
             out.append(
                 f"{name!r} fell off the table: it is at ({x:.3f}, {y:.3f}, {z:.3f}), "
