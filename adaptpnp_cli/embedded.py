@@ -184,6 +184,7 @@ def run_demo(
     is the request's ``options.seed``, the seed of a custom scene's sampling and skills.
     """
     from adaptpnp.benchmarks import get
+    from adaptpnp_cli.recordings import write_replay
     from adaptpnp_cli.spec_file import SpecFileError, default_instruction, load_spec_file
 
     if spec_file is not None:
@@ -218,6 +219,7 @@ def run_demo(
             task_id = stack.submit(body)
             final = stack.run(task_id, on_event=None if quiet else _print_event)
             report = build_report(stack, final, task, seed, time.monotonic() - started)
+            report["replay"] = write_replay(stack.store, task_id, out / "artifacts", out)
     except Exception as exc:  # an error, not a task failure: exit 2 with what went wrong
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
@@ -229,6 +231,8 @@ def run_demo(
         f"{report['replans']} replans, {report['wall_s']:.1f} s); report: {out / 'report.json'}",
         flush=True,
     )
+    if report.get("replay") and not quiet:
+        print(f"replay: {out / report['replay']}", flush=True)
     if report["status"] not in ("succeeded", "failed") or report["infrastructure_error"]:
         # the system could not run the task (a misconfigured planner endpoint, a service down): say what to fix
         print(f"error: the task could not run: {report['message']}", file=sys.stderr)
