@@ -54,6 +54,7 @@ from typing import TYPE_CHECKING, Any
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts import FixtureSpec, ObjectSpec, PlanStep, Pose, SampleRequest, SceneSpec
 from adaptpnp.geometry import quat_from_yaw
+from adaptpnp_cli.progress import Progress
 
 if TYPE_CHECKING:  # the sampler (and pybullet) load only when something is measured, not for `adaptpnp --help`
     from services.twin.types import SampleEvaluation
@@ -551,11 +552,16 @@ def run_command(args: argparse.Namespace) -> int:
         broker_url=args.broker_url,
         timeout_s=args.timeout_s,
     )
+    # one line per measured phase: 1 start, 4 with one worker, 4 (5 with the grasp job) with two, 2 inline
+    phases = 9 + int(config.grasp_job) + 2 * int(config.inline)
+    bar = Progress(phases, "bench-twin", echo=lambda line: print(line, flush=True)).start()
     try:
-        figures = run_service(config, echo=lambda line: print(line, flush=True))
+        figures = run_service(config, echo=bar.advance)
     except Exception as exc:  # a missing redis-server, a dead worker, a failed job: say what and stop
+        bar.close()
         print(f"error: bench-twin could not run: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
+    bar.close()
     targets = {"single_object_per_s": 800, "clutter_per_s": 400, "speedup_2_workers": 1.6}
     for key in REQUIRED_KEYS:
         note = f"(target >= {targets[key]})" if key in targets else "(target < 1.5 s)"

@@ -25,6 +25,7 @@ from typing import Any
 
 from adaptpnp.errors import INFRASTRUCTURE
 from adaptpnp_cli.bench.paper import ABLATIONS, PAPER_TABLE_II, PAPER_TABLE_IV, PAPER_TRIALS, TASK_ORDER
+from adaptpnp_cli.progress import Progress
 
 #: Planner backends the benchmark can use.
 PLANNERS: tuple[str, ...] = ("oracle", "offline", "openai")
@@ -455,12 +456,15 @@ def run_benchmark(config: BenchConfig, *, echo: Callable[[str], None] = print) -
     run = BenchRun(config=config, started_at=datetime.now(UTC).isoformat(timespec="seconds"), argv=tuple(sys.argv[1:]))
     started = time.monotonic()
 
+    bar = Progress(len(specs), "trials", echo=echo).start()  # a bar with an ETA on a terminal, else plain lines
+
     def report(record: dict[str, Any]) -> None:
         run.trials.append(record)
-        echo(progress_line(len(run.trials), len(specs), record))
+        bar.advance(progress_line(len(run.trials), len(specs), record))
 
     run_trials(
         specs, planner=config.planner, workers=config.workers, artifact_dir=config.out / "artifacts", on_result=report
     )
+    bar.close()
     run.total_wall_s = time.monotonic() - started
     return run
