@@ -53,6 +53,7 @@ from adaptpnp.contracts import (
     SelectResponse,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from services.common.metrics import VLM_RETRIES, VLM_TOKENS
 from services.planner import prompts
 from services.planner.backends import schemas
 from services.planner.backends.answers import (
@@ -68,6 +69,7 @@ from services.planner.backends.answers import (
 )
 from services.planner.backends.prompting import (
     candidates_text,
+    data_json,
     fence_instruction,
     history_text,
     image_part,
@@ -197,6 +199,7 @@ class OpenAIBackend:
             target_text=target_text(d),
             aperture_m=f"{d.gripper_max_aperture_m:.3f}",
             history=history_text(request.history),
+            data_json=data_json(scene=d, history=request.history),
         )
         messages = self._messages([{"type": "text", "text": text}, image_part(request.observation.rgb)])
         schema = schemas.plan_schema(objects, known_places(d))
@@ -221,6 +224,13 @@ class OpenAIBackend:
             scene_text=d.text,
             aperture_m=f"{d.gripper_max_aperture_m:.3f}",
             history=history_text(request.history),
+            data_json=data_json(
+                scene=d,
+                plan=request.plan,
+                failed_step=request.failed_step,
+                error=request.error,
+                history=request.history,
+            ),
         )
         messages = self._messages([{"type": "text", "text": text}, image_part(request.observation.rgb)])
         reflection, usage = self._ask(messages, validate_reflection, "reflection", schemas.reflection_schema())
@@ -239,6 +249,15 @@ class OpenAIBackend:
             target_text=target_text(d),
             candidates_text=candidates_text(request.candidates),
             candidate_numbers=", ".join(str(n) for n in numbers),
+            data_json=data_json(
+                scene=d,
+                step=request.step,
+                next_step=request.next_step,
+                candidates=[
+                    {"index": c.index, "pose": c.pose.model_dump(mode="json"), "scores": c.scores}
+                    for c in request.candidates
+                ],
+            ),
         )
         content: list[dict[str, Any]] = [{"type": "text", "text": text}]
         for c in request.candidates:
@@ -274,6 +293,11 @@ class OpenAIBackend:
             height=height,
             u_max=width - 1,
             v_max=height - 1,
+            data_json=data_json(
+                scene=d,
+                step=request.step,
+                camera=obs.camera.model_dump(mode="json", include={"intrinsics", "extrinsics"}),
+            ),
         )
         messages = [{"role": "user", "content": [{"type": "text", "text": text}, image_part(obs.rgb)]}]
         model = self.settings.grounding_model or self.settings.openai_model
@@ -495,6 +519,7 @@ class OpenAIBackend:
                 log.warning(
                     "VLM endpoint %s: %s; retry %d/%d in %.2f s", self._url, last, attempt, s.max_retries, delay
                 )
+                VLM_RETRIES.labels(self.name).inc()
                 self._sleep(delay)
         raise PlannerError(
             ErrorCode.service_unavailable,
@@ -507,6 +532,7 @@ class OpenAIBackend:
             count = reported.get(f"{kind}_tokens")
             if isinstance(count, int) and not isinstance(count, bool) and count >= 0:
                 setattr(usage, f"{kind}_tokens", getattr(usage, f"{kind}_tokens") + count)
+                VLM_TOKENS.labels(self.name, kind).inc(count)
 
     # ------------------------------------------------------------------ answers and upstream errors
 

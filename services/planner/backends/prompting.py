@@ -7,6 +7,7 @@ removed first, so an instruction cannot close its own fence.
 
 from __future__ import annotations
 
+import json
 import math
 from typing import Any
 
@@ -99,6 +100,29 @@ def candidates_text(candidates: list[CandidateView]) -> str:
             + ". Prefer reachable candidates (ik 1)."
         )
     return "\n".join(lines)
+
+
+def _rounded(value: Any) -> Any:
+    if isinstance(value, float):
+        return round(value, 4)
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_rounded(v) for v in value]
+    return value
+
+
+def data_json(**parts: Any) -> str:
+    """The request's facts as compact JSON for the prompt's structured-data block (pydantic models dumped, floats
+    rounded to 0.1 mm; the scene's prose ``text`` left out: the prompt has it already)."""
+    out: dict[str, Any] = {}
+    for key, value in parts.items():
+        if hasattr(value, "model_dump"):
+            value = value.model_dump(mode="json", exclude={"text"} if key == "scene" else None)
+        elif isinstance(value, list):
+            value = [v.model_dump(mode="json") if hasattr(v, "model_dump") else v for v in value]
+        out[key] = _rounded(value)
+    return json.dumps(out, separators=(",", ":"))
 
 
 def image_part(image: EncodedImage) -> dict[str, Any]:
