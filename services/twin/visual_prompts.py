@@ -3,7 +3,8 @@
 The scene is rendered with pybullet's TinyRenderer (no GPU, no screen) from the scene's camera,
 with the objects at their current poses and the task target drawn as in observations. Each of
 the top candidates gets its own image: that image with the candidate's box drawn in
-:data:`CANDIDATE_COLOR` at :data:`CANDIDATE_ALPHA` and labelled with its rank (``Candidate.index``).
+:data:`CANDIDATE_COLOR` at :data:`CANDIDATE_ALPHA` and labelled with its rank (``Candidate.index``), and the
+target's outline drawn again over it (a candidate near the target would otherwise hide it).
 """
 
 from __future__ import annotations
@@ -17,10 +18,12 @@ from adaptpnp.sim.render import draw_target, overlay_ghost, render
 from services.twin.scene import current_poses
 from services.twin.world_cache import WORLDS, WorldCache
 
-#: Colour of the candidate ghost (cyan: distinct from the target's green and the table's wood).
-CANDIDATE_COLOR = (40, 200, 255)
+#: Colour of the candidate ghost (magenta: far from the target's green, the region's yellow and the table's wood).
+CANDIDATE_COLOR = (225, 50, 225)
 #: Opacity of the candidate ghost.
 CANDIDATE_ALPHA = 0.45
+#: Colour of the target's outline, redrawn over the candidate so a candidate never hides where the target is.
+TARGET_OUTLINE_COLOR = (60, 220, 120)
 
 
 def scene_image(request: SampleRequest, *, cache: WorldCache | None = None) -> np.ndarray:
@@ -34,10 +37,10 @@ def scene_image(request: SampleRequest, *, cache: WorldCache | None = None) -> n
 
 
 def candidate_image(request: SampleRequest, base: np.ndarray, candidate: Candidate) -> np.ndarray:
-    """``base`` with one candidate drawn translucent and numbered."""
+    """``base`` with one candidate drawn translucent and numbered, the target's outline drawn again on top."""
     assert request.step.object is not None
     size = request.scene.object(request.step.object).size
-    return overlay_ghost(
+    drawn = overlay_ghost(
         base,
         request.scene.camera,
         candidate.pose.position,
@@ -46,6 +49,18 @@ def candidate_image(request: SampleRequest, base: np.ndarray, candidate: Candida
         color=CANDIDATE_COLOR,
         alpha=CANDIDATE_ALPHA,
         label=str(candidate.index),
+    )
+    target = request.scene.target
+    if target.pose is None:
+        return drawn
+    return overlay_ghost(  # outline only (no fill): the target stays visible under an overlapping candidate
+        drawn,
+        request.scene.camera,
+        target.pose.position,
+        target.pose.orientation,
+        request.scene.object(target.object).size,
+        color=TARGET_OUTLINE_COLOR,
+        alpha=0.0,
     )
 
 
