@@ -26,10 +26,12 @@ from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 class PlannerError(Exception):
     """A backend could not answer: a closed-set code and a message that says what was wrong and what to do.
 
-    ``planner_error``: the VLM's answer was unusable (not JSON, wrong shape, unknown primitive or object, ...)
-    or the offline planner ran out of untried plans. ``service_unavailable``: the VLM endpoint could not be
-    reached or kept failing. ``invalid_request``: the request itself cannot be answered (e.g. repeated
-    candidate numbers).
+    ``invalid_answer``: the VLM's answer was still unusable after the re-ask (not JSON, wrong shape, unknown
+    primitive or object, truncated, refused, ...); reflectable. ``configuration_error``: the VLM endpoint refused
+    the key, lacks the model, or is not the API (the message names the setting). ``planner_error``: the offline
+    planner ran out of untried plans, or the endpoint rejected the request otherwise. ``service_unavailable``: the
+    VLM endpoint could not be reached, kept failing or ran out of time. ``invalid_request``: the request itself
+    cannot be answered (e.g. repeated candidate numbers).
     """
 
     def __init__(self, code: ErrorCode, message: str) -> None:
