@@ -81,6 +81,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         planner_backend=args.planner,
         quiet=args.quiet,
         spec_file=Path(args.spec) if args.spec else None,
+        record=args.record,
     )
 
 
@@ -156,6 +157,11 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--max-replans", type=int, default=3, help="replans allowed after the first plan")
     demo.add_argument("--planner", default="offline", choices=["offline", "openai", "oracle"], help="planner backend")
     demo.add_argument("--quiet", action="store_true", help="print only the final line")
+    demo.add_argument(
+        "--record",
+        action="store_true",
+        help="also write recording.rrd (a Rerun recording: open it with `rerun recording.rrd`; needs the rerun extra)",
+    )
     demo.add_argument(
         "--spec",
         default=None,

@@ -177,6 +177,7 @@ def run_demo(
     planner_backend: str = "offline",
     quiet: bool = False,
     spec_file: Path | None = None,
+    record: bool = False,
 ) -> int:
     """``adaptpnp demo``: exit 0 when the task succeeded, 1 when it failed, 2 on an error.
 
@@ -184,7 +185,7 @@ def run_demo(
     is the request's ``options.seed``, the seed of a custom scene's sampling and skills.
     """
     from adaptpnp.benchmarks import get
-    from adaptpnp_cli.recordings import write_replay
+    from adaptpnp_cli.recordings import copy_recording, write_replay
     from adaptpnp_cli.spec_file import SpecFileError, default_instruction, load_spec_file
 
     if spec_file is not None:
@@ -210,6 +211,8 @@ def run_demo(
             "scene": {"benchmark": task, "seed": seed},
             "options": {"max_replans": max_replans},
         }
+    if record:  # the gateway writes the task's Rerun recording when it ends (task option record)
+        body["options"]["record"] = True
     out.mkdir(parents=True, exist_ok=True)
     started = time.monotonic()
     try:
@@ -220,6 +223,8 @@ def run_demo(
             final = stack.run(task_id, on_event=None if quiet else _print_event)
             report = build_report(stack, final, task, seed, time.monotonic() - started)
             report["replay"] = write_replay(stack.store, task_id, out / "artifacts", out)
+            if record:
+                report["recording"] = copy_recording(out / "artifacts" / task_id / "task.rrd", out)
     except Exception as exc:  # an error, not a task failure: exit 2 with what went wrong
         print(f"error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 2
@@ -233,6 +238,13 @@ def run_demo(
     )
     if report.get("replay") and not quiet:
         print(f"replay: {out / report['replay']}", flush=True)
+    if record and not quiet:
+        print(
+            f"Rerun recording: rerun {out / report['recording']}"
+            if report.get("recording")
+            else "no Rerun recording (is rerun-sdk installed? pip install -e '.[rerun]')",
+            flush=True,
+        )
     if report["status"] not in ("succeeded", "failed") or report["infrastructure_error"]:
         # the system could not run the task (a misconfigured planner endpoint, a service down): say what to fix
         print(f"error: the task could not run: {report['message']}", file=sys.stderr)

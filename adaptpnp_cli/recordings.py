@@ -30,3 +30,12 @@ def write_replay(store: Any, task_id: str, artifact_dir: Path, out: Path) -> str
     target = out / "replay.gif"
     shutil.copyfile(path, target)
     return target.name
+
+
+def copy_recording(path: Path, out: Path) -> str | None:
+    """Copy the gateway's ``task.rrd`` to ``out/recording.rrd``; its file name, or None when none was written."""
+    if not path.is_file():
+        return None
+    target = out / "recording.rrd"
+    shutil.copyfile(path, target)
+    return target.name

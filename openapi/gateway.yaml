@@ -957,6 +957,13 @@ components:
           minimum: 1.0
           title: N Candidates
           type: integer
+        record:
+          default: false
+          description: 'When the task ends, also write a Rerun recording (task.rrd: the 3D scene over simulated time, camera
+            images, candidate poses, the chosen sub-goals, trajectories; open it with `rerun task.rrd`) beside its images.
+            Needs the gateway''s optional extra rerun-sdk; without it the task runs and a warning is logged.'
+          title: Record
+          type: boolean
         seed:
           anyOf:
           - maximum: 2147483647.0

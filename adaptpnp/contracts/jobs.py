@@ -74,6 +74,12 @@ class TaskOptions(Contract):
         "centre at its resting height above it; the orientation is fixed: the current one for push and moveto, "
         "a 90-degree tip toward the keypoint for rotate. No twin sampling, no selection.",
     )
+    record: bool = Field(
+        default=False,
+        description="When the task ends, also write a Rerun recording (task.rrd: the 3D scene over simulated time, "
+        "camera images, candidate poses, the chosen sub-goals, trajectories; open it with `rerun task.rrd`) beside "
+        "its images. Needs the gateway's optional extra rerun-sdk; without it the task runs and a warning is logged.",
+    )
 
 
 class TaskCreate(Contract):

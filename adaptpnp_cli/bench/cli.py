@@ -4,12 +4,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
 from adaptpnp_cli.bench.paper import ABLATIONS
 from adaptpnp_cli.bench.reports import combined_table_markdown, results_text_table, write_results
-from adaptpnp_cli.bench.runner import METHODS, PLANNERS, BenchConfig, BenchError, resolve_tasks, run_benchmark
+from adaptpnp_cli.bench.runner import (
+    METHODS,
+    PLANNERS,
+    RECORD_ENV,
+    BenchConfig,
+    BenchError,
+    resolve_tasks,
+    run_benchmark,
+)
 from adaptpnp_cli.bench.task_docs import DOCS_PATH, embed_results, refresh_docs
 
 # ------------------------------------------------------------------------------ command line
@@ -55,6 +64,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="run this scene spec file (a spec or a POST /v1/tasks body) --trials times, options.seed = seed-base + i",
     )
+    p.add_argument(
+        "--record",
+        action="store_true",
+        help="write a Rerun recording (task.rrd) of every trial into its artifact folder (needs the rerun extra)",
+    )
 
 
 def run_command(args: argparse.Namespace) -> int:
@@ -92,6 +106,8 @@ def run_command(args: argparse.Namespace) -> int:
     except BenchError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if getattr(args, "record", False):
+        os.environ[RECORD_ENV] = "1"  # read by task_body in the spawned worker processes
     config = BenchConfig(
         planner=args.planner,
         tasks=tasks,

@@ -146,6 +146,10 @@ _STACK: Any = None
 _STACK_PLANNER: str | None = None
 
 
+#: Set to 1 by ``adaptpnp bench --record``: every trial's task gets ``options.record`` (a Rerun recording).
+RECORD_ENV = "ADAPTPNP_BENCH_RECORD"
+
+
 def task_body(spec: TrialSpec, instruction: str) -> dict[str, Any]:
     """The ``POST /v1/tasks`` body of a trial (the hook where an ablation changes the request).
 
@@ -171,6 +175,8 @@ def task_body(spec: TrialSpec, instruction: str) -> dict[str, Any]:
     else:
         raise BenchError(f"unknown scene form {spec.scene_form!r}; use 'benchmark' or 'custom'")
     options: dict[str, Any] = {"max_replans": spec.max_replans, "seed": spec.seed}
+    if os.environ.get(RECORD_ENV) == "1":  # `adaptpnp bench --record`
+        options["record"] = True
     if spec.ablation == "no-reflection":
         options["max_replans"] = 0
     elif spec.ablation == "no-pose":

@@ -187,6 +187,8 @@ class JobRunner(JobContext):
             )
         if result.applied and result.task is not None and result.task.status.terminal:
             observe_task(result.task)
+            if result.task.options.record:
+                self._record(result.task)
             self._cleanup(result.task)
         return result.job
 
@@ -255,6 +257,17 @@ class JobRunner(JobContext):
         if outcome.status is Status.failed:
             return self._after_failure(job, task, outcome)
         return outcome
+
+    def _record(self, task: Task) -> None:
+        """The task's Rerun recording (option ``record``): ``<artifact_dir>/<task_id>/task.rrd``; never fails a task."""
+        from services.gateway.dashboard.rerun_export import write_rrd
+
+        try:
+            path = write_rrd(self.store, task.id, self.artifact_dir, self.artifact_dir / task.id / "task.rrd")
+        except Exception as exc:  # a missing optional extra or a bad record: the task's outcome stands
+            log.warning("no Rerun recording of task %s: %s: %s", task.id, type(exc).__name__, exc)
+            return
+        log.info("wrote the Rerun recording %s", path)
 
     def _cleanup(self, task: Task) -> None:
         if not self.cleanup_episodes:
