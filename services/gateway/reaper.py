@@ -57,8 +57,9 @@ class ReapReport:
 class Reaper:
     """One reaper over a store and a queue.
 
-    ``pending`` returns the job ids the broker still holds (queued or reserved by a worker); without it,
-    queued jobs are never re-enqueued (only lapsed running ones). ``executor`` (an ``ExecutorClient``) lets
+    ``pending`` maps the job ids the broker still holds to ``"queued"`` (waiting in the queue) or ``"reserved"``
+    (unacked: prefetched or being run by a worker, or held by a dead one); without it, queued jobs are never
+    re-enqueued (only lapsed running ones). ``executor`` (an ``ExecutorClient``) lets
     it delete episodes of finished or lost tasks. ``grace_s``: seconds a freshly created or re-driven job is
     left alone.
     """
@@ -71,7 +72,7 @@ class Reaper:
         interval_s: float = 5.0,
         grace_s: float = 30.0,
         max_runs: int = 3,
-        pending: Callable[[], set[str]] | None = None,
+        pending: Callable[[], dict[str, str]] | None = None,
         executor: object | None = None,
         clock: Callable[[], float] = time.time,
     ) -> None:
@@ -99,7 +100,7 @@ class Reaper:
         for job_id in self.store.due_deferred(self.clock()):
             self.queue.enqueue(job_id)
             report.due.append(job_id)
-        broker: set[str] | None = None
+        broker: dict[str, str] | None = None
         for task_id in self.store.active_task_ids():
             if self.pending is not None and broker is None:
                 broker = self.pending()
@@ -120,7 +121,7 @@ class Reaper:
         base = max(job.created_at.timestamp(), (job.started_at.timestamp() if job.started_at else 0.0), last or 0.0)
         return self.clock() - base
 
-    def _reap_task(self, task_id: str, broker: set[str] | None, report: ReapReport) -> None:
+    def _reap_task(self, task_id: str, broker: dict[str, str] | None, report: ReapReport) -> None:
         task = self.store.get_task(task_id)
         if task is None or task.status.terminal:
             self.store.forget_active(task_id)
@@ -137,9 +138,12 @@ class Reaper:
         for job in live:
             if self.store.is_deferred(job.id) or self._age(job) < self.grace_s:
                 continue
-            if broker is not None and job.id in broker:
-                continue
+            where = broker.get(job.id) if broker is not None else None
+            if where == "queued":
+                continue  # its message waits in the queue
             if job.status is Status.running:
+                # a reserved (unacked) message of a running job whose lease lapsed is its dead worker's: kombu
+                # would restore it only after the visibility timeout, so it does not count
                 if self.store.lease_alive(job.id):
                     continue
                 if job.runs >= self.max_runs:
@@ -152,6 +156,8 @@ class Reaper:
                     return
             elif broker is None:
                 continue  # a queued job: without the broker's view it may simply be waiting its turn
+            elif where == "reserved" and self._age(job) < 5 * self.grace_s:
+                continue  # prefetched by a worker busy with another job (or held by a dead one: re-sent later)
             self.store.note_redriven(job.id, self.clock())
             self.queue.enqueue(job.id)
             report.redriven.append(job.id)

@@ -59,32 +59,35 @@ class CeleryQueue:
         self._celery_task().apply_async(args=[job_id], task_id=job_id, queue=self.queue)
 
 
-def broker_pending(client: Any, key_prefix: str, queue: str = EPISODES_QUEUE) -> Callable[[], set[str]]:
-    """A function answering the job ids the broker holds: waiting in ``queue`` or reserved (unacked) by a worker.
+def broker_pending(client: Any, key_prefix: str, queue: str = EPISODES_QUEUE) -> Callable[[], dict[str, str]]:
+    """A function mapping the job ids the broker holds to ``"queued"`` (in ``queue``) or ``"reserved"`` (unacked).
 
     Reads kombu's Redis keys (``<prefix>:celery:<queue>``, its priority sub-queues and ``<prefix>:celery:unacked``);
-    the reaper re-enqueues a queued job only when it is in neither.
+    the reaper uses it to tell a lost message from one that is still waiting.
     """
     base = f"{key_prefix}:celery:"
 
-    def pending() -> set[str]:
-        ids: set[str] = set()
-        raws: list[Any] = []
+    def job_id(raw: Any) -> str | None:
+        try:
+            message = json.loads(raw)
+            if isinstance(message, list):  # unacked: [message, exchange, routing_key]
+                message = message[0]
+            found = message.get("headers", {}).get("id")
+        except (ValueError, AttributeError, IndexError, TypeError):
+            return None
+        return str(found) if found else None
+
+    def pending() -> dict[str, str]:
+        held: dict[str, str] = {}
+        for raw in client.hvals(f"{base}unacked"):
+            if (i := job_id(raw)) is not None:
+                held[i] = "reserved"
         for key in client.scan_iter(match=f"{base}{queue}*", count=100):
             if client.type(key) in (b"list", "list"):
-                raws.extend(client.lrange(key, 0, -1))
-        raws.extend(client.hvals(f"{base}unacked"))
-        for raw in raws:
-            try:
-                message = json.loads(raw)
-                if isinstance(message, list):  # unacked: [message, exchange, routing_key]
-                    message = message[0]
-                job_id = message.get("headers", {}).get("id")
-            except (ValueError, AttributeError, IndexError, TypeError):
-                continue
-            if job_id:
-                ids.add(str(job_id))
-        return ids
+                for raw in client.lrange(key, 0, -1):
+                    if (i := job_id(raw)) is not None:
+                        held[i] = "queued"
+        return held
 
     return pending
 

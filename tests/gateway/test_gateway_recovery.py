@@ -61,7 +61,7 @@ def test_the_reaper_redrives_an_orphaned_running_job_then_fails_its_task(store: 
     job_id = _created(store)
     queue = InlineQueue()
     clock = [time.time() + 3600]  # long after the job was created: past every grace period
-    reaper = Reaper(store, queue, grace_s=30, max_runs=2, pending=lambda: set(), clock=lambda: clock[0])
+    reaper = Reaper(store, queue, grace_s=30, max_runs=2, pending=lambda: {}, clock=lambda: clock[0])
     store.start_job(job_id, lease_token="a", lease_s=30)
     assert reaper.run_once().redriven == [], "the lease is alive: the job is running"
     store.r.delete(store.lease_key(job_id))
@@ -85,10 +85,10 @@ def test_the_reaper_reenqueues_a_queued_job_the_broker_lost_but_not_one_it_holds
     job_id = _created(store)
     queue = InlineQueue()
     later = time.time() + 3600
-    held = Reaper(store, queue, pending=lambda: {job_id}, clock=lambda: later)
+    held = Reaper(store, queue, pending=lambda: {job_id: "queued"}, clock=lambda: later)
     assert held.run_once().redriven == []
     store.r.delete(f"{store.prefix}:reaper-lock")
-    lost = Reaper(store, queue, pending=lambda: set(), clock=lambda: later)
+    lost = Reaper(store, queue, pending=lambda: {}, clock=lambda: later)
     assert lost.run_once().redriven == [job_id]
 
 
@@ -166,3 +166,13 @@ def test_redis_down_is_a_503_that_names_no_address() -> None:
     body = response.json()
     assert body["code"] == "service_unavailable"
     assert "127.0.0.1" not in response.text and ":1" not in body["detail"]
+
+
+def test_a_lapsed_running_job_whose_message_a_dead_worker_holds_is_redriven(store: Store) -> None:
+    """acks_late keeps a dead worker's message unacked until the visibility timeout: the lease decides."""
+    job_id = _created(store)
+    store.start_job(job_id, lease_token="a", lease_s=30)
+    store.r.delete(store.lease_key(job_id))
+    later = time.time() + 3600
+    reaper = Reaper(store, InlineQueue(), pending=lambda: {job_id: "reserved"}, clock=lambda: later)
+    assert reaper.run_once().redriven == [job_id]
