@@ -20,6 +20,7 @@ from pydantic import AliasChoices
 from pydantic_settings import BaseSettings
 
 from adaptpnp_cli.cli import SERVICES, build_parser
+from services.common.auth import InternalAuthSettings
 
 ROOT = Path(__file__).resolve().parents[2]
 COMPOSE_TEXT = (ROOT / "docker-compose.yml").read_text()
@@ -28,9 +29,10 @@ SERVICES_YAML: dict[str, dict] = COMPOSE["services"]
 APP_SERVICES = [n for n in SERVICES_YAML if n != "redis"]
 HTTP_SERVICES = ["gateway", "planner", "twin", "executor"]
 WORKERS = ["gateway-worker", "twin-worker"]
-#: Variables the containers get that no ``*Settings`` class of the service reads by name: the OpenAI SDK's
-#: key, and the service-to-service token that the issue-14 auth middleware reads (shared by every service).
-SHARED_ENV = {"OPENAI_API_KEY", "ADAPTPNP_INTERNAL_TOKEN", "GATEWAY_API_KEYS"}
+#: Read by every process, not by one service's settings: the service-to-service token (InternalAuthSettings).
+SHARED_SETTINGS = [InternalAuthSettings]
+#: Read by no settings class: the OpenAI SDK's own variable.
+SDK_ENV = {"OPENAI_API_KEY"}
 _VAR = re.compile(r"\$\{(?P<name>[A-Z0-9_]+)(?:(?P<op>:-|:\?)(?P<arg>[^}]*))?\}")
 
 
@@ -108,7 +110,8 @@ def test_commands_name_real_entry_points(name: str) -> None:
 @pytest.mark.parametrize("name", APP_SERVICES)
 def test_environment_variables_exist_in_settings(name: str) -> None:
     env = SERVICES_YAML[name].get("environment", {})
-    known = _known_env()[_role(name)] | SHARED_ENV
+    shared = set().union(*(_env_names(cls) for cls in SHARED_SETTINGS))
+    known = _known_env()[_role(name)] | shared | SDK_ENV
     unknown = sorted(set(env) - known)
     assert not unknown, f"{name} sets variables no setting reads: {unknown}"
 
