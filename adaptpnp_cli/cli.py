@@ -138,6 +138,7 @@ def cmd_up(args: argparse.Namespace) -> int:
         twin_workers=args.twin_workers,
         gateway_workers=args.gateway_workers,
         log_dir=Path(args.log_dir) if args.log_dir else None,
+        flower_port=args.flower_port if args.flower else None,
     )
     return Stack(config).run_forever()
 
@@ -184,6 +185,8 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument(
         "--log-dir", default=None, help="write each process's log to this directory instead of the terminal"
     )
+    up.add_argument("--flower", action="store_true", help="also start Flower, Celery's monitor (the flower extra)")
+    up.add_argument("--flower-port", type=int, default=defaults.flower_port or 5555, help="Flower's port")
     up.set_defaults(func=cmd_up)
 
     serve = sub.add_parser("serve", help="run one HTTP service (settings from its environment variables)")

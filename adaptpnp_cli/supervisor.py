@@ -16,6 +16,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -69,6 +70,14 @@ class StackConfig(BaseSettings):
         default=None, description="Directory for per-process logs; None: inherit the terminal."
     )
     ready_timeout_s: float = Field(default=90.0, description="How long to wait for the gateway to become ready.")
+    flower_port: int | None = Field(
+        default=None,
+        ge=1,
+        le=65535,
+        validation_alias=AliasChoices("ADAPTPNP_FLOWER_PORT", "flower_port"),
+        description="Start Flower (Celery's monitor, the optional extra `flower`) on this port; the workers then "
+        "send task events. Unset: no Flower (`adaptpnp up --flower` sets 5555).",
+    )
 
     @classmethod
     def from_env(cls) -> StackConfig:
@@ -102,11 +111,17 @@ class StackConfig(BaseSettings):
         py = sys.executable
 
         def http(service: str, port: int) -> list[str]:
+            # `adaptpnp serve`: uvicorn with the project's log lines (JSON with the task ids; ADAPTPNP_LOG_FORMAT)
             return [
-                py, "-m", "uvicorn", "--factory", f"services.{service}.app:create_app",
+                py, "-m", "adaptpnp_cli.cli", "serve", service,
                 "--host", self.host, "--port", str(port), "--log-level", "info",
             ]  # fmt: skip
 
+        events = ["-E"] if self.flower_port is not None else []  # task events for Flower
+        flower: dict[str, list[str]] = {}
+        if self.flower_port is not None:
+            app = ["-A", "services.gateway.worker", "flower", f"--address={self.host}", f"--port={self.flower_port}"]
+            flower["flower"] = [py, "-m", "celery", *app]
         return {
             "planner": http("planner", self.planner_port),
             "executor": http("executor", self.executor_port),
@@ -131,6 +146,7 @@ class StackConfig(BaseSettings):
                 "INFO",
                 "--without-gossip",
                 "--without-mingle",
+                *events,
             ],
             "gateway-worker": [
                 py,
@@ -151,7 +167,9 @@ class StackConfig(BaseSettings):
                 "INFO",
                 "--without-gossip",
                 "--without-mingle",
+                *events,
             ],
+            **flower,
         }
 
 
@@ -171,6 +189,7 @@ class Stack:
         self.procs: list[_Proc] = []
         self._stopping = False
         self._token: str | None = None
+        self._metrics_dir: str | None = None
 
     def process_environment(self) -> dict[str, str]:
         """The environment of every process: ours, the stack's settings, ``extra_env``, and one internal token.
@@ -179,6 +198,10 @@ class Stack:
         printed), so the planner, twin and executor answer only the gateway and its workers.
         """
         env = {**os.environ, **self.config.environment(), **self.extra_env}
+        if not env.get("PROMETHEUS_MULTIPROC_DIR"):
+            # every process writes its metrics here, so /metrics shows the Celery workers' job counters too
+            self._metrics_dir = self._metrics_dir or tempfile.mkdtemp(prefix="adaptpnp-metrics-")
+            env["PROMETHEUS_MULTIPROC_DIR"] = self._metrics_dir
         if not env.get(INTERNAL_TOKEN_ENV, "").strip():
             self._token = self._token or new_token()
             env[INTERNAL_TOKEN_ENV] = self._token
