@@ -10,7 +10,10 @@ Reliability: JSON only; ``acks_late`` with ``reject_on_worker_lost`` so a job wh
 redelivered (the runner makes that safe: terminal jobs are not rerun, successors are created
 once, executor steps are deduplicated by step id); one message prefetched per process; hard
 and soft time limits below the Redis visibility timeout, so a live job is never redelivered
-while it runs; worker processes recycled after ``worker_max_tasks_per_child`` jobs.
+while it runs; worker processes recycled after ``worker_max_tasks_per_child`` jobs. The visibility
+timeout is only the last resort: a running job's lease (``GATEWAY_JOB_LEASE_S``, renewed by the
+runner's heartbeat) lets the gateway's reaper re-drive the job of a dead worker within one lease
+(:mod:`services.gateway.reaper`, which reads the broker's view through :func:`broker_pending`).
 """
 
 from __future__ import annotations

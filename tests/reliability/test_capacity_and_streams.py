@@ -133,3 +133,32 @@ def test_healthz_stays_fast_with_100_open_event_streams(stack: Stack) -> None:
         f"(no streams: p50 {1000 * sorted(baseline)[15]:.1f} ms); POST /v1/tasks {1000 * post_s:.0f} ms"
     )
     assert p95 < 0.05, f"/healthz p95 {1000 * p95:.0f} ms with {n} streams"
+
+
+@pytest.mark.soak
+def test_fifty_tasks_at_once_all_reach_a_final_state_none_evicted(stack: Stack) -> None:
+    n = 50
+    with httpx.Client(base_url=stack.gateway, timeout=60) as client:
+        t0 = time.monotonic()
+        with ThreadPoolExecutor(25) as pool:
+            answers = list(pool.map(lambda _: client.post("/v1/tasks", json=BOX), range(n)))
+        accepted = [a.json()["task_id"] for a in answers if a.status_code == 202]
+        refused = [a for a in answers if a.status_code != 202]
+        assert all(a.status_code == 429 for a in refused), [a.text for a in refused]
+        tasks = wait_terminal(client, accepted, 1200)
+        wall = time.monotonic() - t0
+        statuses = [t["status"] for t in tasks.values()]
+        errors = [t["error"]["message"] for t in tasks.values() if t.get("error")]
+        assert not any("evicted" in e for e in errors), errors[:3]
+        for task_id in accepted:
+            assert_no_duplicates(client, task_id)
+        deferrals = sum(
+            int(j["summary"].get("deferrals", 0))
+            for task_id in accepted
+            for j in client.get(f"/v1/tasks/{task_id}/jobs").json()["jobs"]
+        )
+    print(
+        f"\n[reliability] {n} tasks at once: {len(accepted)} accepted, {len(refused)} refused 429; "
+        f"{statuses.count('succeeded')} succeeded, {statuses.count('failed')} failed in {wall:.0f} s; "
+        f"{deferrals} job deferrals waiting for an executor slot"
+    )

@@ -152,6 +152,8 @@ class JobRunner(JobContext):
             outcome = self._end_task(started, task, error, JobOutcome(Status.failed, error=error))
         if self._local.planning_s > 0.0:
             outcome.summary[PLANNING_S_KEY] = round(self._local.planning_s, 4)
+        if "deferrals" in started.summary:  # how often it waited for a slot or a service
+            outcome.summary.setdefault("deferrals", started.summary["deferrals"])
         if self._local.usage:
             outcome.summary[USAGE_KEY] = dict(self._local.usage)
         self._add_usage(started, outcome)
