@@ -176,3 +176,31 @@ def test_a_lapsed_running_job_whose_message_a_dead_worker_holds_is_redriven(stor
     later = time.time() + 3600
     reaper = Reaper(store, InlineQueue(), pending=lambda: {job_id: "reserved"}, clock=lambda: later)
     assert reaper.run_once().redriven == [job_id]
+
+
+def test_a_call_to_a_service_still_starting_is_retried_with_backoff_then_fails_clearly() -> None:
+    import httpx
+
+    from services.common.clients import PlannerClient
+
+    attempts = []
+
+    def handler(request: httpx.Request) -> httpx.Response:
+        attempts.append(request.url.path)
+        if len(attempts) < 3:
+            raise httpx.ConnectError("connection refused", request=request)
+        return httpx.Response(200, json={"status": "ok", "checks": {}})
+
+    client = PlannerClient("http://planner.test", transport=httpx.MockTransport(handler))
+    client.retries, client.backoff_s = 3, 0.01
+    assert client._request("GET", "/v1/anything").json() == {"status": "ok", "checks": {}}
+    assert len(attempts) == 3, "two refused connections, then the answer"
+    attempts.clear()
+    client.retries = 1
+    with pytest.raises(ServiceCallError) as info:
+        client._request("GET", "/v1/anything")
+    assert info.value.error.code is ErrorCode.service_unavailable and len(attempts) == 2
+    attempts.clear()
+    with pytest.raises(ServiceCallError):
+        client.healthz()
+    assert len(attempts) == 1, "a health probe reports the state now: no retry"
