@@ -625,6 +625,29 @@ components:
           minimum: 1.0
           title: Chunk Size
           type: integer
+        hand_above_tip_m:
+          default: 0.0465
+          description: Height of the hand's lower face above the fingertips, metres.
+          maximum: 0.5
+          minimum: 0.0
+          title: Hand Above Tip M
+          type: number
+        hand_half_extents:
+          anyOf:
+          - maxItems: 3
+            minItems: 3
+            prefixItems:
+            - type: number
+            - type: number
+            - type: number
+            type: array
+          - type: 'null'
+          default:
+          - 0.014
+          - 0.106
+          - 0.05
+          description: 'Half extents of the hand''s box above the fingers, metres; null: fingers only.'
+          title: Hand Half Extents
         object_poses:
           additionalProperties:
             $ref: '#/components/schemas/Pose'
@@ -633,10 +656,11 @@ components:
           type: object
         pusher_half_extents:
           default:
-          - 0.011
+          - 0.014
           - 0.026
-          - 0.023
-          description: Half extents of the pusher box along the stroke, across it and vertically, metres.
+          - 0.0305
+          description: Half extents of the fingers' box (bottom at the fingertips) along the stroke, across it and vertically,
+            metres.
           maxItems: 3
           minItems: 3
           prefixItems:

@@ -17,9 +17,14 @@ from pydantic import Field
 from adaptpnp.contracts.common import Contract, FiniteFloat, Pose
 from adaptpnp.contracts.scene import SceneSpec
 
-#: The closed Panda fingertips as a pusher box: half extents along the stroke, across it and vertical, metres
-#: (the flat face across the closing axis is 5.2 cm wide; the fingers are 4.6 cm tall above their tips).
-PUSHER_HALF_EXTENTS_M: tuple[float, float, float] = (0.011, 0.026, 0.023)
+#: The closed Panda fingers as a box: half extents along the stroke, across it and vertical, metres (the flat face
+#: across the closing axis is 5.2 cm wide; the fingers' links span 6.1 cm up from their tips).
+PUSHER_HALF_EXTENTS_M: tuple[float, float, float] = (0.014, 0.026, 0.0305)
+#: The Panda hand above them, and the height of its lower face above the fingertips, metres: 21 cm across (along
+#: the closing axis) and 10 cm tall as its collision geometry's bounding box, but only as thick along the stroke as
+#: the fingers (the box's 7.2 cm over-predicted what the executor's rounded hand pushes: docs/baselines.md).
+HAND_HALF_EXTENTS_M: tuple[float, float, float] = (0.014, 0.106, 0.05)
+HAND_ABOVE_TIP_M = 0.0465
 #: Fingertip speed during a stroke, m/s (the executor's push skill speed).
 POKE_SPEED_MPS = 0.12
 #: Longest stroke a poke may ask for, metres.
@@ -91,7 +96,15 @@ class RolloutRequest(Contract):
     )
     pusher_half_extents: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(
         default=PUSHER_HALF_EXTENTS_M,
-        description="Half extents of the pusher box along the stroke, across it and vertically, metres.",
+        description="Half extents of the fingers' box (bottom at the fingertips) along the stroke, across it and "
+        "vertically, metres.",
+    )
+    hand_half_extents: tuple[FiniteFloat, FiniteFloat, FiniteFloat] | None = Field(
+        default=HAND_HALF_EXTENTS_M,
+        description="Half extents of the hand's box above the fingers, metres; null: fingers only.",
+    )
+    hand_above_tip_m: Annotated[float, Field(ge=0.0, le=0.5)] = Field(
+        default=HAND_ABOVE_TIP_M, description="Height of the hand's lower face above the fingertips, metres."
     )
 
 

@@ -13,7 +13,8 @@ A poke is parameterised relative to the target object's observed pose, so the sa
 contact wherever the object went: ``heading`` (direction of the stroke, world yaw), ``offset`` (where the stroke
 line passes the object's centre, across the heading, as a fraction of the footprint's half width), ``depth``
 (stroke travel beyond first contact, metres) and ``height`` (fingertip height as a fraction of the object's
-current height). The stroke starts :data:`APPROACH_GAP_M` behind the footprint.
+current height). The stroke starts with its leading face :data:`APPROACH_GAP_M` behind the footprint: the fingers',
+or the hand's when the hand comes down beside a tall object (it is 2.2 cm thicker along the stroke).
 
 The cost of a sequence is ``sum_t c(x_t) + c(x_H)`` with ``c = position error / position tolerance + orientation
 error / orientation tolerance`` (symmetry-aware; a region target: distance outside the region / 3 cm), plus
@@ -37,7 +38,14 @@ from pydantic import Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from adaptpnp.contracts import EpisodeCreate, PlanStep, Pose, SceneSpec, StepRequest
-from adaptpnp.contracts.rollouts import PokeAction, RolloutRequest, RolloutResult
+from adaptpnp.contracts.rollouts import (
+    HAND_ABOVE_TIP_M,
+    HAND_HALF_EXTENTS_M,
+    PUSHER_HALF_EXTENTS_M,
+    PokeAction,
+    RolloutRequest,
+    RolloutResult,
+)
 from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
 from adaptpnp.geometry import box_corners
 from adaptpnp.panda import FINGERTIP_BELOW_TCP_M, MAX_REACH_M, SHOULDER_HEIGHT_M
@@ -140,13 +148,14 @@ def to_poke(scene: SceneSpec, poses: dict[str, Pose], params: np.ndarray) -> Pok
     rel = corners[:, :2] - c
     back = float((rel @ -u).max())
     half_width = float(np.abs(rel @ n).max())
-    start = c + n * offset * half_width - u * (back + APPROACH_GAP_M + 0.011)
     low, high = float(corners[:, 2].min()), float(corners[:, 2].max())
     top = scene.table.height
     tip = max(top + MIN_TIP_HEIGHT_M, low + height * (high - low))
-    return PokeAction(
-        start=(float(start[0]), float(start[1])), heading=heading, length=APPROACH_GAP_M + depth, tip_z=tip
-    )
+    # the leading face: the fingers', or the hand's (2.2 cm ahead of them) when it comes down beside the object
+    lead = HAND_HALF_EXTENTS_M[0] if tip + HAND_ABOVE_TIP_M < high else PUSHER_HALF_EXTENTS_M[0]
+    start = c + n * offset * half_width - u * (back + APPROACH_GAP_M + lead)
+    length = APPROACH_GAP_M + depth + lead - PUSHER_HALF_EXTENTS_M[0]
+    return PokeAction(start=(float(start[0]), float(start[1])), heading=heading, length=length, tip_z=tip)
 
 
 def reachable(scene: SceneSpec, poke: PokeAction) -> bool:

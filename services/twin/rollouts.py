@@ -1,7 +1,8 @@
 """Rollouts of end-effector poke sequences: the predictive model of the MPPI baseline (``POST /v1/rollouts``).
 
 Each sequence of :class:`~adaptpnp.contracts.rollouts.PokeAction` starts from the request's object poses in a
-pybullet world of the scene plus a pusher: a box the size of the Panda's closed fingertips, held by a fixed
+pybullet world of the scene plus a pusher: the Panda's closed fingers and its hand above them as two boxes (from the
+arm's collision geometry with the hand pointing down, :mod:`adaptpnp.contracts.rollouts`), held by a fixed
 constraint whose pivot is moved along the stroke at the stroke speed every simulation step (a kinematic
 fingertip that still feels contact forces up to :data:`PUSHER_MAX_FORCE_N`). A poke whose start overlaps a body
 is ``blocked`` (the executor's fingertips would land on it) and moves nothing. After each stroke the pusher is
@@ -47,6 +48,16 @@ PUSHER_MASS_KG = 1.0
 BLOCKED_PENETRATION_M = 0.001
 _PARK = (0.0, 0.0, -500.0)
 
+#: The pusher of a request: the fingers' half extents, the hand's (or None) and the hand's height above the tips.
+PusherGeometry = tuple[tuple[float, float, float], tuple[float, float, float] | None, float]
+
+
+def pusher_geometry(request: RolloutRequest) -> PusherGeometry:
+    """The pusher a request asks for, as plain floats (the rollout world cache's key)."""
+    fingers = tuple(float(v) for v in request.pusher_half_extents)
+    hand = tuple(float(v) for v in request.hand_half_extents) if request.hand_half_extents is not None else None
+    return fingers, hand, float(request.hand_above_tip_m)  # type: ignore[return-value]
+
 
 class RolloutChunk(BaseModel):
     """The outcomes of one chunk of sequence ids, and where and how long it ran."""
@@ -59,12 +70,21 @@ class RolloutChunk(BaseModel):
 class RolloutWorld:
     """A pybullet world of one scene with a kinematic pusher. Not thread-safe: hold :attr:`lock`."""
 
-    def __init__(self, spec: SceneSpec, pusher_half_extents: Sequence[float]) -> None:
+    def __init__(self, spec: SceneSpec, pusher: PusherGeometry) -> None:
         self.twin = TwinWorld(spec, sleeping=False)
         self.lock = threading.Lock()
-        self.half = tuple(float(h) for h in pusher_half_extents)
+        fingers, hand, above = pusher
         cid = self.twin.client
-        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=self.half, physicsClientId=cid)
+        # the body's origin is at the fingertips' bottom centre: the fingers' box above it, the hand's above them
+        boxes = [(fingers, (0.0, 0.0, fingers[2]))]
+        if hand is not None:
+            boxes.append((hand, (0.0, 0.0, above + hand[2])))
+        shape = p.createCollisionShapeArray(
+            [p.GEOM_BOX] * len(boxes),
+            halfExtents=[list(h) for h, _ in boxes],
+            collisionFramePositions=[list(c) for _, c in boxes],
+            physicsClientId=cid,
+        )
         self.pusher = p.createMultiBody(PUSHER_MASS_KG, shape, -1, _PARK, physicsClientId=cid)
         p.changeDynamics(self.pusher, -1, lateralFriction=0.5, physicsClientId=cid)
         self.constraint = p.createConstraint(
@@ -99,7 +119,7 @@ class RolloutWorld:
         cid = self.client
         dt = self.twin.world.time_step
         orn = quat_from_yaw(action.heading)
-        z = action.tip_z + self.half[2]
+        z = action.tip_z
         x, y = action.start
         self._put_pusher((x, y, z), orn)
         if self._blocked():
@@ -139,8 +159,8 @@ class RolloutWorldCache:
         self._pid = os.getpid()
         self.builds = 0
 
-    def get(self, spec: SceneSpec, pusher_half_extents: Sequence[float]) -> RolloutWorld:
-        key = hashlib.sha256((spec.model_dump_json() + repr(tuple(pusher_half_extents))).encode()).hexdigest()
+    def get(self, spec: SceneSpec, pusher: PusherGeometry) -> RolloutWorld:
+        key = hashlib.sha256((spec.model_dump_json() + repr(pusher)).encode()).hexdigest()
         with self._lock:
             if self._pid != os.getpid():  # inherited through fork: pybullet clients do not survive it
                 self._worlds.clear()
@@ -149,7 +169,7 @@ class RolloutWorldCache:
             if world is not None:
                 self._worlds.move_to_end(key)
                 return world
-            world = RolloutWorld(spec, pusher_half_extents)
+            world = RolloutWorld(spec, pusher)
             self.builds += 1
             self._worlds[key] = world
             while len(self._worlds) > self.maxsize:
@@ -181,7 +201,7 @@ def simulate_chunk(
     t0 = time.perf_counter()
     validate_rollouts(request)
     start = {o.name: request.object_poses.get(o.name, o.pose) for o in request.scene.objects}
-    world = (cache or ROLLOUT_WORLDS).get(request.scene, request.pusher_half_extents)
+    world = (cache or ROLLOUT_WORLDS).get(request.scene, pusher_geometry(request))
     with world.lock:
         outcomes = [world.rollout(i, start, request.sequences[i], request) for i in sequence_ids]
     return RolloutChunk(outcomes=outcomes, pid=os.getpid(), elapsed_s=time.perf_counter() - t0)
