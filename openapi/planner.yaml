@@ -909,8 +909,8 @@ info:
     \ and 2D grounding of a step's place word (`params[\"place\"]`: \"target\",\n  \"nearest table edge\", \"toward target\"\
     , \"nearest fixture\" or a fixture's name): the region in words and a pixel\n  (u, v) of the observation image on it,\
     \ always inside the image; an unknown place word is a 422 naming the\n  known ones.\n\nBackends: `offline` (deterministic\
-    \ rules, no network) and `openai` (any OpenAI-compatible chat-completions\nendpoint). Errors are `Problem` bodies; a backend\
-    \ failure is a 502 with code `planner_error` or\n`service_unavailable`.\n"
+    \ rules, no network) and `openai` (any OpenAI-compatible chat-completions\nendpoint; docs/vlm.md). Errors are `Problem`\
+    \ bodies; a backend failure is a 502 with code `invalid_answer`,\n`configuration_error`, `service_unavailable` or `planner_error`.\n"
   title: AdaptPNP planner
   version: 0.1.0
 openapi: 3.1.0
@@ -1062,8 +1062,9 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Problem'
-          description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
-            planner_error or service_unavailable); the detail says what was wrong.'
+          description: 'The planner backend could not answer: the VLM''s answer was still invalid after a re-ask (invalid_answer,
+            reflectable), the endpoint is misconfigured (configuration_error: key, model or URL), failed or timed out (service_unavailable),
+            or rejected the request (planner_error); the detail says what was wrong and which setting to fix.'
       security:
       - InternalToken: []
       summary: Ground
@@ -1122,8 +1123,9 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Problem'
-          description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
-            planner_error or service_unavailable); the detail says what was wrong.'
+          description: 'The planner backend could not answer: the VLM''s answer was still invalid after a re-ask (invalid_answer,
+            reflectable), the endpoint is misconfigured (configuration_error: key, model or URL), failed or timed out (service_unavailable),
+            or rejected the request (planner_error); the detail says what was wrong and which setting to fix.'
       security:
       - InternalToken: []
       summary: Plan
@@ -1182,8 +1184,9 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Problem'
-          description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
-            planner_error or service_unavailable); the detail says what was wrong.'
+          description: 'The planner backend could not answer: the VLM''s answer was still invalid after a re-ask (invalid_answer,
+            reflectable), the endpoint is misconfigured (configuration_error: key, model or URL), failed or timed out (service_unavailable),
+            or rejected the request (planner_error); the detail says what was wrong and which setting to fix.'
       security:
       - InternalToken: []
       summary: Reflect
@@ -1242,8 +1245,9 @@ paths:
             application/json:
               schema:
                 $ref: '#/components/schemas/Problem'
-          description: 'The planner backend could not answer: the VLM endpoint failed or kept giving invalid answers (code
-            planner_error or service_unavailable); the detail says what was wrong.'
+          description: 'The planner backend could not answer: the VLM''s answer was still invalid after a re-ask (invalid_answer,
+            reflectable), the endpoint is misconfigured (configuration_error: key, model or URL), failed or timed out (service_unavailable),
+            or rejected the request (planner_error); the detail says what was wrong and which setting to fix.'
       security:
       - InternalToken: []
       summary: Select

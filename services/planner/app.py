@@ -35,8 +35,10 @@ T = TypeVar("T")
 BACKEND_ERRORS: dict[int | str, dict[str, Any]] = {
     502: {
         "model": Problem,
-        "description": "The planner backend could not answer: the VLM endpoint failed or kept giving invalid "
-        "answers (code planner_error or service_unavailable); the detail says what was wrong.",
+        "description": "The planner backend could not answer: the VLM's answer was still invalid after a re-ask "
+        "(invalid_answer, reflectable), the endpoint is misconfigured (configuration_error: key, model or URL), "
+        "failed or timed out (service_unavailable), or rejected the request (planner_error); the detail says what "
+        "was wrong and which setting to fix.",
     },
 }
 
@@ -54,8 +56,8 @@ Task planner, reflector and sub-goal selector of AdaptPNP.
   known ones.
 
 Backends: `offline` (deterministic rules, no network) and `openai` (any OpenAI-compatible chat-completions
-endpoint). Errors are `Problem` bodies; a backend failure is a 502 with code `planner_error` or
-`service_unavailable`.
+endpoint; docs/vlm.md). Errors are `Problem` bodies; a backend failure is a 502 with code `invalid_answer`,
+`configuration_error`, `service_unavailable` or `planner_error`.
 """
 
 
