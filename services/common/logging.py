@@ -39,7 +39,12 @@ _VARS: dict[str, contextvars.ContextVar[Any]] = {
 }
 
 #: Attributes every ``LogRecord`` has; anything else on a record was passed with ``extra=`` and is logged too.
-_RECORD_ATTRS = set(logging.LogRecord("", 0, "", 0, "", (), None).__dict__) | {"message", "asctime", *CONTEXT_FIELDS}
+_RECORD_ATTRS = set(logging.LogRecord("", 0, "", 0, "", (), None).__dict__) | {
+    "message",
+    "asctime",
+    "color_message",  # uvicorn's coloured copy of the message
+    *CONTEXT_FIELDS,
+}
 
 
 class LogSettings(BaseSettings):

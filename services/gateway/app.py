@@ -299,8 +299,8 @@ def create_app(
         response.headers["Retry-After"] = "5"
         return response
 
-    # the dashboard: GET / and its read-only views (services/gateway/dashboard)
-    app.include_router(dashboard_router(store, s.artifact_dir))
+    # the dashboard: GET / and its read-only views (services/gateway/dashboard), behind the same API keys
+    app.include_router(dashboard_router(store, s.artifact_dir, caller=current_caller))
     app.state.keyring = keyring
     app.state.quota = quota
     app.state.reaper = reaper
