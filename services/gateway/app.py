@@ -303,19 +303,6 @@ def create_app(
     app.include_router(dashboard_router(store, s.artifact_dir, caller=current_caller))
     app.state.keyring = keyring
     app.state.quota = quota
-    app.state.reaper = reaper
-
-    @app.exception_handler(redis_lib.ConnectionError)
-    @app.exception_handler(redis_lib.TimeoutError)
-    async def _redis_down(_: Request, exc: redis_lib.RedisError) -> JSONResponse:
-        log.warning("Redis unavailable: %s", exc)  # the address goes to the log, never to the client
-        response = _problem(
-            503,
-            "the gateway's record store (Redis) is unavailable; nothing was changed, retry in a few seconds",
-            ErrorCode.service_unavailable,
-        )
-        response.headers["Retry-After"] = "5"
-        return response
 
     @app.post(
         "/v1/tasks",
