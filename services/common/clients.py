@@ -349,13 +349,17 @@ class Clients:
         executor_url: str,
         *,
         transports: dict[str, httpx.BaseTransport] | None = None,
+        token: str | None = None,
     ) -> Clients:
-        """Clients over the network, or over in-process transports keyed ``planner``/``twin``/``executor``."""
+        """Clients over the network, or over in-process transports keyed ``planner``/``twin``/``executor``.
+
+        ``token``: the internal token they send (default: ``ADAPTPNP_INTERNAL_TOKEN``).
+        """
         t = transports or {}
         return cls(
-            planner=PlannerClient(planner_url, transport=t.get("planner")),
-            twin=TwinClient(twin_url, transport=t.get("twin")),
-            executor=ExecutorClient(executor_url, transport=t.get("executor")),
+            planner=PlannerClient(planner_url, transport=t.get("planner"), token=token),
+            twin=TwinClient(twin_url, transport=t.get("twin"), token=token),
+            executor=ExecutorClient(executor_url, transport=t.get("executor"), token=token),
         )
 
     def close(self) -> None:
