@@ -6,6 +6,8 @@ import io
 import json
 import logging
 
+import pytest
+
 from services.common.logging import (
     HEADERS,
     JsonFormatter,
@@ -17,6 +19,15 @@ from services.common.logging import (
     context_headers,
     current,
 )
+
+
+@pytest.fixture(autouse=True)
+def _restore_root_logger():
+    root = logging.getLogger()
+    saved = (list(root.handlers), root.level)
+    yield
+    root.handlers[:] = saved[0]
+    root.setLevel(saved[1])
 
 
 def test_bind_nests_and_restores() -> None:

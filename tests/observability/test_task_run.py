@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import json
+import logging
 from collections.abc import Iterator
 from typing import Any
 
@@ -37,6 +38,8 @@ def total(values: dict[tuple[str, tuple[tuple[str, str], ...]], float], name: st
 
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
+    root = logging.getLogger()
+    saved = (list(root.handlers), root.level)
     buf = io.StringIO()
     configure_logging("test", LogSettings(format="json", level="DEBUG"), stream=buf)
     with EmbeddedStack(tmp_path_factory.mktemp("obs") / "artifacts") as stack:
@@ -57,7 +60,8 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
             assert r.headers["content-type"].startswith("text/plain"), r.headers["content-type"]
             after[name] = r.text
         yield {"task": task, "jobs": stack.jobs(task_id), "before": before, "after": after, "lines": lines}
-    configure_logging("test", LogSettings(format="text"))
+    root.handlers[:] = saved[0]  # leave logging as the other tests expect it
+    root.setLevel(saved[1])
 
 
 def test_every_service_metrics_parse_and_count_their_own_requests(run: dict[str, Any]) -> None:
