@@ -212,6 +212,11 @@ def build_parser() -> argparse.ArgumentParser:
     settings = sub.add_parser("settings", help="print every environment setting as markdown tables")
     settings.set_defaults(func=cmd_settings)
 
+    api_key = sub.add_parser(
+        "api-key", help="print a new random API key and its GATEWAY_API_KEYS_FILE line (sha256:<hex>)"
+    )
+    api_key.set_defaults(func=cmd_api_key)
+
     bench = sub.add_parser("benchmarks", help="list the benchmark tasks")
     bench.set_defaults(func=cmd_benchmarks)
 
@@ -249,6 +254,15 @@ def cmd_settings(_: argparse.Namespace) -> int:
     from adaptpnp_cli.settings_doc import settings_markdown
 
     print(settings_markdown())
+    return 0
+
+
+def cmd_api_key(_: argparse.Namespace) -> int:
+    from services.gateway.auth import new_api_key
+
+    key, line = new_api_key()
+    print(f"key (give it to the client; it is not stored): {key}")
+    print(f"line for GATEWAY_API_KEYS_FILE: {line}")
     return 0
 
 
