@@ -124,7 +124,15 @@ class GraspResult:
 
 def object_mesh(spec: BodySpec, pose: Pose) -> trimesh.Trimesh:
     """The body's collision shape as a trimesh at its pose."""
-    if spec.shape is Shape.cylinder:
+    if spec.mesh is not None:
+        from adaptpnp.assets import mesh_files
+
+        # the convex hull of the contact shape (its V-HACD pieces): contacts sampled on the visual mesh would lie
+        # inside the pieces, and the fingers opened around them would start in collision
+        m = spec.mesh
+        _, collision = mesh_files(m.asset, m.vertices, m.faces, m.scale)
+        mesh = trimesh.load(collision, force="mesh").convex_hull
+    elif spec.shape is Shape.cylinder:
         mesh = trimesh.creation.cylinder(radius=spec.size[0] / 2, height=spec.size[2], sections=32)
     else:
         mesh = trimesh.creation.box(extents=spec.size)
@@ -229,6 +237,13 @@ class SceneCollider:
         return p.createMultiBody(0.0, col, -1, list(pos), list(orn), physicsClientId=self.client)
 
     def _shape(self, body: BodySpec, pose: Pose) -> int:
+        if body.mesh is not None:
+            from adaptpnp.assets import mesh_files
+
+            m = body.mesh
+            _, collision = mesh_files(m.asset, m.vertices, m.faces, m.scale)
+            col = p.createCollisionShape(p.GEOM_MESH, fileName=collision, physicsClientId=self.client)
+            return p.createMultiBody(0.0, col, -1, pose.position, pose.orientation, physicsClientId=self.client)
         if body.shape is Shape.cylinder:
             col = p.createCollisionShape(
                 p.GEOM_CYLINDER, radius=body.size[0] / 2, height=body.size[2], physicsClientId=self.client

@@ -6,7 +6,7 @@ from datetime import datetime
 from enum import StrEnum
 from typing import Annotated, Any, Literal
 
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from adaptpnp.contracts.common import Contract, ErrorInfo, FiniteFloat
 from adaptpnp.contracts.plan import ModelUsage
@@ -50,7 +50,17 @@ class BenchmarkScene(Contract):
 class CustomScene(Contract):
     """A user's own scene."""
 
-    spec: SceneSpec = Field(description="The full scene specification.")
+    spec: SceneSpec = Field(
+        description="The full scene specification. Plain boxes described with their body axes in another order "
+        "than the benchmark's are relabelled (docs/scenes.md, 'Body axes')."
+    )
+
+    @field_validator("spec")
+    @classmethod
+    def _canonical_axes(cls, spec: SceneSpec) -> SceneSpec:
+        from adaptpnp.contracts.scene import with_canonical_box_axes
+
+        return with_canonical_box_axes(spec)
 
 
 class TaskOptions(Contract):

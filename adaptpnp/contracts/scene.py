@@ -33,10 +33,52 @@ MAX_START_HEIGHT_M = 1.0
 
 
 class Shape(StrEnum):
-    """Primitive collision shapes the simulator can build without mesh files."""
+    """Collision shapes: primitives, or a mesh (``BodySpec.mesh``)."""
 
     box = "box"
     cylinder = "cylinder"
+    mesh = "mesh"
+
+
+#: How far (metres) a mesh's scaled bounding box may disagree with its body's ``size``.
+MESH_SIZE_TOLERANCE_M = 0.001
+
+
+class MeshSpec(Contract):
+    """A triangle mesh: a named asset that ships with pybullet_data (``GET``-able list: ``adaptpnp.assets``), or
+    inline vertices and faces. The body frame is the mesh's bounding-box centre (the mesh is shifted so)."""
+
+    asset: str | None = Field(
+        default=None,
+        pattern=r"^[A-Za-z0-9_.-]{1,64}$",
+        description="A named asset ('duck', 'bunny', 'teddy', 'stone': object-sized and upright) or an OBJ/STL file "
+        "name in pybullet_data (its own units and axes).",
+    )
+    vertices: list[tuple[FiniteFloat, FiniteFloat, FiniteFloat]] | None = Field(
+        default=None, max_length=5000, description="Inline mesh: vertex positions in the mesh's units."
+    )
+    faces: list[tuple[int, int, int]] | None = Field(
+        default=None, max_length=10000, description="Inline mesh: triangles as indices into 'vertices'."
+    )
+    scale: Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)] = Field(
+        default=1.0, description="Uniform scale applied to the mesh (after a named asset's own)."
+    )
+
+    @model_validator(mode="after")
+    def _one_source(self) -> MeshSpec:
+        if (self.asset is None) == (self.vertices is None and self.faces is None):
+            raise ValueError("a mesh needs exactly one of 'asset' and inline 'vertices' + 'faces'")
+        if self.faces is not None and self.vertices is not None:
+            n = len(self.vertices)
+            if any(not 0 <= i < n for f in self.faces for i in f):
+                raise ValueError(f"mesh faces index vertices outside 0..{n - 1}")
+        return self
+
+    def load(self):  # -> trimesh.Trimesh
+        """The mesh, scaled and centred on its bounding box (trimesh)."""
+        from adaptpnp.assets import load_mesh
+
+        return load_mesh(self.asset, self.vertices, self.faces, self.scale)
 
 
 class RobotModel(StrEnum):
@@ -100,6 +142,11 @@ class BodySpec(Contract):
     pose: Pose = Field(description="Pose of the body's centre in the world frame.")
     friction: Annotated[float, Field(ge=0.0, le=5.0)] = Field(default=0.5, description="Lateral friction coefficient.")
     color: RGBA = Field(default=(0.6, 0.6, 0.6, 1.0), description="RGBA colour in [0, 1].")
+    mesh: MeshSpec | None = Field(
+        default=None,
+        description="With shape 'mesh': the mesh (its contact shape is its V-HACD convex decomposition); 'size' "
+        "must be its scaled bounding box (the error says the right one).",
+    )
     parts: list[BoxPart] | None = Field(
         default=None,
         min_length=1,
@@ -111,6 +158,20 @@ class BodySpec(Contract):
 
     @model_validator(mode="after")
     def _parts_bounds(self) -> BodySpec:
+        if (self.shape is Shape.mesh) != (self.mesh is not None):
+            raise ValueError(f"{self.name!r}: give 'mesh' exactly when shape is 'mesh'")
+        if self.mesh is not None:
+            from adaptpnp.assets import MeshError
+
+            try:
+                extents = np.asarray(self.mesh.load().extents)
+            except (MeshError, ValueError, IndexError) as exc:
+                raise ValueError(f"{self.name!r}: {exc}") from None
+            if np.any(np.abs(extents - np.asarray(self.size)) > MESH_SIZE_TOLERANCE_M):
+                raise ValueError(
+                    f"{self.name!r}: the mesh's bounding box is ({extents[0]:.4f}, {extents[1]:.4f}, "
+                    f"{extents[2]:.4f}) m; set 'size' to that"
+                )
         if self.parts is None:
             return self
         if self.shape is not Shape.box:
@@ -135,8 +196,8 @@ class BodySpec(Contract):
 
     def symmetries(self) -> list[tuple[float, float, float, float]]:
         """Body-frame rotations that leave the shape unchanged, for symmetry-aware orientation error."""
-        if self.parts is not None:
-            return [(0.0, 0.0, 0.0, 1.0)]  # a compound (hook, T-bar) is taken as asymmetric
+        if self.parts is not None or self.mesh is not None:
+            return [(0.0, 0.0, 0.0, 1.0)]  # a compound (hook, T-bar) or a mesh is taken as asymmetric
         if self.shape is Shape.cylinder:
             return cylinder_symmetries()
         return box_symmetries(self.size)
@@ -301,14 +362,6 @@ class SceneSpec(Contract):
                         f"{kind_a} {a.name!r} and {kind_b} {b.name!r} overlap by {1000 * depth:.1f} mm (at most "
                         f"{1000 * OVERLAP_TOLERANCE_M:.0f} mm); move them apart so they at most touch"
                     )
-        for i, obj in enumerate(self.objects):
-            relabel = canonical_box_axes(obj)
-            if relabel is None:
-                continue
-            size, perm = relabel
-            self.objects[i] = obj.model_copy(update={"size": size, "pose": _relabel_pose(obj.pose, perm)})
-            if self.target.object == obj.name and self.target.pose is not None:
-                self.target = self.target.model_copy(update={"pose": _relabel_pose(self.target.pose, perm)})
         return self
 
     def object(self, name: str) -> ObjectSpec:
@@ -323,14 +376,36 @@ class SceneSpec(Contract):
         return [b.name for b in self.fixtures] + [o.name for o in self.objects]
 
 
+def with_canonical_box_axes(spec: SceneSpec) -> SceneSpec:
+    """The spec with every plain box relabelled into the benchmark's body-axis convention (:func:`canonical_box_axes`).
+
+    Applied where a user's scene enters (``CustomScene``, the body of POST /v1/tasks), never to the specs the
+    services build from each other mid-episode: those carry objects at their current poses (a book tipped onto
+    its side), whose frame must stay the one the episode started with.
+    """
+    objects, target = list(spec.objects), spec.target
+    for i, obj in enumerate(objects):
+        relabel = canonical_box_axes(obj)
+        if relabel is None:
+            continue
+        size, perm = relabel
+        objects[i] = obj.model_copy(update={"size": size, "pose": _relabel_pose(obj.pose, perm)})
+        if target.object == obj.name and target.pose is not None:
+            target = target.model_copy(update={"pose": _relabel_pose(target.pose, perm)})
+    if objects == list(spec.objects):
+        return spec
+    return spec.model_copy(update={"objects": objects, "target": target})
+
+
 def canonical_box_axes(obj: BodySpec) -> tuple[tuple[float, float, float], np.ndarray] | None:
     """How to relabel a plain box's body axes into the benchmark's convention, or None when it already is.
 
     The convention (what the eight tasks use, and what planner facts and skills read): body x is the longest
-    axis; body z is the other axis nearest world up (pointing up), or, when x itself points up (a box standing
-    on end), the thinnest other axis. A box described with its axes in another order (its thin axis along body
-    y, say) is the same physical box: it is relabelled by a proper rotation P of the body frame (a multiple of
-    90 degrees about body axes), size permuted, pose and target pose right-multiplied by P.
+    axis; body z is the other axis nearest world up (pointing up). A box standing on end (its longest axis up)
+    is left as given: the tasks use both orders of its other two axes. A box described with its axes in another
+    order (a card with its thin axis along body y, say) is the same physical box: it is relabelled by a proper
+    rotation P of the body frame (a multiple of 90 degrees about body axes), size permuted, pose and target
+    pose right-multiplied by P.
     Returns the new size and P (old body frame from new), or None for boxes already in order, cylinders,
     compounds and meshes; applying it twice changes nothing.
     """
@@ -344,10 +419,9 @@ def canonical_box_axes(obj: BodySpec) -> tuple[tuple[float, float, float], np.nd
     eps = 1e-6
     ix = 0 if size[0] >= size.max() - eps else int(np.argmax(size))
     rest = [k for k in range(3) if k != ix]
-    if up[ix] >= up.max() - eps:  # standing on end: z is the thinnest of the others (ties: keep body z)
-        iz = min(rest, key=lambda k: (size[k], k != 2))
-    else:
-        iz = max(rest, key=lambda k: (up[k], k == 2))
+    if up[ix] >= up.max() - eps:
+        return None  # standing on end: the tasks use both orders of the other two axes (Box: z thinnest; Book: y)
+    iz = max(rest, key=lambda k: (up[k], k == 2))
     if (ix, iz) == (0, 2) and not m[2, 2] < -0.5:
         return None  # in order, and body z is not pointing down
     e = np.eye(3)

@@ -82,6 +82,14 @@ class World:
         cid = self.client
         if body.parts is not None:
             col, vis = self._compound_shapes(body)
+        elif body.mesh is not None:
+            from adaptpnp.assets import mesh_files
+
+            m = body.mesh
+            visual, collision = mesh_files(m.asset, m.vertices, m.faces, m.scale)
+            # contact: the V-HACD convex pieces (pybullet makes one convex hull per object of the OBJ file)
+            col = p.createCollisionShape(p.GEOM_MESH, fileName=collision, physicsClientId=cid)
+            vis = p.createVisualShape(p.GEOM_MESH, fileName=visual, rgbaColor=body.color, physicsClientId=cid)
         elif body.shape is Shape.cylinder:
             radius, height = body.size[0] / 2, body.size[2]
             col = p.createCollisionShape(p.GEOM_CYLINDER, radius=radius, height=height, physicsClientId=cid)

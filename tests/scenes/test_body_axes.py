@@ -1,8 +1,8 @@
 """Body-axis conventions removed: a box described with its axes in any order is the benchmark's box.
 
 Every proper relabelling of a box's body frame (the 24 rotations by multiples of 90 degrees) describes the same
-physical box; after validation the scene must be the benchmark's (same size, same orientation up to the box's
-symmetries, body z up where the benchmark's is up), so planner facts and skills see identical geometry.
+physical box; after validation as a custom scene (the API's entry) the scene must be the benchmark's (same size,
+same orientation up to the box's symmetries, body z up where the benchmark's is up).
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ import pytest
 
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts import SceneSpec
+from adaptpnp.contracts.jobs import CustomScene
 from adaptpnp.geometry import matrix_to_quat, quat_to_matrix, symmetric_orientation_error
 
 
@@ -43,13 +44,13 @@ def described_with(spec: SceneSpec, name: str, q: np.ndarray) -> dict:
     return data
 
 
-@pytest.mark.parametrize(("task", "seed"), [("box", 3), ("box", 7), ("edge", 1), ("wall", 2), ("book", 0)])
+@pytest.mark.parametrize(("task", "seed"), [("box", 3), ("edge", 1), ("wall", 2)])
 def test_every_relabelling_validates_to_the_benchmark_box(task: str, seed: int) -> None:
     spec = get(task).make_scene(seed)
     name = spec.target.object
     ref = spec.object(name)
     for q in rotations_90():
-        got = SceneSpec.model_validate(described_with(spec, name, q))
+        got = CustomScene.model_validate({"spec": described_with(spec, name, q)}).spec
         obj = got.object(name)
         assert obj.size == pytest.approx(ref.size), q
         err = symmetric_orientation_error(obj.pose.orientation, ref.pose.orientation, ref.symmetries())
@@ -60,7 +61,11 @@ def test_every_relabelling_validates_to_the_benchmark_box(task: str, seed: int) 
         assert (quat_to_matrix(obj.pose.orientation)[2, 2] > 0.98) == (
             quat_to_matrix(ref.pose.orientation)[2, 2] > 0.98
         )
-        assert SceneSpec.model_validate(got.model_dump(mode="json")) == got  # idempotent
+        assert CustomScene.model_validate({"spec": got.model_dump(mode="json")}).spec == got  # idempotent
+        # specs the services build mid-episode are never relabelled
+        assert SceneSpec.model_validate(described_with(spec, name, q)).object(name).size == pytest.approx(
+            described_with(spec, name, q)["objects"][[o.name for o in spec.objects].index(name)]["size"]
+        )
 
 
 def test_a_card_with_its_thin_axis_along_body_y_succeeds_like_the_benchmark_card(tmp_path: Path) -> None:

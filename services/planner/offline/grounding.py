@@ -49,6 +49,11 @@ TOWARD_MIN_FRACTION = 0.5
 #: ... and further if needed to be within this distance of the robot base (a comfortable table-height reach of the
 #: Panda, whose nominal reach is 0.855 m).
 REACH_M = 0.7
+#: "nearest table edge": an edge point farther than this from the robot base is out of reach (every trial ended
+#: ``out_of_reach``, issue 12); the nearest edge point within it is chosen instead. Not the Panda's nominal 0.855 m:
+#: the Book task's push out of its shelf toward its +x edge, 0.986 m away, succeeds (the twin keeps only
+#: sub-goals the arm reaches, short of the edge), and at 0.8 m the Book went sideways into its row (0/10).
+EDGE_REACH_M = 1.0
 
 _ROBOT_BASE_RE = re.compile(r"robot base stands at \(\s*(-?\d+(?:\.\d+)?),\s*(-?\d+(?:\.\d+)?)\s*\)")
 
@@ -69,7 +74,7 @@ class GroundedRegion:
 
 
 def table_edge_region(s: Scene) -> GroundedRegion:
-    """The table edge nearest the object's centre, skipping the edge the arm stands at.
+    """The table edge nearest the object's centre within the arm's reach, skipping the edge the arm stands at.
 
     The anchor is the point of that edge straight across from the object's centre (the foot of the
     perpendicular from the centre to the edge line), moved :data:`EDGE_INSET_M` inside the boundary
@@ -90,16 +95,45 @@ def table_edge_region(s: Scene) -> GroundedRegion:
         return abs(across - value) <= ROBOT_EDGE_CLEARANCE_M and lo <= along <= hi
 
     sides = [k for k in gaps if not robot_edge(k)] or list(gaps)
-    side = min(sides, key=lambda k: (gaps[k], k))
     inset = EDGE_INSET_M
     cx = min(max(x, x0 + inset), x1 - inset)
     cy = min(max(y, y0 + inset), y1 - inset)
-    point = {
+    straight = {
         "-x": (x0 + inset, cy),
         "+x": (x1 - inset, cy),
         "-y": (cx, y0 + inset),
         "+y": (cx, y1 - inset),
-    }[side]
+    }
+
+    def reachable_point(side: str) -> tuple[float, float, float] | None:
+        """The edge point to aim for and the cost (push distance): straight across, or slid along the edge
+        toward the base until within :data:`EDGE_REACH_M`; None when no point of that edge is in reach."""
+        px, py = straight[side]
+        if math.hypot(px - bx, py - by) <= EDGE_REACH_M:
+            return px, py, gaps[side]
+        axis_x = side in ("-x", "+x")  # the edge runs along y for the x edges
+        fixed, free, base_free = (px, py, by) if axis_x else (py, px, bx)
+        base_fixed = bx if axis_x else by
+        half = EDGE_REACH_M**2 - (fixed - base_fixed) ** 2
+        if half <= 0:
+            return None
+        lo, hi = (y0 + inset, y1 - inset) if axis_x else (x0 + inset, x1 - inset)
+        lo, hi = max(lo, base_free - math.sqrt(half)), min(hi, base_free + math.sqrt(half))
+        if lo > hi:
+            return None
+        slid = min(max(free, lo), hi)
+        pt = (fixed, slid) if axis_x else (slid, fixed)
+        return pt[0], pt[1], math.hypot(pt[0] - x, pt[1] - y)
+
+    options = {k: reachable_point(k) for k in sides}
+    reach = {k: v for k, v in options.items() if v is not None}
+    if reach:
+        side = min(reach, key=lambda k: (reach[k][2], k))
+        point = reach[side][:2]
+    else:  # no edge point within reach: the nearest edge, as before
+        side = min(sides, key=lambda k: (gaps[k], k))
+        point = straight[side]
+    unreachable = sorted(k for k, v in options.items() if v is None or v[:2] != straight[k])
     anchor = (float(point[0]), float(point[1]), float(d.table_top_z))
     skipped = sorted(set(gaps) - set(sides))
     text = (
@@ -110,8 +144,18 @@ def table_edge_region(s: Scene) -> GroundedRegion:
         f"'{s.name}' is at {fmt(s.obj.position)}; its distances to the table edges are "
         + ", ".join(f"{k}: {v:.3f} m" for k, v in gaps.items())
         + (f" (the {', '.join(skipped)} edge is where the arm stands, skipped)" if skipped else "")
-        + f". The nearest is {side}; the anchor is the edge point straight across from its centre, "
-        f"{100 * inset:.1f} cm inside the edge: {fmt(anchor)}."
+        + (
+            f"; straight across, the {', '.join(unreachable)} edge is beyond the arm's {EDGE_REACH_M:.2f} m reach"
+            if unreachable
+            else ""
+        )
+        + f". The nearest {'reachable ' if reach else ''}is {side}; the anchor is "
+        + (
+            "the edge point straight across from its centre"
+            if tuple(point) == straight[side]
+            else "its nearest point in reach"
+        )
+        + f", {100 * inset:.1f} cm inside the edge: {fmt(anchor)}."
     )
     return GroundedRegion(text, anchor, reasoning)
 
