@@ -424,6 +424,12 @@ components:
           minimum: 0.0
           title: Friction
           type: number
+        mesh:
+          anyOf:
+          - $ref: '#/components/schemas/MeshSpec'
+          - type: 'null'
+          description: 'With shape ''mesh'': the mesh (its contact shape is its V-HACD convex decomposition); ''size'' must
+            be its scaled bounding box (the error says the right one).'
         name:
           description: Unique name, lower-case snake_case.
           pattern: ^[a-z][a-z0-9_]{0,31}$
@@ -513,6 +519,60 @@ components:
       - object
       - in_hand
       title: HeldObject
+      type: object
+    MeshSpec:
+      additionalProperties: false
+      description: 'A triangle mesh: a named asset that ships with pybullet_data (``GET``-able list: ``adaptpnp.assets``),
+        or
+
+        inline vertices and faces. The body frame is the mesh''s bounding-box centre (the mesh is shifted so).'
+      properties:
+        asset:
+          anyOf:
+          - pattern: ^[A-Za-z0-9_.-]{1,64}$
+            type: string
+          - type: 'null'
+          description: 'A named asset (''duck'', ''bunny'', ''teddy'', ''stone'': object-sized and upright) or an OBJ/STL
+            file name in pybullet_data (its own units and axes).'
+          title: Asset
+        faces:
+          anyOf:
+          - items:
+              maxItems: 3
+              minItems: 3
+              prefixItems:
+              - type: integer
+              - type: integer
+              - type: integer
+              type: array
+            maxItems: 10000
+            type: array
+          - type: 'null'
+          description: 'Inline mesh: triangles as indices into ''vertices''.'
+          title: Faces
+        scale:
+          default: 1.0
+          description: Uniform scale applied to the mesh (after a named asset's own).
+          exclusiveMinimum: 0.0
+          maximum: 100.0
+          title: Scale
+          type: number
+        vertices:
+          anyOf:
+          - items:
+              maxItems: 3
+              minItems: 3
+              prefixItems:
+              - type: number
+              - type: number
+              - type: number
+              type: array
+            maxItems: 5000
+            type: array
+          - type: 'null'
+          description: 'Inline mesh: vertex positions in the mesh''s units.'
+          title: Vertices
+      title: MeshSpec
       type: object
     MotionFrame:
       additionalProperties: false
@@ -663,6 +723,12 @@ components:
           maximum: 50.0
           title: Mass
           type: number
+        mesh:
+          anyOf:
+          - $ref: '#/components/schemas/MeshSpec'
+          - type: 'null'
+          description: 'With shape ''mesh'': the mesh (its contact shape is its V-HACD convex decomposition); ''size'' must
+            be its scaled bounding box (the error says the right one).'
         name:
           description: Unique name, lower-case snake_case.
           pattern: ^[a-z][a-z0-9_]{0,31}$
@@ -1025,10 +1091,11 @@ components:
       title: SceneSpec
       type: object
     Shape:
-      description: Primitive collision shapes the simulator can build without mesh files.
+      description: 'Collision shapes: primitives, or a mesh (``BodySpec.mesh``).'
       enum:
       - box
       - cylinder
+      - mesh
       title: Shape
       type: string
     StepRequest:
