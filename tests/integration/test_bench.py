@@ -110,6 +110,7 @@ def test_a_trial_that_cannot_run_is_an_error_not_a_failure(tmp_path: Path) -> No
         "errored": 1,
         "paper_adaptpnp": 9,
         "paper_trials": 10,
+        "model_usage": None,
     }
 
 

@@ -129,7 +129,7 @@ class Stack:
         return found
 
     def executor_process(self) -> psutil.Process:
-        procs = self.find("services.executor")
+        procs = self.find("serve executor") or self.find("services.executor")  # `adaptpnp serve executor`
         assert procs, "no executor process"
         return procs[0]
 

@@ -159,7 +159,8 @@ def test_killed_worker_process_mid_job_still_completes_exactly_once(stack: Stack
     assert len({c.task_id for c in evaluation.chunks}) == len(evaluation.chunks)
     redone = next(c for c in evaluation.chunks if c.task_id == killed["task_id"])
     assert redone.pid != killed["pid"], "the killed chunk must have been evaluated again by another process"
-    assert len({c.pid for c in evaluation.chunks}) >= 3  # two processes, then the replacement of the killed one
+    # the chunks ran on at least two processes (which ones take the redelivered chunk depends on timing)
+    assert len({c.pid for c in evaluation.chunks}) >= 2
     assert stack.worker.poll() is None, "the worker (its main process) must survive the loss of a child"
 
     # the same candidates as an inline run of the same request
