@@ -26,7 +26,6 @@ import math
 import os
 import threading
 import time
-from collections import OrderedDict
 from collections.abc import Sequence
 from typing import Protocol
 
@@ -39,6 +38,7 @@ from adaptpnp.contracts.scene import SceneSpec
 from adaptpnp.geometry import quat_from_yaw
 from services.twin.settle import TwinWorld
 from services.twin.types import TwinError
+from services.twin.world_cache import WorldLRU
 
 #: Largest force the pusher's constraint applies, newtons (a Panda pushing hard; jammed objects stop it).
 PUSHER_MAX_FORCE_N = 200.0
@@ -149,34 +149,16 @@ class RolloutWorld:
         return RolloutOutcome(sequence_id=sequence_id, poses=poses, blocked=blocked)
 
 
-class RolloutWorldCache:
+class RolloutWorldCache(WorldLRU[RolloutWorld]):
     """Per-process LRU of :class:`RolloutWorld` keyed by the scene and the pusher's size."""
 
     def __init__(self, maxsize: int = 2) -> None:
-        self.maxsize = maxsize
-        self._worlds: OrderedDict[str, RolloutWorld] = OrderedDict()
-        self._lock = threading.Lock()
-        self._pid = os.getpid()
-        self.builds = 0
+        super().__init__(maxsize)
 
     def get(self, spec: SceneSpec, pusher: PusherGeometry) -> RolloutWorld:
+        """The rollout world of ``spec`` with ``pusher``, built on first use."""
         key = hashlib.sha256((spec.model_dump_json() + repr(pusher)).encode()).hexdigest()
-        with self._lock:
-            if self._pid != os.getpid():  # inherited through fork: pybullet clients do not survive it
-                self._worlds.clear()
-                self._pid = os.getpid()
-            world = self._worlds.get(key)
-            if world is not None:
-                self._worlds.move_to_end(key)
-                return world
-            world = RolloutWorld(spec, pusher)
-            self.builds += 1
-            self._worlds[key] = world
-            while len(self._worlds) > self.maxsize:
-                _, old = self._worlds.popitem(last=False)
-                with old.lock:
-                    old.close()
-            return world
+        return self.get_or_build(key, lambda: RolloutWorld(spec, pusher))
 
 
 #: The process's rollout worlds (each Celery worker process and the HTTP process has its own).
@@ -201,7 +183,7 @@ def simulate_chunk(
     t0 = time.perf_counter()
     validate_rollouts(request)
     start = {o.name: request.object_poses.get(o.name, o.pose) for o in request.scene.objects}
-    world = (cache or ROLLOUT_WORLDS).get(request.scene, pusher_geometry(request))
+    world = (cache if cache is not None else ROLLOUT_WORLDS).get(request.scene, pusher_geometry(request))
     with world.lock:
         outcomes = [world.rollout(i, start, request.sequences[i], request) for i in sequence_ids]
     return RolloutChunk(outcomes=outcomes, pid=os.getpid(), elapsed_s=time.perf_counter() - t0)

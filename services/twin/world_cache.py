@@ -6,6 +6,8 @@ import hashlib
 import os
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
+from typing import Generic, Protocol, TypeVar
 
 from adaptpnp.contracts.scene import SceneSpec
 from services.twin.settle import TwinWorld
@@ -16,19 +18,30 @@ def scene_key(spec: SceneSpec) -> str:
     return hashlib.sha256(spec.model_dump_json().encode()).hexdigest()
 
 
-class WorldCache:
-    """Per-process LRU of :class:`TwinWorld` keyed by the scene spec's hash; evicted worlds are closed."""
+class _World(Protocol):
+    """What the cache needs of a world: a lock to hold while using it, and ``close``."""
 
-    def __init__(self, maxsize: int = 4) -> None:
+    lock: threading.Lock
+
+    def close(self) -> None: ...
+
+
+W = TypeVar("W", bound=_World)
+
+
+class WorldLRU(Generic[W]):
+    """Per-process LRU of pybullet worlds by key; evicted worlds are closed, and a forked child starts empty
+    (pybullet clients do not survive a fork)."""
+
+    def __init__(self, maxsize: int) -> None:
         self.maxsize = maxsize
-        self._worlds: OrderedDict[str, TwinWorld] = OrderedDict()
+        self._worlds: OrderedDict[str, W] = OrderedDict()
         self._lock = threading.Lock()
         self._pid = os.getpid()
         self.builds = 0
 
-    def get(self, spec: SceneSpec) -> TwinWorld:
-        """The world of ``spec``, built on first use."""
-        key = scene_key(spec)
+    def get_or_build(self, key: str, build: Callable[[], W]) -> W:
+        """The world cached under ``key``, built with ``build`` on first use."""
         with self._lock:
             if self._pid != os.getpid():  # inherited through fork: pybullet clients do not survive it
                 self._worlds.clear()
@@ -37,7 +50,7 @@ class WorldCache:
             if world is not None:
                 self._worlds.move_to_end(key)
                 return world
-            world = TwinWorld(spec)
+            world = build()
             self.builds += 1
             self._worlds[key] = world
             while len(self._worlds) > self.maxsize:
@@ -56,6 +69,17 @@ class WorldCache:
 
     def __len__(self) -> int:
         return len(self._worlds)
+
+
+class WorldCache(WorldLRU[TwinWorld]):
+    """Per-process LRU of :class:`TwinWorld` keyed by the scene spec's hash; evicted worlds are closed."""
+
+    def __init__(self, maxsize: int = 4) -> None:
+        super().__init__(maxsize)
+
+    def get(self, spec: SceneSpec) -> TwinWorld:
+        """The world of ``spec``, built on first use."""
+        return self.get_or_build(scene_key(spec), lambda: TwinWorld(spec))
 
 
 #: The process's world cache (each Celery worker process and the HTTP process has its own).
