@@ -632,6 +632,46 @@ components:
       - half_extents
       title: Region
       type: object
+    RelativePoke:
+      additionalProperties: false
+      description: 'One stroke relative to an object''s pose: it starts behind the object''s footprint and pushes into it.'
+      properties:
+        depth:
+          description: Stroke travel beyond the footprint's back (first contact), metres.
+          exclusiveMinimum: 0.0
+          maximum: 0.25
+          title: Depth
+          type: number
+        heading:
+          description: 'Direction of the stroke: yaw of the motion in the xy plane, radians.'
+          title: Heading
+          type: number
+        height:
+          description: Fingertip height as a fraction of the object's current vertical extent above its lowest point (at least
+            the table top plus 6 mm).
+          maximum: 1.0
+          minimum: 0.0
+          title: Height
+          type: number
+        object:
+          description: The movable object whose current pose the stroke is placed against.
+          title: Object
+          type: string
+        offset:
+          description: 'Where the stroke line passes the object''s centre, across the heading, as a fraction of the footprint''s
+            half width (positive: to the left of the motion).'
+          maximum: 1.0
+          minimum: -1.0
+          title: Offset
+          type: number
+      required:
+      - object
+      - heading
+      - offset
+      - depth
+      - height
+      title: RelativePoke
+      type: object
     RobotModel:
       description: Arms the executor knows (URDFs from ``pybullet_data``).
       enum:
@@ -655,6 +695,12 @@ components:
       additionalProperties: false
       description: What one sequence did in the twin.
       properties:
+        actions:
+          description: 'Per poke: the world-frame stroke simulated (a relative poke resolved).'
+          items:
+            $ref: '#/components/schemas/PokeAction'
+          title: Actions
+          type: array
         blocked:
           description: 'Per poke: the fingertips could not come down at its start (something there); nothing moved.'
           items:
@@ -739,10 +785,13 @@ components:
           $ref: '#/components/schemas/SceneSpec'
           description: The scene (its fixtures and objects); poses below override its objects'.
         sequences:
-          description: Poke sequences to roll out, each from the current poses.
+          description: Poke sequences to roll out, each from the current poses; a relative poke is placed at the pose its
+            object is in when the poke starts (after the sequence's earlier pokes).
           items:
             items:
-              $ref: '#/components/schemas/PokeAction'
+              anyOf:
+              - $ref: '#/components/schemas/PokeAction'
+              - $ref: '#/components/schemas/RelativePoke'
             maxItems: 8
             minItems: 1
             type: array

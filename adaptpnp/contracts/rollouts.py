@@ -4,7 +4,9 @@ A :class:`PokeAction` is one straight fingertip stroke at a fixed height: the cl
 come down at ``start`` (clear of everything), move ``length`` metres along ``heading`` at the stroke speed, and
 retract. The executor runs it as the ``poke`` primitive (its parameters travel in ``PlanStep.params``, see
 :meth:`PokeAction.to_params`); the twin simulates sequences of them with a kinematic pusher body in a pybullet
-world of the scene (``POST /v1/rollouts``).
+world of the scene (``POST /v1/rollouts``). A :class:`RelativePoke` is the same stroke given relative to an object's
+pose (the MPPI baseline's parameters); a rollout places it at the pose the earlier pokes of its sequence left the
+object in (:meth:`RelativePoke.resolve`), as the executor's arm will once those pokes have been carried out.
 """
 
 from __future__ import annotations
@@ -12,10 +14,12 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any
 
+import numpy as np
 from pydantic import Field
 
 from adaptpnp.contracts.common import Contract, FiniteFloat, Pose
 from adaptpnp.contracts.scene import SceneSpec
+from adaptpnp.geometry import box_corners
 
 #: The closed Panda fingers as a box: half extents along the stroke, across it and vertical, metres (the flat face
 #: across the closing axis is 5.2 cm wide; the fingers' links span 6.1 cm up from their tips).
@@ -29,6 +33,10 @@ HAND_ABOVE_TIP_M = 0.0465
 POKE_SPEED_MPS = 0.12
 #: Longest stroke a poke may ask for, metres.
 MAX_POKE_LENGTH_M = 0.3
+#: Gap between the leading face and the object's footprint where a relative poke's stroke starts, metres.
+APPROACH_GAP_M = 0.02
+#: Lowest fingertip height above the table of a relative poke, metres (the arm's clearance plus a margin).
+MIN_TIP_HEIGHT_M = 0.006
 
 
 class PokeAction(Contract):
@@ -74,6 +82,46 @@ class PokeAction(Contract):
         )
 
 
+class RelativePoke(Contract):
+    """One stroke relative to an object's pose: it starts behind the object's footprint and pushes into it."""
+
+    object: str = Field(description="The movable object whose current pose the stroke is placed against.")
+    heading: FiniteFloat = Field(description="Direction of the stroke: yaw of the motion in the xy plane, radians.")
+    offset: Annotated[float, Field(ge=-1.0, le=1.0)] = Field(
+        description="Where the stroke line passes the object's centre, across the heading, as a fraction of the "
+        "footprint's half width (positive: to the left of the motion)."
+    )
+    depth: Annotated[float, Field(gt=0.0, le=0.25)] = Field(
+        description="Stroke travel beyond the footprint's back (first contact), metres."
+    )
+    height: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
+        description="Fingertip height as a fraction of the object's current vertical extent above its lowest point "
+        "(at least the table top plus 6 mm)."
+    )
+
+    def resolve(self, scene: SceneSpec, poses: dict[str, Pose]) -> PokeAction:
+        """The world-frame stroke at the object's pose in ``poses`` (its scene pose when missing).
+
+        The stroke starts with its leading face :data:`APPROACH_GAP_M` behind the footprint: the fingers', or the
+        hand's (:data:`HAND_HALF_EXTENTS_M` along the stroke) when the hand comes down beside a taller object.
+        """
+        spec = scene.object(self.object)
+        pose = poses.get(self.object, spec.pose)
+        corners = box_corners(pose.position, pose.orientation, spec.size)
+        c = np.asarray(pose.position[:2], dtype=float)
+        u = np.array([math.cos(self.heading), math.sin(self.heading)])
+        n = np.array([-u[1], u[0]])
+        rel = corners[:, :2] - c
+        back = float((rel @ -u).max())
+        half_width = float(np.abs(rel @ n).max())
+        low, high = float(corners[:, 2].min()), float(corners[:, 2].max())
+        tip = max(scene.table.height + MIN_TIP_HEIGHT_M, low + self.height * (high - low))
+        lead = HAND_HALF_EXTENTS_M[0] if tip + HAND_ABOVE_TIP_M < high else PUSHER_HALF_EXTENTS_M[0]
+        start = c + n * self.offset * half_width - u * (back + APPROACH_GAP_M + lead)
+        length = APPROACH_GAP_M + self.depth + lead - PUSHER_HALF_EXTENTS_M[0]
+        return PokeAction(start=(float(start[0]), float(start[1])), heading=self.heading, length=length, tip_z=tip)
+
+
 class RolloutRequest(Contract):
     """Simulate sequences of pokes from the current object poses, each sequence from the same start state."""
 
@@ -81,8 +129,11 @@ class RolloutRequest(Contract):
     object_poses: dict[str, Pose] = Field(
         default_factory=dict, description="Current pose of each movable object; missing ones start at the scene's."
     )
-    sequences: list[Annotated[list[PokeAction], Field(min_length=1, max_length=8)]] = Field(
-        min_length=1, max_length=1024, description="Poke sequences to roll out, each from the current poses."
+    sequences: list[Annotated[list[PokeAction | RelativePoke], Field(min_length=1, max_length=8)]] = Field(
+        min_length=1,
+        max_length=1024,
+        description="Poke sequences to roll out, each from the current poses; a relative poke is placed at the pose "
+        "its object is in when the poke starts (after the sequence's earlier pokes).",
     )
     chunk_size: Annotated[int, Field(ge=1, le=1024)] = Field(
         default=8, description="Sequences per unit of work (one Celery task in celery mode)."
@@ -115,6 +166,9 @@ class RolloutOutcome(Contract):
     poses: list[dict[str, Pose]] = Field(description="Every movable object's pose after each poke, in order.")
     blocked: list[bool] = Field(
         description="Per poke: the fingertips could not come down at its start (something there); nothing moved."
+    )
+    actions: list[PokeAction] = Field(
+        default_factory=list, description="Per poke: the world-frame stroke simulated (a relative poke resolved)."
     )
 
 

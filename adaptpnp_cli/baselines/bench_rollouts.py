@@ -33,12 +33,12 @@ def mppi_request(samples: int, horizon: int, chunk_size: int, seed: int = 2000) 
     """One control step's rollout request on the Box scene, sampled as an MPPI episode samples it."""
     from adaptpnp.benchmarks import get
     from adaptpnp.contracts.rollouts import RolloutRequest
-    from adaptpnp_cli.baselines.mppi import MPPIController, MPPISettings, to_poke
+    from adaptpnp_cli.baselines.mppi import MPPIController, MPPISettings, rollout_sequences
 
     scene = get("box").make_scene(seed)
     poses = {o.name: o.pose for o in scene.objects}
     ctl = MPPIController(scene, MPPISettings(samples=samples, horizon=horizon), seed=seed)
-    seqs = [[to_poke(scene, poses, a) for a in seq] for seq in ctl.sample()]
+    seqs = rollout_sequences(scene, ctl.sample())
     return RolloutRequest(scene=scene, object_poses=poses, sequences=seqs, chunk_size=chunk_size)
 
 

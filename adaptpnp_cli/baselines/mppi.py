@@ -13,8 +13,10 @@ A poke is parameterised relative to the target object's observed pose, so the sa
 contact wherever the object went: ``heading`` (direction of the stroke, world yaw), ``offset`` (where the stroke
 line passes the object's centre, across the heading, as a fraction of the footprint's half width), ``depth``
 (stroke travel beyond first contact, metres) and ``height`` (fingertip height as a fraction of the object's
-current height). The stroke starts with its leading face :data:`APPROACH_GAP_M` behind the footprint: the fingers',
-or the hand's when the hand comes down beside a tall object (it is 2.2 cm thicker along the stroke).
+current height); it travels to the twin as a :class:`~adaptpnp.contracts.rollouts.RelativePoke`, which the rollout
+places at the pose the sequence's earlier pokes left the object in (where the executor will carry it out once the
+nominal sequence has been shifted), and the executed one is resolved at the observed pose. The stroke starts with
+its leading face 2 cm behind the footprint: the fingers', or the hand's when the hand comes down beside a tall object.
 
 The cost of a sequence is ``sum_t c(x_t) + c(x_H)`` with ``c = position error / position tolerance + orientation
 error / orientation tolerance`` (symmetry-aware; a region target: distance outside the region / 3 cm), plus
@@ -39,10 +41,8 @@ from pydantic_settings import BaseSettings, SettingsConfigDict
 
 from adaptpnp.contracts import EpisodeCreate, PlanStep, Pose, SceneSpec, StepRequest
 from adaptpnp.contracts.rollouts import (
-    HAND_ABOVE_TIP_M,
-    HAND_HALF_EXTENTS_M,
-    PUSHER_HALF_EXTENTS_M,
     PokeAction,
+    RelativePoke,
     RolloutRequest,
     RolloutResult,
 )
@@ -50,10 +50,6 @@ from adaptpnp.contracts.scene import orientation_error_deg, position_error_m
 from adaptpnp.geometry import box_corners
 from adaptpnp.panda import FINGERTIP_BELOW_TCP_M, MAX_REACH_M, SHOULDER_HEIGHT_M
 
-#: Gap between the fingertips and the object's footprint where a stroke starts, metres.
-APPROACH_GAP_M = 0.02
-#: Lowest fingertip height above the table, metres (the arm's clearance plus a margin).
-MIN_TIP_HEIGHT_M = 0.006
 #: Cost of an object that fell below the table top, and of a blocked poke (in tolerance units).
 FELL_COST = 100.0
 BLOCKED_COST = 1.0
@@ -136,26 +132,24 @@ def lowest_z(spec: Any, pose: Pose) -> float:
     return float(box_corners(pose.position, pose.orientation, spec.size)[:, 2].min())
 
 
+def relative_poke(scene: SceneSpec, params: np.ndarray) -> RelativePoke:
+    """The poke of parameters ``(heading, offset, depth, height)`` at the target object (wherever it is then)."""
+    heading, offset, depth, height = (float(v) for v in params)
+    return RelativePoke(object=scene.target.object, heading=heading, offset=offset, depth=depth, height=height)
+
+
 def to_poke(scene: SceneSpec, poses: dict[str, Pose], params: np.ndarray) -> PokeAction:
     """The world-frame poke of parameters ``(heading, offset, depth, height)`` at the target object's pose."""
-    name = scene.target.object
-    spec, pose = scene.object(name), poses[name]
-    heading, offset, depth, height = (float(v) for v in params)
-    corners = box_corners(pose.position, pose.orientation, spec.size)
-    c = np.asarray(pose.position[:2], dtype=float)
-    u = np.array([math.cos(heading), math.sin(heading)])
-    n = np.array([-u[1], u[0]])
-    rel = corners[:, :2] - c
-    back = float((rel @ -u).max())
-    half_width = float(np.abs(rel @ n).max())
-    low, high = float(corners[:, 2].min()), float(corners[:, 2].max())
-    top = scene.table.height
-    tip = max(top + MIN_TIP_HEIGHT_M, low + height * (high - low))
-    # the leading face: the fingers', or the hand's (2.2 cm ahead of them) when it comes down beside the object
-    lead = HAND_HALF_EXTENTS_M[0] if tip + HAND_ABOVE_TIP_M < high else PUSHER_HALF_EXTENTS_M[0]
-    start = c + n * offset * half_width - u * (back + APPROACH_GAP_M + lead)
-    length = APPROACH_GAP_M + depth + lead - PUSHER_HALF_EXTENTS_M[0]
-    return PokeAction(start=(float(start[0]), float(start[1])), heading=heading, length=length, tip_z=tip)
+    return relative_poke(scene, params).resolve(scene, poses)
+
+
+def rollout_sequences(scene: SceneSpec, params: np.ndarray) -> list[list[PokeAction | RelativePoke]]:
+    """The rollout request's sequences for ``samples`` x ``horizon`` x 4 parameters.
+
+    Relative pokes: the twin places each at the pose the sequence's earlier pokes left the object in, which is
+    where the executor will carry it out after the nominal sequence is shifted (the first at the observed pose).
+    """
+    return [[relative_poke(scene, a) for a in seq] for seq in params]
 
 
 def reachable(scene: SceneSpec, poke: PokeAction) -> bool:
@@ -209,12 +203,12 @@ class MPPIController:
             params[1 : 1 + n_explore, :, 0] = self.rng.uniform(-math.pi, math.pi, size=(n_explore, s.horizon))
         return clip_params(params, s)
 
-    def costs(self, result: RolloutResult, sequences: list[list[PokeAction]]) -> np.ndarray:
+    def costs(self, result: RolloutResult) -> np.ndarray:
         """The cost of every rolled-out sequence (with the penalties of its blocked and unreachable pokes)."""
         out = []
-        for o, seq in zip(result.outcomes, sequences, strict=True):
+        for o in result.outcomes:
             steps = [state_cost(self.scene, poses) for poses in o.poses]
-            unreachable = sum(not reachable(self.scene, poke) for poke in seq)
+            unreachable = sum(not reachable(self.scene, poke) for poke in o.actions)
             out.append(sum(steps) + steps[-1] + BLOCKED_COST * sum(o.blocked) + UNREACHABLE_COST * unreachable)
         return np.asarray(out)
 
@@ -268,14 +262,14 @@ def run_episode(
                 break
             for _ in range(s.iterations):
                 params = ctl.sample()
-                seqs = [[to_poke(scene, poses, a) for a in seq] for seq in params]
+                seqs = rollout_sequences(scene, params)
                 t0 = time.monotonic()
                 result = twin.rollouts(
                     RolloutRequest(scene=scene, object_poses=poses, sequences=seqs, chunk_size=s.chunk_size)
                 )
                 rollout_wall += time.monotonic() - t0
                 rollouts += len(seqs)
-                ctl.update(params, ctl.costs(result, seqs))
+                ctl.update(params, ctl.costs(result))
             action = to_poke(scene, poses, ctl.mean[0])
             step = PlanStep(primitive="poke", object=scene.target.object, params=action.to_params())
             feedback = executor.step(episode_id, StepRequest(step_id=f"{episode_id}-poke{k}", step=step))

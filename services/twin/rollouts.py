@@ -6,7 +6,9 @@ arm's collision geometry with the hand pointing down, :mod:`adaptpnp.contracts.r
 constraint whose pivot is moved along the stroke at the stroke speed every simulation step (a kinematic
 fingertip that still feels contact forces up to :data:`PUSHER_MAX_FORCE_N`). A poke whose start overlaps a body
 is ``blocked`` (the executor's fingertips would land on it) and moves nothing. After each stroke the pusher is
-withdrawn and the world simulated ``settle_s`` more seconds; every object's pose is then recorded.
+withdrawn and the world simulated ``settle_s`` more seconds; every object's pose is then recorded. A
+:class:`~adaptpnp.contracts.rollouts.RelativePoke` is placed at its object's pose when it starts: the start poses
+for a sequence's first poke, the simulated poses after the previous poke for the others.
 
 The rollout worlds live in their own per-process cache (:data:`ROLLOUT_WORLDS`), never in the sampler's
 :data:`services.twin.world_cache.WORLDS`: the pusher body would change the sampler's broadphase and with it its
@@ -33,7 +35,7 @@ import pybullet as p
 from pydantic import BaseModel, Field
 
 from adaptpnp.contracts.common import ErrorCode, Pose
-from adaptpnp.contracts.rollouts import PokeAction, RolloutOutcome, RolloutRequest, RolloutResult
+from adaptpnp.contracts.rollouts import PokeAction, RelativePoke, RolloutOutcome, RolloutRequest, RolloutResult
 from adaptpnp.contracts.scene import SceneSpec
 from adaptpnp.geometry import quat_from_yaw
 from services.twin.settle import TwinWorld
@@ -137,16 +139,27 @@ class RolloutWorld:
             p.stepSimulation(physicsClientId=cid)
         return True
 
-    def rollout(self, sequence_id: int, start: dict[str, Pose], actions: Sequence[PokeAction], request: RolloutRequest):
-        """One sequence from the start poses: the poses after each poke, and which were blocked."""
+    def rollout(
+        self,
+        sequence_id: int,
+        start: dict[str, Pose],
+        actions: Sequence[PokeAction | RelativePoke],
+        request: RolloutRequest,
+    ) -> RolloutOutcome:
+        """One sequence from the start poses: the poses after each poke, which were blocked, the strokes made."""
         self._put_pusher(_PARK, (0, 0, 0, 1))
         self.twin.place_all({n: pose.as_tuple() for n, pose in start.items()})
         poses: list[dict[str, Pose]] = []
         blocked: list[bool] = []
+        strokes: list[PokeAction] = []
+        current = start
         for action in actions:
-            blocked.append(not self.poke(action, request.speed_mps, request.settle_s))
-            poses.append(self.twin.world.object_poses())
-        return RolloutOutcome(sequence_id=sequence_id, poses=poses, blocked=blocked)
+            stroke = action.resolve(request.scene, current) if isinstance(action, RelativePoke) else action
+            strokes.append(stroke)
+            blocked.append(not self.poke(stroke, request.speed_mps, request.settle_s))
+            current = self.twin.world.object_poses()
+            poses.append(current)
+        return RolloutOutcome(sequence_id=sequence_id, poses=poses, blocked=blocked, actions=strokes)
 
 
 class RolloutWorldCache(WorldLRU[RolloutWorld]):
@@ -166,13 +179,20 @@ ROLLOUT_WORLDS = RolloutWorldCache()
 
 
 def validate_rollouts(request: RolloutRequest) -> None:
-    """``invalid_request`` for poses of objects the scene does not have."""
+    """``invalid_request`` for poses of objects, or relative pokes at objects, the scene does not have."""
     known = {o.name for o in request.scene.objects}
     unknown = sorted(set(request.object_poses) - known)
     if unknown:
         raise TwinError(
             ErrorCode.invalid_request,
             f"object_poses names unknown object(s) {', '.join(unknown)}; movable objects: {', '.join(sorted(known))}",
+        )
+    anchors = {a.object for seq in request.sequences for a in seq if isinstance(a, RelativePoke)}
+    if anchors - known:
+        raise TwinError(
+            ErrorCode.invalid_request,
+            f"relative pokes name unknown object(s) {', '.join(sorted(anchors - known))}; "
+            f"movable objects: {', '.join(sorted(known))}",
         )
 
 

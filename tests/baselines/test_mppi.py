@@ -7,8 +7,9 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import get
+from adaptpnp.contracts.rollouts import APPROACH_GAP_M, RolloutRequest
 from adaptpnp.geometry import box_corners
-from adaptpnp_cli.baselines.mppi import APPROACH_GAP_M, MPPIController, MPPISettings, run_episode, state_cost, to_poke
+from adaptpnp_cli.baselines.mppi import MPPIController, MPPISettings, run_episode, state_cost, to_poke
 from services.common.clients import ExecutorClient, TwinClient
 from services.common.transport import InProcessTransport
 from services.executor.app import create_app as executor_app
@@ -52,3 +53,28 @@ def test_a_tiny_mppi_episode_on_box_makes_progress() -> None:
     assert out["errors"] == []  # the executor's arm made every poke
     assert out["cost_trace"][-1] < start_cost  # the executed pokes moved the box toward its target
     assert out["stopped"] in ("success", "step_budget")
+
+
+def test_the_lookahead_rolls_out_what_the_shifted_sequence_will_execute() -> None:
+    """A sequence's later pokes are anchored at the object's pose after the earlier ones, in the rollout too.
+
+    After a poke is executed the nominal sequence is shifted and its next poke is placed relative to the object's
+    new observed pose; the rollout must have evaluated that same poke (not one anchored at the pose before the
+    first poke, which the object has left): two identical pushes move the box about twice as far as one.
+    """
+    from adaptpnp_cli.baselines.mppi import rollout_sequences
+    from services.twin.rollouts import InlineRolloutRunner, RolloutWorldCache, rollout_all
+
+    scene = get("box").make_scene(2000)
+    poses = {o.name: o.pose for o in scene.objects}
+    push = np.array([0.0, 0.0, 0.04, 0.4])
+    params = np.stack([push, push])[None]  # one sequence: the same push twice
+    request = RolloutRequest(scene=scene, object_poses=poses, sequences=rollout_sequences(scene, params))
+    (twice,) = rollout_all(request, InlineRolloutRunner(RolloutWorldCache(1))).outcomes
+    start = np.asarray(poses["box"].position[:2])
+    d1 = float(np.linalg.norm(np.asarray(twice.poses[0]["box"].position[:2]) - start))
+    d2 = float(np.linalg.norm(np.asarray(twice.poses[1]["box"].position[:2]) - start))
+    assert d1 > 0.02 and d2 > 1.6 * d1, (d1, d2)
+    # the second poke the twin simulated is the one the executor would run from the pose the first one left
+    second = to_poke(scene, twice.poses[0], push)
+    assert twice.actions[1] == second

@@ -7,7 +7,7 @@ import math
 from fastapi.testclient import TestClient
 
 from adaptpnp.benchmarks import get
-from adaptpnp.contracts.rollouts import PokeAction, RolloutRequest, RolloutResult
+from adaptpnp.contracts.rollouts import PokeAction, RelativePoke, RolloutRequest, RolloutResult
 from services.twin.app import create_app
 from services.twin.rollouts import InlineRolloutRunner, RolloutWorldCache, rollout_all
 from services.twin.settings import TwinSettings
@@ -48,5 +48,24 @@ def test_rollouts_endpoint_and_the_sampler_cache_untouched() -> None:
     assert len(WORLDS) == before  # rollouts build their own worlds (with the pusher), not the sampler's
     bad = _box_request(2).model_dump(mode="json")
     bad["object_poses"] = {"ghost": {"position": [0, 0, 0]}}
+    r = client.post("/v1/rollouts", json=bad)
+    assert r.status_code == 422 and "ghost" in r.json()["detail"]
+
+
+def test_relative_pokes_are_placed_where_the_object_is_and_unknown_anchors_refused() -> None:
+    scene = get("box").make_scene(2000)
+    rel = RelativePoke(object="box", heading=0.0, offset=0.0, depth=0.04, height=0.4)
+    request = RolloutRequest(scene=scene, sequences=[[rel, rel], [rel]], chunk_size=1)
+    one = rollout_all(request, InlineRolloutRunner(RolloutWorldCache(1)))
+    both = rollout_all(request.model_copy(update={"chunk_size": 2}), InlineRolloutRunner(RolloutWorldCache(1)))
+    assert [o.model_dump() for o in one.outcomes] == [o.model_dump() for o in both.outcomes]
+    first, second = one.outcomes[0].actions
+    assert first == rel.resolve(scene, {})  # the first at the start poses (the scene's here)
+    assert second == rel.resolve(scene, one.outcomes[0].poses[0])  # the second where the first left the box
+    assert second.start[0] - first.start[0] > 0.02  # ... which is further along +x
+    assert one.outcomes[1].poses[0] == one.outcomes[0].poses[0]
+    client = TestClient(create_app(TwinSettings(mode="inline")))
+    bad = request.model_dump(mode="json")
+    bad["sequences"][0][0]["object"] = "ghost"
     r = client.post("/v1/rollouts", json=bad)
     assert r.status_code == 422 and "ghost" in r.json()["detail"]
