@@ -52,15 +52,18 @@ class CustomScene(Contract):
 
     spec: SceneSpec = Field(
         description="The full scene specification. Plain boxes described with their body axes in another order "
-        "than the benchmark's are relabelled (docs/scenes.md, 'Body axes')."
+        "than the benchmark's are relabelled (docs/scenes.md, 'Body axes'); a mesh standing on the table must be "
+        "in one of its stable resting poses (docs/scenes.md, 'Meshes')."
     )
 
     @field_validator("spec")
     @classmethod
     def _canonical_axes(cls, spec: SceneSpec) -> SceneSpec:
-        from adaptpnp.contracts.scene import with_canonical_box_axes
+        from adaptpnp.contracts.scene import check_mesh_rests, with_canonical_box_axes
 
-        return with_canonical_box_axes(spec)
+        spec = with_canonical_box_axes(spec)
+        check_mesh_rests(spec)
+        return spec
 
 
 class TaskOptions(Contract):

@@ -42,6 +42,8 @@ class Shape(StrEnum):
 
 #: How far (metres) a mesh's scaled bounding box may disagree with its body's ``size``.
 MESH_SIZE_TOLERANCE_M = 0.001
+#: Longest inline mesh file ('data', base64 or text), characters.
+MAX_MESH_DATA_CHARS = 4_000_000
 
 
 class MeshSpec(Contract):
@@ -63,11 +65,45 @@ class MeshSpec(Contract):
     scale: Annotated[float, Field(gt=0.0, le=100.0, allow_inf_nan=False)] = Field(
         default=1.0, description="Uniform scale applied to the mesh (after a named asset's own)."
     )
+    data: str | None = Field(
+        default=None,
+        max_length=MAX_MESH_DATA_CHARS,
+        description="Inline mesh file (OBJ, STL or GLB; see 'format' and 'encoding'), read with trimesh when the "
+        "spec is validated and replaced by its 'vertices' and 'faces' (the stored spec carries those). A GLB's "
+        "geometry is merged with its node transforms applied; glTF is y-up, so pose the body accordingly.",
+    )
+    format: Literal["obj", "stl", "glb"] | None = Field(
+        default=None, description="File format of 'data' (required with it)."
+    )
+    encoding: Literal["base64", "text"] = Field(
+        default="base64", description="How 'data' is encoded: base64 (any format), or text (OBJ, ASCII STL)."
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _decode_data(cls, raw: object) -> object:
+        if not isinstance(raw, dict) or raw.get("data") is None:
+            return raw
+        if raw.get("vertices") is not None or raw.get("faces") is not None or raw.get("asset") is not None:
+            raise ValueError("a mesh needs exactly one of 'asset', inline 'vertices' + 'faces' and 'data'")
+        if raw.get("format") is None:
+            raise ValueError("mesh 'data' needs its 'format' ('obj', 'stl' or 'glb')")
+        from adaptpnp.assets import MeshError, decode_mesh
+
+        data = raw["data"]
+        if not isinstance(data, str) or len(data) > MAX_MESH_DATA_CHARS:
+            raise ValueError(f"mesh 'data' must be a string of at most {MAX_MESH_DATA_CHARS} characters")
+        try:
+            vertices, faces = decode_mesh(data, str(raw["format"]), str(raw.get("encoding", "base64")))
+        except MeshError as exc:
+            raise ValueError(str(exc)) from None
+        out = {k: v for k, v in raw.items() if k not in ("data", "format", "encoding")}
+        return {**out, "vertices": vertices, "faces": faces}
 
     @model_validator(mode="after")
     def _one_source(self) -> MeshSpec:
         if (self.asset is None) == (self.vertices is None and self.faces is None):
-            raise ValueError("a mesh needs exactly one of 'asset' and inline 'vertices' + 'faces'")
+            raise ValueError("a mesh needs exactly one of 'asset', inline 'vertices' + 'faces' and 'data'")
         if self.faces is not None and self.vertices is not None:
             n = len(self.vertices)
             if any(not 0 <= i < n for f in self.faces for i in f):
@@ -314,7 +350,7 @@ class SceneSpec(Contract):
         cx, cy = self.table.center
         hx, hy = self.table.size[0] / 2, self.table.size[1] / 2
         for body in [*self.fixtures, *self.objects]:
-            corners = box_corners(body.pose.position, body.pose.orientation, body.size)
+            corners = body_points(body)
             over_table = (
                 corners[:, 0].max() > cx - hx
                 and corners[:, 0].min() < cx + hx
@@ -333,7 +369,7 @@ class SceneSpec(Contract):
                 )
         for obj in self.objects:
             x, y, _ = obj.pose.position
-            lowest = float(box_corners(obj.pose.position, obj.pose.orientation, obj.size)[:, 2].min())
+            lowest = float(body_points(obj)[:, 2].min())
             if not (abs(x - cx) <= hx and abs(y - cy) <= hy):
                 raise ValueError(
                     f"object {obj.name!r} at (x={x:.3f}, y={y:.3f}) m is not over the table (x {cx - hx:.3f}..."
@@ -395,6 +431,55 @@ def with_canonical_box_axes(spec: SceneSpec) -> SceneSpec:
     if objects == list(spec.objects):
         return spec
     return spec.model_copy(update={"objects": objects, "target": target})
+
+
+#: A mesh object (or its target pose) whose lowest point is within this of the table top rests on the table: its
+#: orientation must be one of its stable resting poses (:func:`check_mesh_rests`).
+MESH_REST_GAP_M = 0.01
+#: How far (degrees) the down side of a mesh resting on the table may be from that of its nearest stable pose.
+MESH_REST_TOLERANCE_DEG = 10.0
+
+
+def check_mesh_rests(spec: SceneSpec) -> None:
+    """``ValueError`` when a mesh object, or the target pose of one, stands on the table in an orientation it cannot
+    rest in: its down side more than :data:`MESH_REST_TOLERANCE_DEG` from every stable resting pose trimesh finds
+    (:func:`adaptpnp.assets.resting_poses`). The message lists the nearest poses at the given heading, with the
+    centre's height above the table. A mesh that starts higher than :data:`MESH_REST_GAP_M` above the table, or
+    near a fixture (leaning on it), is not checked: it settles where physics puts it.
+
+    Applied where a user's scene enters (``CustomScene``), like :func:`with_canonical_box_axes`: mid-episode specs
+    carry objects held in the gripper.
+    """
+    from adaptpnp.assets import nearest_resting, resting_poses
+    from adaptpnp.geometry import heading_of, with_heading
+
+    top = spec.table.height
+    for obj in spec.objects:
+        if obj.mesh is None:
+            continue
+        poses = [("object", obj.pose)]
+        if spec.target.object == obj.name and spec.target.pose is not None:
+            poses.append(("target pose of", spec.target.pose))
+        for what, pose in poses:
+            body = obj.model_copy(update={"pose": pose})
+            if float(body_points(body)[:, 2].min()) > top + MESH_REST_GAP_M:
+                continue
+            if any(body_penetration(body, f) > -0.005 for f in spec.fixtures):
+                continue
+            angle, _ = nearest_resting(obj.mesh, pose.orientation)
+            if angle <= MESH_REST_TOLERANCE_DEG:
+                continue
+            yaw = heading_of(pose.orientation)
+            options = "; ".join(
+                f"orientation ({', '.join(f'{c:.4f}' for c in with_heading(r.orientation, yaw))}) with its centre "
+                f"{r.height:.4f} m above the table ({100 * r.probability:.0f}%)"
+                for r in resting_poses(obj.mesh)[:3]
+            )
+            raise ValueError(
+                f"{what} {obj.name!r} (a mesh) stands on the table in an orientation it cannot rest in: its down side "
+                f"is {angle:.0f} deg from the nearest of its stable resting poses (at most "
+                f"{MESH_REST_TOLERANCE_DEG:.0f}); the most probable ones, at its heading: {options}"
+            )
 
 
 def canonical_box_axes(obj: BodySpec) -> tuple[tuple[float, float, float], np.ndarray] | None:
@@ -486,11 +571,52 @@ def _box_depth(a: tuple[np.ndarray, np.ndarray, np.ndarray], b: tuple[np.ndarray
     return depth
 
 
+def body_points(body: BodySpec) -> np.ndarray:
+    """World points whose convex hull bounds the body at its spec pose: a mesh's convex hull vertices, else the
+    corners of its box (a compound's bounding box)."""
+    if body.mesh is not None:
+        from adaptpnp.assets import world_hull
+
+        return world_hull(body.mesh, body.pose.position, body.pose.orientation)
+    return box_corners(body.pose.position, body.pose.orientation, body.size)
+
+
+#: Sides of the prism a cylinder is taken as when it is checked against a mesh (circumscribed: 2% wider at most).
+CYLINDER_PRISM_SIDES = 16
+
+
+def _polytopes(body: BodySpec) -> list[np.ndarray]:
+    """The body as a union of convex pieces, each as its vertices in the world frame (for checks against meshes):
+    a mesh's convex hull, a compound's parts, a cylinder's circumscribed 16-sided prism, a box's corners."""
+    from adaptpnp.geometry import quat_to_matrix
+
+    if body.mesh is not None:
+        return [body_points(body)]
+    centre = np.asarray(body.pose.position, dtype=float)
+    rot = quat_to_matrix(body.pose.orientation)
+    if body.parts is not None:
+        return [centre + box_corners(pt.pose.position, pt.pose.orientation, pt.size) @ rot.T for pt in body.parts]
+    if body.shape is Shape.cylinder:
+        n = CYLINDER_PRISM_SIDES
+        r = body.size[0] / 2 / math.cos(math.pi / n)
+        ang = 2 * math.pi * np.arange(n) / n
+        ring = np.stack([r * np.cos(ang), r * np.sin(ang), np.zeros(n)], axis=1)
+        half = np.array([0.0, 0.0, body.size[2] / 2])
+        local = np.concatenate([ring - half, ring + half])
+        return [centre + local @ rot.T]
+    return [body_points(body)]
+
+
 def body_penetration(a: BodySpec, b: BodySpec) -> float:
     """How deep two bodies' shapes interpenetrate at their spec poses, metres (negative or ~0: apart or touching).
 
     Exact for boxes and compounds of boxes (the separating-axis test); cylinders are taken as octagonal prisms.
+    A mesh is its convex hull (:func:`adaptpnp.assets.convex_depth`; a cylinder then a 16-sided prism).
     """
+    if a.mesh is not None or b.mesh is not None:
+        from adaptpnp.assets import convex_depth
+
+        return max(convex_depth(x, y) for x in _polytopes(a) for y in _polytopes(b))
     best = -math.inf
     for pa in _convex_boxes(a):
         for pb in _convex_boxes(b):

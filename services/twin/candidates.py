@@ -1,5 +1,5 @@
 """What every candidate generator shares: the seeded stream of each candidate, the resting height of an orientation
-and the heading sampled around."""
+(a mesh's from its contact shape) and the heading sampled around."""
 
 from __future__ import annotations
 
@@ -14,7 +14,12 @@ from adaptpnp.geometry import box_corners, heading_of
 
 
 def resting_offset(obj: ObjectSpec, orientation: Sequence[float]) -> float:
-    """Height of the object's centre above its lowest point at an orientation (the same for any heading)."""
+    """Height of the object's centre above its lowest point at an orientation (the same for any heading): a mesh's
+    from its contact shape (:func:`adaptpnp.assets.resting_height`), a box's or cylinder's from its box."""
+    if obj.mesh is not None:
+        from adaptpnp.assets import resting_height
+
+        return resting_height(obj.mesh, orientation)
     corners = box_corners((0.0, 0.0, 0.0), orientation, obj.size)
     return float(-corners[:, 2].min())
 

@@ -26,13 +26,20 @@ from services.twin.types import Placement
 TARGET_YAW_RANGE_RAD = math.radians(5.0)
 #: An object tilted less than this from its nearest resting face lies on that face (moveto keeps it).
 ON_FACE_DEG = 10.0
+#: A mesh held off every resting pose is placed on its this many most probable ones.
+MESH_RESTS = 2
 
 
 def resting_orientations(obj: ObjectSpec) -> list[tuple[float, tuple[float, float, float, float]]]:
     """Every orientation in which the object rests on one of its faces, heading 0, with its centre's height
     above the support: a box on each of its six faces; a cylinder on either end or on its side. Sorted by
-    that height, lowest (most stable) first."""
+    that height, lowest (most stable) first. A mesh: its stable resting poses (:func:`adaptpnp.assets.resting_poses`,
+    computed with trimesh), most probable first instead."""
     out = []
+    if obj.mesh is not None:
+        from adaptpnp.assets import resting_poses
+
+        return [(r.height, r.orientation) for r in resting_poses(obj.mesh)]
     if obj.shape is Shape.box:
         for i in range(3):
             for sign in (1.0, -1.0):
@@ -61,7 +68,8 @@ def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     held tilted after a grasp off a wall or a ramp) they rest on its most stable faces (the lowest centre,
     within 1 mm: a card's two broad faces), candidate ``k`` on face ``k mod F``, heading ``anchor_yaw``
     (else the current heading) with the same (x, y, yaw) sampling; candidates ``0..F-1`` stand exactly at
-    the anchor.
+    the anchor. A mesh's faces are its stable resting poses (trimesh): held off all of them, it is placed on its
+    :data:`MESH_RESTS` most probable ones.
     """
     assert request.step.object is not None
     obj = request.scene.object(request.step.object)
@@ -72,6 +80,8 @@ def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
         stable = [tuple(float(c) for c in request.anchor_pose.orientation)]
     elif min(math.degrees(angle_between(up_now, up_in_body(q))) for _, q in faces) <= ON_FACE_DEG:
         return generate_se2(request, sample_ids)
+    elif obj.mesh is not None:
+        stable = [q for _, q in faces[:MESH_RESTS]]  # its most probable resting poses
     else:
         lowest = faces[0][0]
         stable = [q for h, q in faces if h <= lowest + 0.001]

@@ -37,6 +37,25 @@ def edge_rotations(q: Sequence[float]) -> list[tuple[float, float, float, float]
     return out
 
 
+#: A mesh's resting pose whose down side is within this of the current one's is the one it rests on now.
+SAME_REST_DEG = 10.0
+
+
+def mesh_rotations(obj: ObjectSpec, q: Sequence[float]) -> list[tuple[float, float, float, float]]:
+    """A mesh's other stable resting poses (trimesh's, :func:`adaptpnp.assets.resting_poses`), most probable first,
+    each at the current heading: a mesh has no faces to tip over an edge onto, but it has these."""
+    from adaptpnp.assets import resting_poses
+
+    assert obj.mesh is not None
+    up = quat_to_matrix(q)[2, :]
+    yaw = heading_of(q)
+    return [
+        with_heading(r.orientation, yaw)
+        for r in resting_poses(obj.mesh)
+        if float(np.dot(r.up(), up)) < math.cos(math.radians(SAME_REST_DEG))
+    ]
+
+
 def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[Placement]:
     """Tipped onto a neighbouring face about a support edge, then (x, y, yaw) around the anchor on that face.
 
@@ -44,12 +63,13 @@ def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     candidates ``0..F-1`` stand exactly at the anchor, the heading kept (or ``anchor_yaw``); later ones
     are drawn like push candidates. A face that stands the object up (its centre rises) over a low fixed
     stop at its leading bottom edge (:func:`adaptpnp.pivot.find_stop`, the support the rotate skill
-    pivots against) lands where that pivot puts it instead (:func:`stand_up_landings`).
+    pivots against) lands where that pivot puts it instead (:func:`stand_up_landings`). A mesh's faces are its
+    other stable resting poses (:func:`mesh_rotations`).
     """
     assert request.step.object is not None
     obj = request.scene.object(request.step.object)
     current = current_poses(request)[obj.name]
-    faces = edge_rotations(current.orientation)
+    faces = mesh_rotations(obj, current.orientation) if obj.mesh is not None else edge_rotations(current.orientation)
     if not faces:
         raise TwinError(
             ErrorCode.invalid_request, f"{obj.name!r} rests on no face with a horizontal edge; it cannot be rotated"

@@ -1,0 +1,153 @@
+"""Scenes with a mesh object from the shipped assets, generated per seed, and their measurement through the API.
+
+A mesh scene is the Box task's table and camera with one mesh object (a named asset of :mod:`adaptpnp.assets`)
+in place of the box: it rests in one of its stable resting poses (trimesh's; the one nearest the asset's upright
+orientation unless ``rest`` picks another), at a seeded place and heading in the near half of the table, and its
+target pose is the same resting pose at a seeded place 15-30 cm away, turned up to 45 degrees. Both lie within the
+arm's comfortable reach.
+
+    python -m adaptpnp_cli.mesh_scenes export --asset duck --seed 3 --out duck3.json   # a POST /v1/tasks body
+    python -m adaptpnp_cli.mesh_scenes measure --assets duck,bunny,stone --seeds 0-4    # episodes, a table
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from adaptpnp.assets import MeshError, load_mesh, nearest_resting, resting_poses
+from adaptpnp.benchmarks import get
+from adaptpnp.contracts.scene import MeshSpec
+from adaptpnp.geometry import with_heading
+
+#: The distance (metres) between a mesh scene's start and target positions: uniform in this range.
+TARGET_DISTANCE_M = (0.15, 0.30)
+#: The largest heading change (radians) between start and target.
+TARGET_TURN_RAD = math.radians(45.0)
+
+
+def mesh_scene(
+    asset: str, seed: int, *, scale: float = 1.0, mass: float = 0.2, friction: float = 0.8, rest: int | None = None
+) -> dict[str, Any]:
+    """A ``POST /v1/tasks`` body: the mesh ``asset`` on the Box table, resting in its ``rest``-th most probable
+    stable pose (None: the one nearest the asset's upright orientation), start and target pose drawn from ``seed``
+    (the module docstring gives the ranges)."""
+    mesh = MeshSpec(asset=asset, scale=scale)
+    extents = [float(e) for e in load_mesh(asset, None, None, scale).extents]
+    poses = resting_poses(mesh)
+    pose = nearest_resting(mesh, (0.0, 0.0, 0.0, 1.0))[1] if rest is None else poses[min(rest, len(poses) - 1)]
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 12]))
+    spec = get("box").make_scene(seed).model_dump(mode="json")
+    top = spec["table"]["height"]
+    x, y = 0.42 + rng.uniform(-0.05, 0.05), rng.uniform(-0.15, 0.15)
+    dist, bearing = rng.uniform(*TARGET_DISTANCE_M), rng.uniform(-math.pi, math.pi)
+    tx = float(np.clip(x + dist * math.cos(bearing), 0.35, 0.62))
+    ty = float(np.clip(y + dist * math.sin(bearing), -0.30, 0.30))
+    yaw = rng.uniform(-math.pi, math.pi)
+    tyaw = yaw + rng.uniform(-TARGET_TURN_RAD, TARGET_TURN_RAD)
+    name = "".join(c for c in asset.lower().split(".")[0] if c.isalnum() or c == "_")[:32] or "mesh"
+    name = name if name[0].isalpha() else f"m{name}"[:32]
+    spec["name"] = f"mesh-{name}-{seed}"
+    spec["objects"] = [
+        {
+            "name": name,
+            "shape": "mesh",
+            "mesh": {"asset": asset, "scale": scale},
+            "size": extents,
+            "pose": {"position": [x, y, top + pose.height], "orientation": list(with_heading(pose.orientation, yaw))},
+            "friction": friction,
+            "mass": mass,
+            "color": [0.9, 0.75, 0.15, 1.0],
+        }
+    ]
+    spec["target"] = {
+        "object": name,
+        "pose": {"position": [tx, ty, top + pose.height], "orientation": list(with_heading(pose.orientation, tyaw))},
+    }
+    return {
+        "instruction": f"Move the {name} to the translucent target pose.",
+        "scene": {"spec": spec},
+        "options": {"seed": seed},
+    }
+
+
+def _seeds(text: str) -> list[int]:
+    if "-" in text:
+        lo, hi = text.split("-", 1)
+        return list(range(int(lo), int(hi) + 1))
+    return [int(s) for s in text.split(",")]
+
+
+def measure(assets: list[str], seeds: list[int], out: Path | None = None) -> list[dict[str, Any]]:
+    """Run every asset x seed mesh scene through the embedded stack (offline planner); one row per episode."""
+    from adaptpnp_cli.embedded import EmbeddedStack
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp, EmbeddedStack(Path(tmp), planner_backend="offline") as stack:
+        for asset in assets:
+            for seed in seeds:
+                t0 = time.perf_counter()
+                task = stack.run(stack.submit(mesh_scene(asset, seed)))
+                r = task.result
+                plans = [str(j.summary.get("plan", "?")) for j in stack.jobs(task.id) if j.kind.value == "plan"]
+                row = {
+                    "asset": asset,
+                    "seed": seed,
+                    "success": bool(r and r.success),
+                    "position_error_cm": round(100 * r.position_error_m, 2) if r and r.position_error_m else None,
+                    "orientation_error_deg": round(r.orientation_error_deg, 1)
+                    if r and r.orientation_error_deg is not None
+                    else None,
+                    "replans": r.replans if r else None,
+                    "plans": plans,
+                    "wall_s": round(time.perf_counter() - t0, 1),
+                    "message": r.message if r else str(task.error),
+                }
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+    if out is not None:
+        out.write_text(json.dumps(rows, indent=1) + "\n")
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m adaptpnp_cli.mesh_scenes", description=__doc__.split("\n")[0])
+    sub = ap.add_subparsers(dest="cmd", required=True)
+    ex = sub.add_parser("export", help="write one mesh scene's POST /v1/tasks body")
+    ex.add_argument("--asset", default="duck")
+    ex.add_argument("--seed", type=int, default=0)
+    ex.add_argument("--scale", type=float, default=1.0)
+    ex.add_argument("--out")
+    me = sub.add_parser("measure", help="run asset x seed mesh scenes through the embedded API (offline planner)")
+    me.add_argument("--assets", default="duck,bunny,stone")
+    me.add_argument("--seeds", default="0-4", help="a range 'a-b' or a list 'a,b,c'")
+    me.add_argument("--out")
+    args = ap.parse_args(argv)
+    try:
+        if args.cmd == "export":
+            text = json.dumps(mesh_scene(args.asset, args.seed, scale=args.scale), indent=1)
+            if args.out:
+                Path(args.out).write_text(text + "\n")
+            else:
+                print(text)
+            return 0
+        rows = measure(args.assets.split(","), _seeds(args.seeds), Path(args.out) if args.out else None)
+    except MeshError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    for asset in dict.fromkeys(r["asset"] for r in rows):
+        mine = [r for r in rows if r["asset"] == asset]
+        print(f"{asset}: {sum(r['success'] for r in mine)}/{len(mine)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,107 @@
+"""The twin's sub-goal candidates for a mesh object rest on its computed stable poses (trimesh), at its contact
+shape's height: push keeps the pose it rests in, moveto places a held mesh on its most probable poses, rotate
+turns it onto its other poses; settled in pybullet, they are feasible."""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from typing import Any
+
+import numpy as np
+import pytest
+
+from adaptpnp.assets import nearest_resting, resting_height, resting_poses
+from adaptpnp.contracts import PlanStep, Pose, SampleRequest, SceneSpec
+from adaptpnp.geometry import quat_from_axis_angle, quat_multiply
+from adaptpnp_cli.mesh_scenes import mesh_scene
+from services.twin.generators import generate
+from services.twin.moveto_sampler import MESH_RESTS
+from services.twin.pipeline import evaluate_all
+from services.twin.world_cache import WorldCache
+
+
+def scene(asset: str, seed: int = 1) -> SceneSpec:
+    return SceneSpec.model_validate(mesh_scene(asset, seed)["scene"]["spec"])
+
+
+def request(spec: SceneSpec, primitive: str, **fields: Any) -> SampleRequest:
+    name = spec.objects[0].name
+    assert spec.target.pose is not None
+    base: dict[str, Any] = {
+        "scene": spec,
+        "step": PlanStep(primitive=primitive, object=name, params={"place": "target"}),
+        "anchor": spec.target.pose.position,
+        "n_candidates": 24,
+        "chunk_size": 24,
+        "render": False,
+        "seed": 5,
+    }
+    base.update(fields)
+    return SampleRequest(**base)
+
+
+def feasible(req: SampleRequest) -> tuple[list, Counter]:
+    ev = evaluate_all(req)
+    return [o for o in ev.outcomes if o.pose is not None], Counter(o.reason for o in ev.outcomes if o.pose is None)
+
+
+@pytest.mark.parametrize("asset", ["duck", "teddy"])
+def test_push_candidates_keep_the_resting_pose_at_the_contact_height(asset: str) -> None:
+    spec = scene(asset)
+    obj = spec.objects[0]
+    assert obj.mesh is not None
+    cands = generate(request(spec, "push"), range(24))
+    for c in cands:
+        assert nearest_resting(obj.mesh, c.orientation)[0] < 1.0
+        assert c.position[2] == pytest.approx(resting_height(obj.mesh, obj.pose.orientation), abs=1e-9)
+    ok, rejected = feasible(request(spec, "push"))
+    assert len(ok) >= 20, rejected  # the bounding box put a lying duck 1-2 mm into the table: all interpenetrating
+
+
+def test_moveto_places_a_held_mesh_on_its_most_probable_resting_poses() -> None:
+    spec = scene("duck")
+    obj = spec.objects[0]
+    assert obj.mesh is not None
+    held = Pose(
+        position=(0.45, 0.0, 0.25),
+        orientation=tuple(quat_multiply(quat_from_axis_angle((1.0, 0.0, 0.0), math.radians(50)), obj.pose.orientation)),
+    )
+    req = request(spec, "moveto", object_poses={obj.name: held}, anchor=(0.5, 0.1, 0.0), anchor_yaw=0.3)
+    cands = generate(req, range(24))
+    rests = resting_poses(obj.mesh)[:MESH_RESTS]
+    used = Counter(min(range(len(rests)), key=lambda i: -float(np.dot(rests[i].up(), _up(c.orientation)))) for c in cands)
+    assert set(used) == set(range(MESH_RESTS))
+    for c in cands:
+        angle, rest = nearest_resting(obj.mesh, c.orientation)
+        assert angle < 1.0 and c.position[2] == pytest.approx(rest.height, abs=1e-6)
+    ok, rejected = feasible(req)
+    assert len(ok) >= 20, rejected
+
+
+def test_rotate_turns_a_mesh_onto_its_other_resting_poses() -> None:
+    spec = scene("bunny")
+    obj = spec.objects[0]
+    assert obj.mesh is not None
+    now = nearest_resting(obj.mesh, obj.pose.orientation)[1]
+    req = request(spec, "rotate", anchor=obj.pose.position)
+    cands = generate(req, range(24))
+    others = [r for r in resting_poses(obj.mesh) if float(np.dot(r.up(), now.up())) < math.cos(math.radians(10))]
+    assert len(others) >= 3
+    for c in cands:
+        angle, rest = nearest_resting(obj.mesh, c.orientation)
+        assert angle < 1.0 and rest != now
+    ok, rejected = feasible(req)
+    assert len(ok) >= 12, rejected
+
+
+def _up(q: Any) -> np.ndarray:
+    from adaptpnp.geometry import up_in_body
+
+    return up_in_body(q)
+
+
+def test_mesh_worlds_are_cached_like_any_scene() -> None:
+    cache = WorldCache(2)
+    spec = scene("duck")
+    assert cache.get(spec) is cache.get(spec)
