@@ -78,6 +78,13 @@ TILTED_GOAL_SHORT_M = 0.01
 TILTED_YAW_SLACK_RAD = math.radians(10.0)
 #: Goals tilted more than this (standing) have no well-defined lean direction: no pushing on for them.
 TILT_PUSH_ON_MAX_RAD = math.radians(75.0)
+#: Fingertip height above the table a push keeps to when the object is tall enough (1.6 cm or more), metres.
+LOW_TIP_M = TABLE_CLEARANCE_M + 0.005
+#: The lowest fingertip height any push uses (a card thinner than 1.6 cm, pushed at its mid-height): the arm's
+#: table clearance plus 0.5 mm for the fingertips' sag while pushing, metres.
+MIN_PUSH_TIP_M = TABLE_CLEARANCE_M + 0.0005
+#: Least gap between the hand's lower face and a tall object's top while the fingertips push its face, metres.
+HAND_CLEARANCE_M = 0.004
 #: Pusher force (N) that counts as jammed while pushing an object up an incline.
 CLIMB_BLOCKING_FORCE_N = 45.0
 
@@ -223,6 +230,21 @@ def plan_rotation(
     return PushPlan("rotate", start, touch + normal * length, normal, point, length, lever, edge_on=True)
 
 
+def push_tip_height(height: float) -> float:
+    """Fingertip height above the table for pushing an object ``height`` tall (its world-z extent), metres.
+
+    No lower than mid-height and the hand's lower face 8 mm above the object's top, whichever is lower (a short
+    object is pushed low); never so low that the hand, which overhangs the fingertips along the push (2.4 cm
+    across the closing axis, 7.6 cm along it), meets a tall object's top: its lower face stays
+    ``HAND_CLEARANCE_M`` above it; and never below 8 mm above the table, except on an object thinner than
+    1.6 cm, which is pushed at its mid-height, down to ``MIN_PUSH_TIP_M`` (so a 1 cm card meets the
+    fingertips' faces over its upper half instead of passing under them).
+    """
+    tip = min(height / 2, height + 0.008 - HAND_ABOVE_FINGERTIP_M)
+    tip = max(tip, height + HAND_CLEARANCE_M - HAND_ABOVE_FINGERTIP_M)
+    return max(tip, min(LOW_TIP_M, height / 2), MIN_PUSH_TIP_M)
+
+
 def push_heights(world: World, name: str) -> tuple[float, float]:
     """Tool-centre-point heights for pushing (fingertips about half the object's height) and for transit."""
     spec = world.object_spec(name)
@@ -230,12 +252,11 @@ def push_heights(world: World, name: str) -> tuple[float, float]:
     pose = world.get_pose(name)
     low = lowest_point_z(spec, pose)
     high = 2 * float(pose.position[2]) - low  # the object's top
-    h = max(high - top, 0.005)
-    # fingertips near mid-height, but the hand's lower face must clear the object's top by 8 mm
-    tip = max(TABLE_CLEARANCE_M + 0.005, min(h / 2, h + 0.008 - HAND_ABOVE_FINGERTIP_M))
+    h = max(high - top, 0.001)
+    tip = push_tip_height(h)
     if tilt(pose) > TILTED_GOAL_RAD:
         # a tilted object (leaning on a wall, lying on a ramp): push its low end, just above its lowest point
-        tip = max(TABLE_CLEARANCE_M + 0.005, low - top + 0.008)
+        tip = max(LOW_TIP_M, low - top + 0.008)
     tallest = max(2 * float(world.get_pose(o).position[2]) - top for o in world.object_names)
     safe_tip = max(tallest, h) + 0.05
     return top + tip + FINGERTIP_BELOW_TCP_M, top + safe_tip + FINGERTIP_BELOW_TCP_M
@@ -547,7 +568,7 @@ def push(
             # the object lies on the incline the goal is on and slides up it: push its low end face low down
             # and follow it up the incline instead of running into the support
             low = lowest_point_z(spec, pose) - world.spec.table.height
-            z_push += max(TABLE_CLEARANCE_M + 0.002, low + 0.003) - max(TABLE_CLEARANCE_M + 0.005, low + 0.008)
+            z_push += max(TABLE_CLEARANCE_M + 0.002, low + 0.003) - max(LOW_TIP_M, low + 0.008)
             level = min(spec.size) * math.sin(tilt(pose))  # the low end face lies this far beyond the outline
             z_end = z_push + plan_rise(pose, max(0.0, plans[0].length - level))
         for plan in plans[:4]:
