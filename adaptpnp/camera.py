@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from adaptpnp.contracts.common import DepthImage, EncodedImage, Pose
-from adaptpnp.contracts.observation import Observation
+from adaptpnp.contracts.observation import Observation, ViewName, view_of
 from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec
 from adaptpnp.geometry import matrix_to_quat, quat_to_matrix
 
@@ -40,6 +40,103 @@ def look_at(eye: Sequence[float], target: Sequence[float], up: Sequence[float] =
     y = np.cross(z, x)
     rot = np.stack([x, y, z], axis=1)
     return Pose(position=tuple(eye_v.tolist()), orientation=matrix_to_quat(rot))
+
+
+def intrinsics_for(
+    width: int, height: int, hfov_deg: float = 60.0, near: float = 0.05, far: float = 5.0
+) -> CameraIntrinsics:
+    """Square-pixel intrinsics of a ``width`` x ``height`` image with a horizontal field of view, centred."""
+    fx = (width / 2) / math.tan(math.radians(hfov_deg) / 2)
+    return CameraIntrinsics(
+        width=width, height=height, fx=fx, fy=fx, cx=(width - 1) / 2, cy=(height - 1) / 2, near=near, far=far
+    )
+
+
+#: Share of the image width/height kept free at each border when a camera is fitted to a workspace.
+FIT_MARGIN = 0.03
+
+
+def _fits(camera: CameraSpec, points: np.ndarray) -> bool:
+    k = camera.intrinsics
+    uvz = project(points, camera)
+    mu, mv = FIT_MARGIN * k.width, FIT_MARGIN * k.height
+    return bool(
+        np.all(uvz[:, 2] > k.near)
+        and np.all((uvz[:, 0] >= mu) & (uvz[:, 0] <= k.width - 1 - mu))
+        and np.all((uvz[:, 1] >= mv) & (uvz[:, 1] <= k.height - 1 - mv))
+    )
+
+
+def _workspace_points(bounds: tuple[float, float, float, float], top_z: float, headroom: float) -> np.ndarray:
+    x0, x1, y0, y1 = bounds
+    corners = [(x, y) for x in (x0, x1) for y in (y0, y1)]
+    return np.array([(x, y, z) for x, y in corners for z in (top_z, top_z + headroom)], dtype=float)
+
+
+def _away_from(base_xy: Sequence[float], center: np.ndarray) -> np.ndarray:
+    away = center[:2] - np.asarray(base_xy[:2], dtype=float)
+    return away / np.linalg.norm(away) if np.linalg.norm(away) > 1e-6 else np.array([1.0, 0.0])
+
+
+def oblique_camera(
+    bounds: tuple[float, float, float, float],
+    top_z: float = 0.0,
+    base_xy: Sequence[float] = (0.0, 0.0),
+    *,
+    elevation_deg: float = 45.0,
+    azimuth_deg: float = 0.0,
+    intrinsics: CameraIntrinsics | None = None,
+    headroom_m: float = 0.15,
+) -> CameraSpec:
+    """A camera looking at a table top from the side opposite the arm, ``elevation_deg`` above the horizontal.
+
+    ``bounds`` is the table top (x_min, x_max, y_min, y_max) at height ``top_z``; the camera aims at its centre
+    from the direction pointing away from the arm's base (turned by ``azimuth_deg`` about the vertical), as a
+    person standing across the table would see it, world up at the top of the image. It stands as close as lets
+    the whole table top and ``headroom_m`` above it fit in the image with a :data:`FIT_MARGIN` border. The
+    defaults give the benchmark tasks' view: heights, faces and tilts visible, the arm in the background.
+    """
+    k = intrinsics or intrinsics_for(640, 480)
+    x0, x1, y0, y1 = bounds
+    center = np.array([(x0 + x1) / 2, (y0 + y1) / 2, top_z])
+    away = _away_from(base_xy, center)
+    az = math.radians(azimuth_deg)
+    away = np.array([away[0] * math.cos(az) - away[1] * math.sin(az), away[0] * math.sin(az) + away[1] * math.cos(az)])
+    el = math.radians(elevation_deg)
+    direction = np.array([away[0] * math.cos(el), away[1] * math.cos(el), math.sin(el)])
+    points = _workspace_points(bounds, top_z, headroom_m)
+    for distance in np.arange(0.3, 6.0, 0.01):
+        camera = CameraSpec(intrinsics=k, extrinsics=look_at(center + distance * direction, center))
+        if _fits(camera, points):
+            return camera
+    raise ValueError("no camera distance up to 6 m fits the table in the image; widen the field of view")
+
+
+def top_down_camera(
+    bounds: tuple[float, float, float, float],
+    top_z: float = 0.0,
+    base_xy: Sequence[float] = (0.0, 0.0),
+    *,
+    intrinsics: CameraIntrinsics | None = None,
+    height_m: float | None = None,
+) -> CameraSpec:
+    """A camera straight down over the table top's centre, the side away from the arm at the top of the image.
+
+    At ``height_m`` above the top when given, else as low as fits the whole table top (with a border).
+    """
+    k = intrinsics or intrinsics_for(640, 480)
+    x0, x1, y0, y1 = bounds
+    center = np.array([(x0 + x1) / 2, (y0 + y1) / 2, top_z])
+    away = _away_from(base_xy, center)
+    up = (float(away[0]), float(away[1]), 0.0)
+    if height_m is not None:
+        return CameraSpec(intrinsics=k, extrinsics=look_at(center + np.array([0.0, 0.0, height_m]), center, up=up))
+    points = _workspace_points(bounds, top_z, 0.0)
+    for height in np.arange(0.3, 6.0, 0.01):
+        camera = CameraSpec(intrinsics=k, extrinsics=look_at(center + np.array([0.0, 0.0, height]), center, up=up))
+        if _fits(camera, points):
+            return camera
+    raise ValueError("no camera height up to 6 m fits the table in the image; widen the field of view")
 
 
 def extrinsic_matrix(extrinsics: Pose) -> np.ndarray:
@@ -162,23 +259,24 @@ def interpolated_depth(depth: np.ndarray, u: float, v: float, far: float) -> flo
     return float(top * (1 - fv) + bottom * fv)
 
 
-def back_project(observation: Observation, pixel: tuple[float, float]) -> np.ndarray:
-    """World point (metres) of an image pixel (u, v) through the observation's depth image and camera.
+def back_project(observation: Observation, pixel: tuple[float, float], view: ViewName = "scene") -> np.ndarray:
+    """World point (metres) of an image pixel (u, v) through the depth image and camera of one of its views.
 
     :func:`pixel_to_world` checks the pixel and reads the nearest pixel's depth; where the four neighbouring
     depths lie on one surface the depth is interpolated bilinearly instead (seen obliquely, a surface's depth
     changes by millimetres across half a pixel). ``ValueError`` when the observation has no depth image, the
     pixel is outside the image, or it has no depth (the background).
     """
-    if observation.depth is None:
-        raise ValueError("the observation has no depth image; fetch it with depth=true to back-project a pixel")
-    k = observation.camera.intrinsics
-    depth = decode_depth(observation.depth)
+    seen = view_of(observation, view)
+    if seen.depth is None:
+        raise ValueError(f"the {view!r} view has no depth image; fetch it with depth=true to back-project a pixel")
+    k = seen.camera.intrinsics
+    depth = decode_depth(seen.depth)
     if depth.shape != (k.height, k.width):
         raise ValueError(
             f"the depth image is {depth.shape[1]}x{depth.shape[0]} but the camera's is {k.width}x{k.height}"
         )
-    camera = CameraSpec(intrinsics=k, extrinsics=observation.camera.extrinsics)
+    camera = CameraSpec(intrinsics=k, extrinsics=seen.camera.extrinsics)
     u, v = float(pixel[0]), float(pixel[1])
     point = pixel_to_world(u, v, depth, camera)
     d = interpolated_depth(depth, u, v, k.far)

@@ -256,6 +256,31 @@ def box_corners(position: Sequence[float], q: Sequence[float], size: Sequence[fl
     return local @ quat_to_matrix(q).T + np.asarray(position, dtype=float)
 
 
+def segment_box_entry(
+    start: Sequence[float], end: Sequence[float], position: Sequence[float], q: Sequence[float], size: Sequence[float]
+) -> float | None:
+    """Fraction along the segment ``start`` -> ``end`` where it first enters a box (full ``size`` at a pose), or None.
+
+    The slab test in the box's frame; 0 when ``start`` is inside. What a line-of-sight check needs: a camera sees
+    a point when no box is entered before it.
+    """
+    r = quat_to_matrix(q)
+    p0 = r.T @ (np.asarray(start, dtype=float) - np.asarray(position, dtype=float))
+    d = r.T @ (np.asarray(end, dtype=float) - np.asarray(start, dtype=float))
+    half = np.asarray(size, dtype=float) / 2
+    lo, hi = 0.0, 1.0
+    for axis in range(3):
+        if abs(d[axis]) < 1e-12:
+            if abs(p0[axis]) > half[axis]:
+                return None
+            continue
+        t0, t1 = sorted(((-half[axis] - p0[axis]) / d[axis], (half[axis] - p0[axis]) / d[axis]))
+        lo, hi = max(lo, t0), min(hi, t1)
+        if lo > hi:
+            return None
+    return float(lo)
+
+
 def farthest_point_sampling(points: np.ndarray, k: int, seed: int = 0) -> np.ndarray:
     """Indices of ``k`` points chosen by farthest point sampling, starting from a seeded random point."""
     pts = np.asarray(points, dtype=float)

@@ -53,7 +53,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
-from adaptpnp.benchmarks.common import POSITION_NOISE_M, YAW_NOISE_RAD, default_camera, default_robot, default_table
+from adaptpnp.benchmarks.common import POSITION_NOISE_M, YAW_NOISE_RAD, default_cameras, default_robot, default_table
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
 from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
@@ -154,7 +154,7 @@ def make_scene(seed: int) -> SceneSpec:
         table=default_table(),
         fixtures=fixtures,
         objects=[book],
-        camera=default_camera(),
+        **default_cameras(default_table()),
         target=TargetSpec(
             object="book",
             pose=Pose(position=(tx, ty, DEPTH_M / 2), orientation=quat_from_yaw(tyaw)),

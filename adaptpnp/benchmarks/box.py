@@ -40,7 +40,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
-from adaptpnp.benchmarks.common import default_camera, default_robot, default_table, jitter
+from adaptpnp.benchmarks.common import default_cameras, default_robot, default_table, jitter
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
 from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
@@ -90,7 +90,7 @@ def make_scene(seed: int) -> SceneSpec:
         robot=default_robot(),
         table=default_table(),
         objects=[box],
-        camera=default_camera(),
+        **default_cameras(default_table()),
         target=TargetSpec(
             object="box",
             pose=Pose(position=(tx, ty, lying_z), orientation=quat_from_yaw(tyaw)),

@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from adaptpnp.camera import look_at
+from adaptpnp.camera import intrinsics_for, oblique_camera, top_down_camera
 from adaptpnp.contracts.common import Pose
-from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec, FixtureSpec, RobotSpec, Shape, TableSpec
+from adaptpnp.contracts.scene import CameraSpec, FixtureSpec, RobotSpec, Shape, TableSpec
 
 #: Position (metres) and yaw (radians) noise of the paper's randomisation: +-5 cm, +-30 degrees.
 POSITION_NOISE_M = 0.05
@@ -25,13 +25,31 @@ def default_robot() -> RobotSpec:
     return RobotSpec()
 
 
-def default_camera(width: int = 320, height: int = 240) -> CameraSpec:
-    """Top-down third-person camera 1.25 m above the table; the far side of the table is the top of the image."""
-    fx = 277.0 * width / 320.0
-    intr = CameraIntrinsics(
-        width=width, height=height, fx=fx, fy=fx, cx=(width - 1) / 2, cy=(height - 1) / 2, near=0.05, far=5.0
-    )
-    return CameraSpec(intrinsics=intr, extrinsics=look_at((0.5, 0.0, 1.25), (0.5, 0.0, 0.0), up=(1.0, 0.0, 0.0)))
+def table_bounds(table: TableSpec) -> tuple[float, float, float, float]:
+    """(x_min, x_max, y_min, y_max) of a table top, metres."""
+    (cx, cy), (sx, sy) = table.center, table.size
+    return cx - sx / 2, cx + sx / 2, cy - sy / 2, cy + sy / 2
+
+
+def default_camera(table: TableSpec | None = None, width: int = 640, height: int = 480) -> CameraSpec:
+    """The benchmark's observation camera: across the table from the arm, 45 degrees up, fitted to the table top.
+
+    60-degree horizontal field of view; the whole table top and 15 cm above it are in the image. Heights, faces
+    and tilts a top-down image hides (a book standing in its row, a card leaning on a wall) are visible.
+    """
+    t = table or default_table()
+    return oblique_camera(table_bounds(t), t.height, intrinsics=intrinsics_for(width, height))
+
+
+def default_top_camera(table: TableSpec | None = None, width: int = 640, height: int = 480) -> CameraSpec:
+    """The benchmark's second camera: straight down over the table top, the far side at the top of the image."""
+    t = table or default_table()
+    return top_down_camera(table_bounds(t), t.height, intrinsics=intrinsics_for(width, height))
+
+
+def default_cameras(table: TableSpec) -> dict[str, CameraSpec]:
+    """``camera`` and ``top_camera`` of a benchmark scene on ``table`` (keyword arguments of SceneSpec)."""
+    return {"camera": default_camera(table), "top_camera": default_top_camera(table)}
 
 
 def jitter(rng: np.random.Generator, center: tuple[float, float], yaw: float = 0.0) -> tuple[float, float, float]:

@@ -40,7 +40,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
-from adaptpnp.benchmarks.common import PAD_HEIGHT_M, default_camera, default_robot, jitter, target_pad
+from adaptpnp.benchmarks.common import PAD_HEIGHT_M, default_cameras, default_robot, jitter, target_pad
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
 from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
@@ -87,7 +87,7 @@ def make_scene(seed: int) -> SceneSpec:
         table=edge_table(),
         fixtures=[target_pad(TARGET_CENTER)],
         objects=[card],
-        camera=default_camera(),
+        **default_cameras(edge_table()),
         target=TargetSpec(
             object="card",
             pose=Pose(position=(tx, ty, PAD_HEIGHT_M + z), orientation=quat_from_yaw(tyaw)),

@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
-from adaptpnp.benchmarks.common import default_camera, default_robot, default_table, jitter, target_pad
+from adaptpnp.benchmarks.common import default_cameras, default_robot, default_table, jitter, target_pad
 from adaptpnp.benchmarks.wall import CARD_SIZE, card, flat_target, sloped_plate
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
@@ -96,7 +96,7 @@ def make_scene(seed: int) -> SceneSpec:
         table=default_table(),
         fixtures=[ramp(), target_pad(TARGET_CENTER, side=PAD_SIDE_SLOPE_M)],
         objects=[card(x, y, yaw, friction=SLOPE_CARD_FRICTION)],
-        camera=default_camera(),
+        **default_cameras(default_table()),
         target=flat_target(rng, TARGET_CENTER, on_pad=True),
     )
 

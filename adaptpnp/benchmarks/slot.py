@@ -52,7 +52,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
-from adaptpnp.benchmarks.common import default_camera, default_robot, jitter, target_pad
+from adaptpnp.benchmarks.common import default_cameras, default_robot, jitter, target_pad
 from adaptpnp.benchmarks.wall import CARD_SIZE, card, flat_target
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
@@ -138,7 +138,7 @@ def make_scene(seed: int) -> SceneSpec:
         table=table(),
         fixtures=[*fixtures(), target_pad(TARGET_CENTER)],
         objects=[card(x, y, yaw, friction=SLOT_CARD_FRICTION)],
-        camera=default_camera(),
+        **default_cameras(table()),
         target=flat_target(rng, TARGET_CENTER, on_pad=True),
     )
 

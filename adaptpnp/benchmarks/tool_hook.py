@@ -25,8 +25,8 @@ Oracle plan
 
 Deviation from the paper
     The paper's scene is in IsaacSim with its own assets; here the table is 1.2 x 1.2 m (top at
-    z = 0, near edge at the base) so the block can lie beyond reach on it, and the camera looks
-    down from 1.4 m above the table centre. The hook is a compound of two boxes whose mass is
+    z = 0, near edge at the base) so the block can lie beyond reach on it, and the cameras are
+    fitted to that table (docs/scenes.md). The hook is a compound of two boxes whose mass is
     centred at its bounding-box centre (a simplification of the real L's centre of mass). The
     oracle plan has no separate ``grasp(hook)`` step: while a tool is held in the air, the twin
     (which has no arm) would see it fall and reject every sub-goal as ``disturbed``; the tool
@@ -39,14 +39,12 @@ from __future__ import annotations
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
-from adaptpnp.benchmarks.common import default_robot, jitter
-from adaptpnp.camera import look_at
+from adaptpnp.benchmarks.common import default_camera, default_cameras, default_robot, jitter
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
 from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
 from adaptpnp.contracts.scene import (
     BoxPart,
-    CameraIntrinsics,
     CameraSpec,
     ObjectSpec,
     Region,
@@ -75,13 +73,9 @@ def tool_table() -> TableSpec:
     return TableSpec(center=(0.6, 0.0), size=(1.2, 1.2), height=0.0, thickness=0.05, friction=0.5)
 
 
-def tool_camera(width: int = 320, height: int = 240) -> CameraSpec:
-    """Top-down camera 1.4 m above the tool table's centre; the far side of the table is the top of the image."""
-    fx = 277.0 * width / 320.0
-    intr = CameraIntrinsics(
-        width=width, height=height, fx=fx, fy=fx, cx=(width - 1) / 2, cy=(height - 1) / 2, near=0.05, far=5.0
-    )
-    return CameraSpec(intrinsics=intr, extrinsics=look_at((0.6, 0.0, 1.4), (0.6, 0.0, 0.0), up=(1.0, 0.0, 0.0)))
+def tool_camera(width: int = 640, height: int = 480) -> CameraSpec:
+    """The tool tasks' observation camera: the benchmark's oblique view fitted to the larger tool table."""
+    return default_camera(tool_table(), width, height)
 
 
 def hook_parts(length: float, blade: float, section: float) -> tuple[tuple[float, float, float], list[BoxPart]]:
@@ -150,7 +144,7 @@ def tool_scene(
         robot=default_robot(),
         table=tool_table(),
         objects=[block, tool],
-        camera=tool_camera(),
+        **default_cameras(tool_table()),
         target=TargetSpec(
             object="block",
             region=Region(center=(float(rx), float(ry), z), half_extents=REGION_HALF_EXTENTS),

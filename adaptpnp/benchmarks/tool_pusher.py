@@ -24,7 +24,7 @@ Oracle plan
 
 Deviation from the paper
     The table is 1.2 x 1.2 m (top at z = 0, near edge at the base) so the far region fits on it,
-    and the camera looks down from 1.4 m above the table centre. The stick has a small pad at its
+    and the cameras are fitted to that table (docs/scenes.md). The stick has a small pad at its
     end (a T-shaped push bar, as in the paper's related work) so pushes through the block's centre
     stay stable; its mass is centred at its bounding-box centre. The oracle plan has no separate
     ``grasp(pusher)`` step: while a tool is held in the air, the twin (which has no arm) would see

@@ -51,7 +51,7 @@ import math
 import numpy as np
 
 from adaptpnp.benchmarks import BenchmarkTask, register, scene_name
-from adaptpnp.benchmarks.common import PAD_HEIGHT_M, default_camera, default_robot, default_table, jitter, target_pad
+from adaptpnp.benchmarks.common import PAD_HEIGHT_M, default_cameras, default_robot, default_table, jitter, target_pad
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.observation import SceneDescription
 from adaptpnp.contracts.plan import PlanSkeleton, PlanStep, Primitive
@@ -211,7 +211,7 @@ def make_scene(seed: int) -> SceneSpec:
         table=default_table(),
         fixtures=[*wall_fixtures(), target_pad(TARGET_CENTER)],
         objects=[card(x, y, yaw, friction=WALL_CARD_FRICTION)],
-        camera=default_camera(),
+        **default_cameras(default_table()),
         target=flat_target(rng, TARGET_CENTER, on_pad=True),
     )
 

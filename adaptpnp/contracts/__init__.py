@@ -19,7 +19,15 @@ from adaptpnp.contracts.jobs import (
     TaskOptions,
     TaskResult,
 )
-from adaptpnp.contracts.observation import CameraInfo, HeldObject, ObjectDescription, Observation, SceneDescription
+from adaptpnp.contracts.observation import (
+    CameraInfo,
+    HeldObject,
+    ObjectDescription,
+    Observation,
+    ObservationView,
+    SceneDescription,
+    ViewName,
+)
 from adaptpnp.contracts.plan import (
     AttemptRecord,
     CandidateView,
@@ -80,6 +88,7 @@ __all__ = [
     "ObjectDescription",
     "ObjectSpec",
     "Observation",
+    "ObservationView",
     "PlanRequest",
     "PlanResponse",
     "PlanSkeleton",
@@ -109,5 +118,6 @@ __all__ = [
     "TaskOptions",
     "TaskResult",
     "Tolerances",
+    "ViewName",
     "check_plan",
 ]

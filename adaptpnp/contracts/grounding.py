@@ -13,7 +13,7 @@ from typing import Annotated
 from pydantic import Field
 
 from adaptpnp.contracts.common import Contract, FiniteFloat
-from adaptpnp.contracts.observation import Observation
+from adaptpnp.contracts.observation import Observation, ViewName
 from adaptpnp.contracts.plan import ModelUsage, PlanStep
 
 PixelCoordinate = Annotated[float, Field(ge=0.0, le=4096.0, allow_inf_nan=False)]
@@ -40,8 +40,13 @@ class GroundResponse(Contract):
         description="The region in words, e.g. 'the nearest table edge to the card (the +y edge), on the table top'."
     )
     pixel: tuple[PixelCoordinate, PixelCoordinate] = Field(
-        description="Pixel (u, v) of the observation image on the region: u to the right, v down, pixel centres at "
+        description="Pixel (u, v) of the view's image on the region: u to the right, v down, pixel centres at "
         "integers (OpenCV); always inside the image."
+    )
+    view: ViewName = Field(
+        default="scene",
+        description="The image the pixel is in: 'scene' (the main camera, the default) or 'top' (the observation's "
+        "top-down view, where the main view does not see the place).",
     )
     anchor: tuple[FiniteFloat, FiniteFloat, FiniteFloat] | None = Field(
         default=None,

@@ -2,10 +2,16 @@
 
 from __future__ import annotations
 
+from typing import Literal
+
 from pydantic import Field
 
 from adaptpnp.contracts.common import Contract, DepthImage, EncodedImage, FiniteFloat, Pose
-from adaptpnp.contracts.scene import CameraIntrinsics
+from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec
+
+#: The views of an observation: ``scene`` is the main camera (``SceneSpec.camera``), ``top`` the optional second
+#: one straight down (``SceneSpec.top_camera``).
+ViewName = Literal["scene", "top"]
 
 
 class CameraInfo(Contract):
@@ -31,6 +37,11 @@ class ObjectDescription(Contract):
     position: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = Field(description="Centre in the world frame, metres.")
     yaw_deg: FiniteFloat = Field(description="Heading of the body's x axis about world z, degrees.")
     upright: bool = Field(description="Whether the body's z axis points up (within 10 degrees).")
+    orientation: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] | None = Field(
+        default=None,
+        description="Full orientation (x, y, z, w) in the world frame, when known: with size_m it is the body's "
+        "oriented bounding box (what a grounder needs to tell whether a camera sees past it).",
+    )
 
 
 class SceneDescription(Contract):
@@ -63,15 +74,46 @@ class HeldObject(Contract):
     )
 
 
-class Observation(Contract):
-    """One observation of the execution environment."""
+class ObservationView(Contract):
+    """A second view of the same moment: another camera's colour image, its depth and its matrices."""
 
-    rgb: EncodedImage = Field(description="Colour image from the observation camera.")
+    rgb: EncodedImage = Field(description="Colour image from this view's camera.")
     depth: DepthImage | None = Field(default=None, description="Depth image aligned with the colour image.")
     camera: CameraInfo = Field(description="Camera matrices for back-projection.")
+
+
+class Observation(Contract):
+    """One observation of the execution environment: the main view, optionally a top-down one, and the state."""
+
+    rgb: EncodedImage = Field(description="Colour image from the observation camera (the 'scene' view).")
+    depth: DepthImage | None = Field(default=None, description="Depth image aligned with the colour image.")
+    camera: CameraInfo = Field(description="Camera matrices for back-projection.")
+    top: ObservationView | None = Field(
+        default=None,
+        description="The 'top' view: the same moment from the scene's top camera straight down, when it has one.",
+    )
     object_poses: dict[str, Pose] = Field(description="Current pose of every movable object.")
     description: SceneDescription = Field(description="Structured scene description.")
     sim_time_s: FiniteFloat = Field(default=0.0, description="Simulated time since the episode started, seconds.")
     held: HeldObject | None = Field(
         default=None, description="The object in the gripper and its grasp transform; none when the hand is empty."
     )
+
+
+def view_of(observation: Observation, view: ViewName = "scene") -> ObservationView:
+    """The observation's image, depth and camera of one view; ``ValueError`` for a view it does not have."""
+    if view == "scene":
+        return ObservationView(rgb=observation.rgb, depth=observation.depth, camera=observation.camera)
+    if view == "top" and observation.top is not None:
+        return observation.top
+    raise ValueError(f"the observation has no {view!r} view (views: {', '.join(views_of(observation))})")
+
+
+def views_of(observation: Observation) -> list[ViewName]:
+    """The views an observation holds, the main one first."""
+    return ["scene", "top"] if observation.top is not None else ["scene"]
+
+
+def camera_spec(info: CameraInfo) -> CameraSpec:
+    """The scene-spec form of an observation's camera (intrinsics and extrinsics)."""
+    return CameraSpec(intrinsics=info.intrinsics, extrinsics=info.extrinsics)

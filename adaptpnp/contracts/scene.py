@@ -252,12 +252,14 @@ class ObjectSpec(BodySpec):
 class CameraIntrinsics(Contract):
     """Pinhole intrinsics in pixels."""
 
-    width: int = Field(default=320, gt=0, le=4096, description="Image width in pixels.")
-    height: int = Field(default=240, gt=0, le=4096, description="Image height in pixels.")
-    fx: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=277.0, description="Focal length x, px.")
-    fy: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=277.0, description="Focal length y, px.")
-    cx: FiniteFloat = Field(default=160.0, description="Principal point x, px.")
-    cy: FiniteFloat = Field(default=120.0, description="Principal point y, px.")
+    width: int = Field(default=640, gt=0, le=4096, description="Image width in pixels.")
+    height: int = Field(default=480, gt=0, le=4096, description="Image height in pixels.")
+    fx: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(
+        default=554.0, description="Focal length x, px (554 at 640 px wide: a 60-degree horizontal field of view)."
+    )
+    fy: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=554.0, description="Focal length y, px.")
+    cx: FiniteFloat = Field(default=319.5, description="Principal point x, px (the image centre by default).")
+    cy: FiniteFloat = Field(default=239.5, description="Principal point y, px.")
     near: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=0.05, description="Near clip, metres.")
     far: Annotated[float, Field(gt=0, allow_inf_nan=False)] = Field(default=5.0, description="Far clip, metres.")
 
@@ -330,7 +332,17 @@ class SceneSpec(Contract):
     table: TableSpec = Field(default_factory=TableSpec, description="The support table.")
     fixtures: list[FixtureSpec] = Field(default_factory=list, max_length=32, description="Static bodies.")
     objects: list[ObjectSpec] = Field(min_length=1, max_length=16, description="Movable objects.")
-    camera: CameraSpec = Field(description="Observation camera.")
+    camera: CameraSpec = Field(
+        description="The observation camera: the image planners see, grounding pixels are picked in and depth is "
+        "back-projected from, and the view the twin renders its candidates from. The benchmark tasks look at the "
+        "workspace from the side opposite the arm at an angle (adaptpnp.camera.oblique_camera)."
+    )
+    top_camera: CameraSpec | None = Field(
+        default=None,
+        description="An optional second camera, straight down over the table: its image is sent beside the main "
+        "one, and a grounding pixel may be picked in it where the main view does not see a place (behind a "
+        "fixture). None: one view only.",
+    )
     target: TargetSpec = Field(description="The goal.")
 
     @model_validator(mode="after")

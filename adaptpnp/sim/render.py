@@ -8,7 +8,13 @@ import numpy as np
 import pybullet as p
 
 from adaptpnp.camera import depth_from_buffer, encode_depth, encode_png, projection_matrix, view_matrix
-from adaptpnp.contracts.observation import CameraInfo, ObjectDescription, Observation, SceneDescription
+from adaptpnp.contracts.observation import (
+    CameraInfo,
+    ObjectDescription,
+    Observation,
+    ObservationView,
+    SceneDescription,
+)
 from adaptpnp.contracts.scene import CameraSpec, SceneSpec
 from adaptpnp.geometry import quat_to_matrix, yaw_of
 from adaptpnp.sim.world import TABLE_NAME, World
@@ -93,6 +99,7 @@ def describe(world: World, *, gripper_aperture_m: float = PANDA_MAX_APERTURE_M) 
                     position=pose.position,
                     yaw_deg=yaw,
                     upright=up,
+                    orientation=pose.orientation,
                 )
             )
             x, y, z = pose.position
@@ -142,10 +149,21 @@ def observe(
     rgb, depth, _ = render(world.client, world.spec.camera)
     if show_target:
         rgb = draw_target(rgb, world.spec)
+    top = None
+    if world.spec.top_camera is not None:
+        top_rgb, top_depth, _ = render(world.client, world.spec.top_camera)
+        if show_target:
+            top_rgb = draw_target(top_rgb, world.spec, world.spec.top_camera)
+        top = ObservationView(
+            rgb=encode_png(top_rgb),
+            depth=encode_depth(top_depth) if with_depth else None,
+            camera=camera_info(world.spec.top_camera),
+        )
     return Observation(
         rgb=encode_png(rgb),
         depth=encode_depth(depth) if with_depth else None,
         camera=camera_info(world.spec.camera),
+        top=top,
         object_poses=world.object_poses(),
         description=describe(world, gripper_aperture_m=gripper_aperture_m),
         sim_time_s=world.sim_time,
@@ -214,19 +232,20 @@ def overlay_ghost(
     return np.asarray(out.convert("RGB"))
 
 
-def draw_target(rgb: np.ndarray, spec: SceneSpec) -> np.ndarray:
-    """The colour image with the scene's target drawn translucent."""
+def draw_target(rgb: np.ndarray, spec: SceneSpec, camera: CameraSpec | None = None) -> np.ndarray:
+    """The colour image (of ``camera``, the scene's main one by default) with the scene's target drawn translucent."""
+    camera = camera or spec.camera
     target = spec.target
     if target.pose is not None:
         size = spec.object(target.object).size
         return overlay_ghost(
-            rgb, spec.camera, target.pose.position, target.pose.orientation, size, color=(60, 220, 120), alpha=0.35
+            rgb, camera, target.pose.position, target.pose.orientation, size, color=(60, 220, 120), alpha=0.35
         )
     assert target.region is not None
     r = target.region
     return overlay_ghost(
         rgb,
-        spec.camera,
+        camera,
         r.center,
         (0.0, 0.0, 0.0, 1.0),
         tuple(2 * h for h in r.half_extents),

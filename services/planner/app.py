@@ -24,6 +24,7 @@ from adaptpnp.contracts import (
     SelectResponse,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from adaptpnp.contracts.observation import view_of
 from services.common.http import ServiceError, create_service_app
 from services.common.metrics import VLM_CALLS
 from services.planner.backends import PlannerBackend, PlannerError, make_backend
@@ -130,14 +131,19 @@ def create_app(settings: PlannerSettings | None = None, backend: PlannerBackend 
             answer = _call(lambda: own(body), "ground", backend)
         else:  # a backend without its own grounding reasons from the scene description like the offline one
             answer = _call(lambda: offline_ground(body, backend=getattr(backend, "name", "offline")), "ground", backend)
-        k = body.observation.camera.intrinsics
+        try:
+            k = view_of(body.observation, answer.view).camera.intrinsics
+        except ValueError as exc:
+            raise ServiceError(
+                502, ErrorCode.planner_error, f"backend {answer.backend!r} grounded {answer.place!r}: {exc}"
+            ) from exc
         u, v = answer.pixel
         if not (0 <= u <= k.width - 1 and 0 <= v <= k.height - 1):
             raise ServiceError(
                 502,
                 ErrorCode.planner_error,
                 f"backend {answer.backend!r} grounded {answer.place!r} to pixel ({u:g}, {v:g}), outside the "
-                f"{k.width}x{k.height} image",
+                f"{k.width}x{k.height} image of the {answer.view!r} view",
             )
         return answer
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from adaptpnp.benchmarks import get
-from adaptpnp.benchmarks.common import default_camera
+from adaptpnp.benchmarks.common import default_camera, default_top_camera
 from adaptpnp.camera import deproject, look_at, pixel_to_world, project
 from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec
 from adaptpnp.geometry import quat_to_matrix
@@ -19,16 +19,21 @@ TOLERANCE_M = 0.005
 
 
 def cameras() -> list[CameraSpec]:
-    """The benchmark camera, and oblique ones at other resolutions."""
+    """The benchmark's oblique camera, its top-down one, and oblique ones at other intrinsics and resolutions."""
     wide = CameraIntrinsics(width=640, height=480, fx=520.0, fy=515.0, cx=318.3, cy=241.7)
+    small = CameraIntrinsics(width=320, height=240, fx=277.0, fy=277.0, cx=160.0, cy=120.0)
     return [
         default_camera(),
+        default_top_camera(),
         CameraSpec(intrinsics=wide, extrinsics=look_at((1.3, 0.4, 0.9), (0.5, 0.0, 0.0))),
-        CameraSpec(intrinsics=CameraIntrinsics(), extrinsics=look_at((0.2, -0.7, 1.1), (0.55, 0.05, 0.0))),
+        CameraSpec(intrinsics=small, extrinsics=look_at((0.2, -0.7, 1.1), (0.55, 0.05, 0.0))),
     ]
 
 
-@pytest.mark.parametrize("camera", cameras(), ids=["top-down", "oblique-640", "oblique-320"])
+CAMERA_IDS = ["benchmark", "top-down", "oblique-640", "oblique-320"]
+
+
+@pytest.mark.parametrize("camera", cameras(), ids=CAMERA_IDS)
 def test_pixel_to_world_to_pixel_round_trip(camera: CameraSpec) -> None:
     rng = np.random.default_rng(3)
     k = camera.intrinsics
@@ -53,7 +58,7 @@ def _plane_depth(camera: CameraSpec, z: float = 0.0) -> np.ndarray:
     return ((z - eye[2]) / world_dz).astype(np.float32)
 
 
-@pytest.mark.parametrize("camera", cameras(), ids=["top-down", "oblique-640", "oblique-320"])
+@pytest.mark.parametrize("camera", cameras(), ids=CAMERA_IDS)
 def test_world_to_pixel_to_world_through_a_depth_image(camera: CameraSpec) -> None:
     depth = _plane_depth(camera)
     rng = np.random.default_rng(5)
@@ -68,11 +73,13 @@ def test_world_to_pixel_to_world_through_a_depth_image(camera: CameraSpec) -> No
     assert worst < TOLERANCE_M
 
 
-@pytest.fixture(scope="module", params=["benchmark camera", "oblique camera"])
+@pytest.fixture(scope="module", params=["benchmark camera", "top camera", "oblique camera"])
 def box_scene(request):  # type: ignore[no-untyped-def]
     spec = get("box").make_scene(2)
+    if request.param == "top camera":
+        spec = spec.model_copy(update={"camera": spec.top_camera})
     if request.param == "oblique camera":
-        spec = spec.model_copy(update={"camera": cameras()[2]})
+        spec = spec.model_copy(update={"camera": cameras()[3]})
     with World(spec) as world:
         rgb, depth, _ = render(world.client, spec.camera)
     return spec, rgb, depth
@@ -113,7 +120,7 @@ def test_rendered_depth_back_projects_onto_the_table_and_the_box_top(box_scene) 
             seen += 1
         assert seen >= min(len(points), 20), name
         errors[name] = worst
-    if spec.camera == default_camera():
+    if spec.camera.intrinsics.width == 640:  # the benchmark's cameras: half as large pixels as 320 x 240
         assert errors["table"] < TOLERANCE_M and errors["box top"] < TOLERANCE_M, errors
     else:
         # pixel_to_world reads the depth of the nearest pixel: seen obliquely, the surface's depth changes by a few
@@ -138,7 +145,7 @@ def test_rendered_depth_pixel_to_world_to_pixel(box_scene) -> None:  # type: ign
         pu, pv, _ = project(point, camera)[0]
         assert math.hypot(pu - u, pv - v) < 1e-3
         checked += 1
-    assert checked > 150
+    assert checked > 90  # the oblique views see the sky above the table's far edge: a third of them at least
 
 
 def test_background_and_outside_pixels_are_refused(box_scene) -> None:  # type: ignore[no-untyped-def]

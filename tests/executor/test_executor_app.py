@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
-from adaptpnp.camera import decode_depth, decode_png
+from adaptpnp.camera import decode_depth, decode_png, project
 from adaptpnp.contracts.common import DepthImage, EncodedImage
 from services.executor.app import create_app
 from services.executor.episodes import EpisodeManager
@@ -63,13 +63,23 @@ def test_observation_has_image_depth_poses_and_camera(client: TestClient) -> Non
     assert r.status_code == 200
     obs = r.json()
     rgb = decode_png(EncodedImage.model_validate(obs["rgb"]))
-    assert rgb.shape == (240, 320, 3) and obs["rgb"]["width"] == 320 and obs["rgb"]["height"] == 240
+    assert rgb.shape == (480, 640, 3) and obs["rgb"]["width"] == 640 and obs["rgb"]["height"] == 480
     depth = decode_depth(DepthImage.model_validate(obs["depth"]))
-    assert depth.shape == (240, 320)
-    assert np.all(np.isfinite(depth))
-    # the camera is 1.25 m above the table; the box top (6 cm high) is nearer than the table
-    assert 1.15 < float(np.median(depth)) < 1.3
-    assert float(depth.min()) < 1.22
+    assert depth.shape == (480, 640)
+    # the scene view looks at the table at an angle: the depth at the box top's centre pixel is that point's depth
+    spec, box = box_scene(0), obs["object_poses"]["box"]
+    top_centre = np.asarray(box["position"]) + np.array([0.0, 0.0, spec.objects[0].size[2] / 2])
+    u, v, z = project(top_centre, spec.camera)[0]
+    assert abs(float(depth[round(v), round(u)]) - z) < 0.01
+    # the top view: a camera 1.24 m above the table; the box top (9 cm high) is nearer than the table
+    top = obs["top"]
+    assert top["rgb"]["width"] == 640 and top["camera"]["extrinsics"] == spec.top_camera.extrinsics.model_dump(
+        mode="json"
+    )
+    top_depth = decode_depth(DepthImage.model_validate(top["depth"]))
+    assert np.all(np.isfinite(top_depth))
+    assert 1.15 < float(np.median(top_depth)) < 1.3
+    assert float(top_depth.min()) < 1.22
     assert set(obs["object_poses"]) == {"box"}
     assert len(obs["camera"]["view_matrix"]) == 16 and len(obs["camera"]["projection_matrix"]) == 16
     assert obs["description"]["target_object"] == "box"

@@ -12,7 +12,7 @@ from typing import Any
 from fastapi.testclient import TestClient
 from gateway_fakes import ScriptedExecutorClient, ScriptedPlannerClient, scene_dict
 
-from adaptpnp.benchmarks.common import default_camera
+from adaptpnp.benchmarks.common import default_camera, default_top_camera
 from adaptpnp.contracts import ErrorCode, JobKind, Observation, PlanSkeleton, PlanStep, SceneSpec
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.sim.render import observe
@@ -24,8 +24,12 @@ TOLERANCE_M = 0.005
 
 
 def edge_scene(**overrides: Any) -> dict[str, Any]:
-    """The gateway test box, 0.25 m from the table's -y edge, seen by the benchmark camera."""
-    spec = scene_dict(**{"camera": default_camera().model_dump(mode="json"), **overrides})
+    """The gateway test box, 0.25 m from the table's -y edge, seen by the benchmark's two cameras."""
+    cameras = {
+        "camera": default_camera().model_dump(mode="json"),
+        "top_camera": default_top_camera().model_dump(mode="json"),
+    }
+    spec = scene_dict(**{**cameras, **overrides})
     spec["objects"][0]["pose"]["position"] = [0.5, -0.35, 0.03]
     return spec
 

@@ -19,7 +19,7 @@ from grounding_fakes import TOLERANCE_M, GroundingPlanner, edge_scene, harness, 
 from adaptpnp.benchmarks.common import default_camera
 from adaptpnp.camera import back_project, look_at, project
 from adaptpnp.contracts import ErrorCode, JobKind, PlanSkeleton, PlanStep, SceneSpec, Status
-from adaptpnp.contracts.scene import CameraSpec
+from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec
 from adaptpnp.sim.render import observe
 from adaptpnp.sim.world import World
 from services.planner.offline.grounding import EDGE_INSET_M
@@ -76,6 +76,42 @@ def test_a_fixture_is_grounded_at_its_foot_toward_the_object(harness_factory) ->
     assert np.linalg.norm(np.asarray(req.anchor) - np.array([0.77, -0.35, 0.0])) < TOLERANCE_M
 
 
+def test_a_place_hidden_in_the_main_view_is_grounded_in_the_top_view(harness_factory) -> None:  # type: ignore[no-untyped-def]
+    # the oblique camera looks from +x: a 10 cm wall at x = 0.8 hides its own -x foot, where the anchor is
+    wall = {
+        "name": "wall",
+        "size": [0.04, 0.4, 0.1],
+        "pose": {"position": [0.8, -0.35, 0.05], "orientation": [0, 0, 0, 1]},
+    }
+    spec = edge_scene(fixtures=[wall])
+    h = harness(harness_factory, spec, GroundingPlanner([plan("wall")]))
+    task_id = h.run(spec, max_replans=0)
+    (job,) = sample_jobs(h, task_id)
+    assert job.summary["grounding"]["view"] == "top", job.summary["grounding"]
+    # without the top camera no image sees the place: the planner refuses it (invalid_plan), naming what hides it
+    one_view = edge_scene(fixtures=[wall], top_camera=None)
+    h = harness(harness_factory, one_view, GroundingPlanner([plan("wall")]))
+    task_id = h.run(one_view, max_replans=0)
+    job = sample_jobs(h, task_id)[0]
+    assert job.status is Status.failed and job.error.code is ErrorCode.invalid_plan
+    assert "hidden behind 'wall'" in job.error.message and "top_camera" in job.error.message
+    assert h.twin.requests == []
+
+
+def test_the_top_view_back_projects_its_own_depth() -> None:
+    spec = SceneSpec.model_validate(edge_scene())
+    with World(spec) as world:
+        obs = observe(world, with_depth=True)
+    assert obs.top is not None and obs.top.depth is not None
+    rng = np.random.default_rng(1)
+    worst = 0.0
+    for _ in range(100):
+        point = np.array([rng.uniform(0.05, 0.95), rng.uniform(-0.1, 0.55), 0.0])
+        u, v, _ = project(point, spec.top_camera)[0]
+        worst = max(worst, float(np.linalg.norm(back_project(obs, (u, v), "top") - point)))
+    assert worst < TOLERANCE_M, worst
+
+
 def test_moveto_and_rotate_steps_are_grounded_too(harness_factory) -> None:  # type: ignore[no-untyped-def]
     spec = edge_scene()
     steps = PlanSkeleton(
@@ -112,7 +148,7 @@ def test_a_pixel_outside_the_image_fails_the_sample_job_invalid_request(harness_
     task_id = h.run(spec)
     job = sample_jobs(h, task_id)[0]
     assert job.status is Status.failed and job.error.code is ErrorCode.invalid_request
-    assert "outside the 320x240 observation image" in job.error.message
+    assert "outside the 640x480 image of the 'scene' view" in job.error.message
     task = h.store.require_task(task_id)
     assert task.status is Status.failed and task.error.code is ErrorCode.invalid_request
     assert h.twin.requests == []
@@ -130,7 +166,8 @@ def test_an_unknown_place_word_fails_clearly_with_the_known_words(harness_factor
 
 
 def test_back_projection_interpolates_depth_under_5_mm_for_an_oblique_camera() -> None:
-    oblique = CameraSpec(extrinsics=look_at((0.2, -0.7, 1.1), (0.55, 0.05, 0.0)))
+    small = CameraIntrinsics(width=320, height=240, fx=277.0, fy=277.0, cx=160.0, cy=120.0)
+    oblique = CameraSpec(intrinsics=small, extrinsics=look_at((0.2, -0.7, 1.1), (0.55, 0.05, 0.0)))
     spec = SceneSpec.model_validate(edge_scene(camera=oblique.model_dump(mode="json")))
     with World(spec) as world:
         obs = observe(world, with_depth=True)

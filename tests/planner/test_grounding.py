@@ -13,7 +13,7 @@ from fake_openai import FakeOpenAI, completion, serve
 from fastapi.testclient import TestClient
 from PIL import Image
 
-from adaptpnp.benchmarks.common import default_camera
+from adaptpnp.benchmarks.common import default_camera, default_top_camera
 from adaptpnp.camera import project, projection_matrix, view_matrix
 from adaptpnp.contracts import (
     CameraInfo,
@@ -21,6 +21,7 @@ from adaptpnp.contracts import (
     ErrorCode,
     ObjectDescription,
     Observation,
+    ObservationView,
     PlanStep,
     Pose,
     Problem,
@@ -44,6 +45,7 @@ from services.planner.offline.grounding import (
 from services.planner.settings import PlannerSettings
 
 CAMERA = default_camera()
+TOP = default_top_camera()
 CARD = (0.15, 0.10, 0.01)
 
 
@@ -79,22 +81,41 @@ def describe(
     )
 
 
-def png(width: int = 320, height: int = 240) -> EncodedImage:
+def png(width: int = 640, height: int = 480) -> EncodedImage:
     buf = io.BytesIO()
     Image.new("RGB", (width, height), (120, 120, 120)).save(buf, format="PNG")
     return EncodedImage(width=width, height=height, data=base64.b64encode(buf.getvalue()).decode())
 
 
-def observe(description: SceneDescription, camera: CameraSpec = CAMERA, image: EncodedImage | None = None):  # type: ignore[no-untyped-def]
-    info = CameraInfo(
+def info(camera: CameraSpec) -> CameraInfo:
+    return CameraInfo(
         intrinsics=camera.intrinsics,
         extrinsics=camera.extrinsics,
         view_matrix=view_matrix(camera.extrinsics),
         projection_matrix=projection_matrix(camera.intrinsics),
     )
+
+
+def observe(  # type: ignore[no-untyped-def]
+    description: SceneDescription,
+    camera: CameraSpec = CAMERA,
+    image: EncodedImage | None = None,
+    top: CameraSpec | None = TOP,
+):
+    """An observation as the benchmark's executor gives it: the oblique view and, unless top is None, the top one."""
     poses = {b.name: Pose(position=b.position, orientation=quat_from_yaw(math.radians(b.yaw_deg)))
              for b in description.bodies if b.role == "object"}  # fmt: skip
-    return Observation(rgb=image or png(), camera=info, object_poses=poses, description=description)
+    k = camera.intrinsics
+    top_view = (
+        None if top is None else ObservationView(rgb=png(top.intrinsics.width, top.intrinsics.height), camera=info(top))
+    )
+    return Observation(
+        rgb=image or png(k.width, k.height),
+        camera=info(camera),
+        top=top_view,
+        object_poses=poses,
+        description=description,
+    )
 
 
 def request(place: str, description: SceneDescription | None = None, **kw: object) -> GroundRequest:
@@ -110,9 +131,10 @@ def ground(place: str, description: SceneDescription | None = None) -> GroundRes
 
 def assert_pixel_is_projected_anchor(answer: GroundResponse) -> None:
     assert answer.anchor is not None
-    u, v, depth = project(answer.anchor, CAMERA)[0]
+    camera = TOP if answer.view == "top" else CAMERA
+    u, v, depth = project(answer.anchor, camera)[0]
     assert answer.pixel == pytest.approx((u, v), abs=1e-9) and depth > 0
-    k = CAMERA.intrinsics
+    k = camera.intrinsics
     assert 0 <= answer.pixel[0] <= k.width - 1 and 0 <= answer.pixel[1] <= k.height - 1
 
 
@@ -228,8 +250,23 @@ def test_a_region_out_of_the_cameras_view_is_an_invalid_request() -> None:
     narrow = CameraSpec(intrinsics=narrow.intrinsics.model_copy(update={"fx": 900.0, "fy": 900.0}),
                         extrinsics=narrow.extrinsics)  # fmt: skip
     with pytest.raises(PlannerError) as info:
-        OfflineBackend().ground(request("nearest table edge", camera=narrow))
+        OfflineBackend().ground(request("nearest table edge", camera=narrow, top=None))
     assert info.value.code is ErrorCode.invalid_request and "not in the camera's view" in info.value.message
+    # with the top view beside it, the anchor the narrow view misses is grounded there
+    answer = OfflineBackend().ground(request("nearest table edge", camera=narrow))
+    assert answer.view == "top" and answer.pixel == pytest.approx(tuple(project(answer.anchor, TOP)[0][:2]))
+
+
+def test_an_anchor_a_fixture_hides_is_grounded_in_the_top_view_and_refused_without_it() -> None:
+    # the scene camera looks from +x; a 10 cm wall at x = 0.75 hides the table just on the robot's side of it
+    wall = body("wall", "fixture", (0.04, 0.40, 0.10), (0.75, 0.30, 0.05))
+    d = describe(card_xy=(0.45, 0.30), fixtures=[wall])
+    answer = OfflineBackend().ground(request("wall", d))
+    assert answer.view == "top" and "top view" in answer.reasoning
+    assert_pixel_is_projected_anchor(answer)
+    with pytest.raises(PlannerError) as info:
+        OfflineBackend().ground(request("wall", d, top=None))
+    assert "hidden behind 'wall'" in info.value.message and "top_camera" in info.value.message
 
 
 def test_offline_ground_is_reusable_by_other_backends() -> None:
@@ -266,12 +303,12 @@ def test_ground_route_unknown_place_word_is_422_naming_the_known_words(client: T
 def test_ground_route_rejects_a_backend_pixel_outside_the_image() -> None:
     class Wild(OfflineBackend):
         def ground(self, request: GroundRequest) -> GroundResponse:
-            return super().ground(request).model_copy(update={"pixel": (400.0, 10.0)})
+            return super().ground(request).model_copy(update={"pixel": (700.0, 10.0)})
 
     with TestClient(create_app(backend=Wild()), raise_server_exceptions=False) as c:
         r = c.post("/v1/ground", json=request("target").model_dump(mode="json"))
     assert r.status_code == 502 and Problem.model_validate(r.json()).code is ErrorCode.planner_error
-    assert "outside the 320x240 image" in r.json()["detail"]
+    assert "outside the 640x480 image of the 'scene' view" in r.json()["detail"]
 
 
 # ------------------------------------------------------------------------ OpenAI-compatible backend
@@ -297,36 +334,54 @@ def vlm(url: str) -> OpenAIBackend:
     return OpenAIBackend(settings, sleep=lambda s: None, seed=1)
 
 
+#: A pixel of the scene view on the table top near its +y edge.
+EDGE_PIXEL = [round(float(c), 1) for c in project((0.45, 0.55, 0.0), CAMERA)[0][:2]]
 GOOD = {"reasoning": "the card is near the right edge", "region": "the nearest table edge to the card",
-        "pixel": [250, 131]}  # fmt: skip
+        "pixel": EDGE_PIXEL}  # fmt: skip
 
 
 def test_openai_ground_asks_the_grounding_model_with_the_image(server, fake: FakeOpenAI) -> None:  # type: ignore[no-untyped-def]
     fake.queue(completion(GOOD, model="pointer-vlm"))
     req = request("nearest table edge")
     answer = vlm(server[1]).ground(req)
-    assert answer.pixel == (250.0, 131.0) and answer.region == GOOD["region"] and answer.anchor is None
+    assert answer.pixel == tuple(EDGE_PIXEL) and answer.region == GOOD["region"] and answer.anchor is None
+    assert answer.view == "scene"
     assert (answer.backend, answer.model, answer.place) == ("openai", "pointer-vlm", "nearest table edge")
     (got,) = fake.requests
     assert got.body["model"] == "pointer-vlm" and got.body["response_format"]["json_schema"]["name"] == "grounding"
-    assert got.image_urls() == [f"data:image/png;base64,{req.observation.rgb.data}"]
+    assert req.observation.top is not None
+    assert got.image_urls() == [
+        f"data:image/png;base64,{i.data}" for i in (req.observation.rgb, req.observation.top.rgb)
+    ]
     text = got.messages[-1]["content"][0]["text"]
-    assert '"nearest table edge"' in text and "320 x 240" in text and "0 to 319" in text and "$" not in text
+    assert '"nearest table edge"' in text and "640 x 480" in text and "0 to 639" in text and "$" not in text
+    assert "'top' view" in text and got.body["response_format"]["json_schema"]["schema"]["properties"]["view"]
+
+
+def test_openai_ground_may_point_into_the_top_view(server, fake: FakeOpenAI) -> None:  # type: ignore[no-untyped-def]
+    top_pixel = [round(float(c), 1) for c in project((0.45, 0.55, 0.0), TOP)[0][:2]]
+    fake.queue(completion({**GOOD, "pixel": top_pixel, "view": "top"}))
+    answer = vlm(server[1]).ground(request("nearest table edge"))
+    assert answer.view == "top" and answer.pixel == tuple(top_pixel)
+    # an observation without the top view: pointing into it is an invalid answer, re-asked once
+    fake.queue(completion({**GOOD, "view": "top"}), completion(GOOD))
+    answer = vlm(server[1]).ground(request("nearest table edge", top=None))
+    assert answer.view == "scene" and "only scene were sent" in fake.requests[-1].messages[-1]["content"]
 
 
 def test_openai_ground_retries_once_on_a_pixel_outside_the_image(server, fake: FakeOpenAI) -> None:  # type: ignore[no-untyped-def]
-    fake.queue(completion({**GOOD, "pixel": [320, 100]}), completion({**GOOD, "pixel": [300, 100]}))
+    fake.queue(completion({**GOOD, "pixel": [640, 100]}), completion(GOOD))
     answer = vlm(server[1]).ground(request("nearest table edge"))
-    assert answer.pixel == (300.0, 100.0)
+    assert answer.pixel == tuple(EDGE_PIXEL)
     assert len(fake.requests) == 2
     retry = fake.requests[1].messages[-1]["content"]
-    assert "outside the 320x240 image" in retry and fake.requests[1].body["model"] == "pointer-vlm"
+    assert "outside the 640x480 image" in retry and fake.requests[1].body["model"] == "pointer-vlm"
 
 
 def test_openai_ground_rejects_a_pixel_off_the_workspace(server, fake: FakeOpenAI) -> None:  # type: ignore[no-untyped-def]
     # a pixel inside the image whose ray meets the table plane at y = -0.70 m, off the 1.2 m wide table
     u, v, _ = project((0.5, -0.70, 0.0), CAMERA)[0]
-    assert 0 <= u <= 319 and 0 <= v <= 239
+    assert 0 <= u <= 639 and 0 <= v <= 479
     fake.queue(completion({**GOOD, "pixel": [float(u), float(v)]}), completion(GOOD))
     answer = vlm(server[1]).ground(request("nearest table edge"))
     assert answer.pixel == tuple(float(c) for c in GOOD["pixel"])
@@ -365,9 +420,9 @@ def test_openai_ground_rejects_unknown_place_words_without_calling_the_model(ser
 
 
 def test_openai_ground_scales_a_pixel_of_a_smaller_image_to_the_camera(server, fake: FakeOpenAI) -> None:  # type: ignore[no-untyped-def]
-    fake.queue(completion({**GOOD, "pixel": [80, 30]}))
+    fake.queue(completion({**GOOD, "pixel": [EDGE_PIXEL[0] / 4, EDGE_PIXEL[1] / 4]}))
     answer = vlm(server[1]).ground(request("nearest table edge", image=png(160, 120)))
-    assert answer.pixel == (160.0, 60.0)
+    assert answer.pixel == pytest.approx(tuple(EDGE_PIXEL))
     assert "160 x 120" in fake.requests[0].messages[-1]["content"][0]["text"]
 
 
@@ -376,7 +431,7 @@ def test_openai_ground_over_http_through_the_app(server, fake: FakeOpenAI) -> No
     with TestClient(create_app(backend=vlm(server[1])), raise_server_exceptions=False) as c:
         r = c.post("/v1/ground", json=request("nearest table edge").model_dump(mode="json"))
     assert r.status_code == 200, r.text
-    assert GroundResponse.model_validate(r.json()).pixel == (250.0, 131.0)
+    assert GroundResponse.model_validate(r.json()).pixel == tuple(EDGE_PIXEL)
 
 
 def test_a_backend_without_its_own_grounding_grounds_from_the_description() -> None:

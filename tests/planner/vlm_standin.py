@@ -56,7 +56,7 @@ from adaptpnp.contracts import (
     SelectRequest,
 )
 from adaptpnp.contracts.grounding import GroundRequest
-from adaptpnp.contracts.observation import CameraInfo
+from adaptpnp.contracts.observation import CameraInfo, ObservationView
 from services.planner.offline.backend import OfflineBackend
 
 DATA_BLOCK = re.compile(r"The same facts as JSON[^\n]*\n```json\n(.*?)\n```", re.DOTALL)
@@ -180,13 +180,18 @@ class StandIn:
                 )
             )
             return {"reasoning": chosen.reasoning, "index": chosen.index}
-        camera = data["camera"]
-        width, height = images[0] if images else (camera["intrinsics"]["width"], camera["intrinsics"]["height"])
-        camera = {"view_matrix": [0.0] * 16, "projection_matrix": [0.0] * 16, **camera}
-        obs = _observation(scene, CameraInfo.model_validate(camera), width, height)
+        cameras = {
+            name: CameraInfo.model_validate({"view_matrix": [0.0] * 16, "projection_matrix": [0.0] * 16, **camera})
+            for name, camera in (data.get("cameras") or {"scene": data["camera"]}).items()
+        }
+        sizes = images or [(c.intrinsics.width, c.intrinsics.height) for c in cameras.values()]
+        obs = _observation(scene, cameras["scene"], *sizes[0])
+        if "top" in cameras and len(sizes) > 1:
+            obs.top = ObservationView(rgb=_png(*sizes[1]), camera=cameras["top"])
         g = self.offline.ground(GroundRequest(instruction=instruction, step=PlanStep.model_validate(data["step"]),
                                               observation=obs))  # fmt: skip
-        return {"reasoning": g.reasoning, "region": g.region, "pixel": list(g.pixel)}
+        answer = {"reasoning": g.reasoning, "region": g.region, "pixel": list(g.pixel)}
+        return {**answer, "view": g.view} if g.view != "scene" else answer
 
 
 # ---------------------------------------------------------------------------------------------- reading requests
@@ -254,8 +259,12 @@ def _observation(
                 "projection_matrix": [0.0] * 16,
             }
         )
-    rgb = EncodedImage(width=width, height=height, data=base64.b64encode(b"\x89PNG\r\n\x1a\n").decode())
-    return Observation(rgb=rgb, camera=camera, object_poses={}, description=scene)
+    return Observation(rgb=_png(width, height), camera=camera, object_poses={}, description=scene)
+
+
+def _png(width: int, height: int) -> EncodedImage:
+    """A stand-in image of a size (the offline logic never looks at the pixels)."""
+    return EncodedImage(width=width, height=height, data=base64.b64encode(b"\x89PNG\r\n\x1a\n").decode())
 
 
 # ---------------------------------------------------------------------------------------------- messy styles

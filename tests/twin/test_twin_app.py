@@ -50,7 +50,7 @@ def test_sample_returns_ranked_rendered_candidates(client: TestClient) -> None:
     result = SampleResult.model_validate(r.json())
     assert result.n_sampled == 32 and result.chunks == 4
     assert len(result.candidates) == 4
-    assert all(c.image is not None and c.image.width == 320 for c in result.candidates)
+    assert all(c.image is not None and c.image.width == 640 for c in result.candidates)
     assert [c.index for c in result.candidates] == [0, 1, 2, 3]
 
 

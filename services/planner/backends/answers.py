@@ -399,6 +399,21 @@ def validate_grounding(content: str, width: int, height: int) -> tuple[str, tupl
     return region.strip(), (u, v), "" if reasoning is None else _text(reasoning)
 
 
+#: How a model may name the image it pointed into; anything else (or nothing) is the main 'scene' view.
+_VIEW_WORDS = {"top": "top", "top-down": "top", "topdown": "top", "top view": "top", "2": "top", "image 2": "top"}
+
+
+def grounding_view(content: str, views: list[str]) -> str:
+    """The view a grounding answer's pixel is in: its ``view`` (also ``image``/``camera``) when the observation has
+    that view, else the main one. 'top', 'top-down', 2 and 'image 2' mean the top view; the rest the scene view."""
+    data = _lower_keys(parse_json_object(content, expect=("pixel", "point", "region")))
+    raw = data.get("view", data.get("image", data.get("camera")))
+    word = _VIEW_WORDS.get(str(raw).strip().lower(), "scene") if raw is not None else "scene"
+    if word not in views:
+        raise InvalidAnswerError(f"the answer points into the {word!r} view, but only {', '.join(views)} were sent")
+    return word
+
+
 def ground_on_table(u: float, v: float, observation_camera: Any, description: SceneDescription) -> tuple[float, float]:
     """Where the ray through pixel (u, v) meets the table plane (x, y); ``InvalidAnswerError`` outside the table.
 

@@ -53,6 +53,7 @@ from adaptpnp.contracts import (
     SelectResponse,
 )
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
+from adaptpnp.contracts.observation import ViewName, view_of, views_of
 from services.common.metrics import VLM_RETRIES, VLM_TOKENS
 from services.planner import prompts
 from services.planner.backends import schemas
@@ -61,6 +62,7 @@ from services.planner.backends.answers import (
     WORKSPACE_MARGIN_M,
     InvalidAnswerError,
     ground_on_table,
+    grounding_view,
     parse_json_object,
     validate_grounding,
     validate_plan,
@@ -68,13 +70,16 @@ from services.planner.backends.answers import (
     validate_selection,
 )
 from services.planner.backends.prompting import (
+    camera_facts,
     candidates_text,
     data_json,
     fence_instruction,
     history_text,
     image_part,
     next_step_label,
+    observation_parts,
     target_text,
+    views_text,
 )
 from services.planner.base import (
     GENERIC_PLACES,
@@ -201,7 +206,7 @@ class OpenAIBackend:
             history=history_text(request.history),
             data_json=data_json(scene=d, history=request.history),
         )
-        messages = self._messages([{"type": "text", "text": text}, image_part(request.observation.rgb)])
+        messages = self._messages([{"type": "text", "text": text}, *observation_parts(request.observation)])
         schema = schemas.plan_schema(objects, known_places(d))
         plan, usage = self._ask(messages, lambda c: validate_plan(c, d), "plan", schema)
         return PlanResponse(plan=plan, backend=self.name, model=self.settings.openai_model, usage=usage.as_dict())
@@ -232,7 +237,7 @@ class OpenAIBackend:
                 history=request.history,
             ),
         )
-        messages = self._messages([{"type": "text", "text": text}, image_part(request.observation.rgb)])
+        messages = self._messages([{"type": "text", "text": text}, *observation_parts(request.observation)])
         reflection, usage = self._ask(messages, validate_reflection, "reflection", schemas.reflection_schema())
         return ReflectResponse(reflection=reflection, backend=self.name, usage=usage.as_dict())
 
@@ -280,7 +285,9 @@ class OpenAIBackend:
         place = check_place(request)
         obs = request.observation
         d = obs.description
-        width, height = obs.rgb.width, obs.rgb.height
+        views = views_of(obs)
+        sent = {name: (view_of(obs, name).rgb.width, view_of(obs, name).rgb.height) for name in views}
+        width, height = sent["scene"]
         meaning = GENERIC_PLACES.get(place) or f"the foot of the fixture '{place}' on the side facing the object"
         text = prompts.render(
             "ground.md",
@@ -289,35 +296,36 @@ class OpenAIBackend:
             scene_text=d.text,
             place=place,
             place_meaning=meaning,
+            views_text=views_text(sent),
             width=width,
             height=height,
             u_max=width - 1,
             v_max=height - 1,
-            data_json=data_json(
-                scene=d,
-                step=request.step,
-                camera=obs.camera.model_dump(mode="json", include={"intrinsics", "extrinsics"}),
-            ),
+            data_json=data_json(scene=d, step=request.step, cameras=camera_facts(obs)),
         )
-        messages = [{"role": "user", "content": [{"type": "text", "text": text}, image_part(obs.rgb)]}]
+        messages = [{"role": "user", "content": [{"type": "text", "text": text}, *observation_parts(obs)]}]
         model = self.settings.grounding_model or self.settings.openai_model
-        k = obs.camera.intrinsics
 
-        def validate(content: str) -> tuple[str, tuple[float, float], str]:
-            region, (u, v), reasoning = validate_grounding(content, width, height)
-            if (k.width, k.height) != (width, height):  # the image was sent at another size: camera pixels
-                u = min(max(u * k.width / width, 0.0), k.width - 1.0)
-                v = min(max(v * k.height / height, 0.0), k.height - 1.0)
-            ground_on_table(u, v, obs.camera, d)
-            return region, (u, v), reasoning
+        def validate(content: str) -> tuple[str, ViewName, tuple[float, float], str]:
+            view = grounding_view(content, views)
+            w, h = sent[view]
+            region, (u, v), reasoning = validate_grounding(content, w, h)
+            cam = view_of(obs, view).camera
+            k = cam.intrinsics
+            if (k.width, k.height) != (w, h):  # the image was sent at another size: camera pixels
+                u = min(max(u * k.width / w, 0.0), k.width - 1.0)
+                v = min(max(v * k.height / h, 0.0), k.height - 1.0)
+            ground_on_table(u, v, cam, d)
+            return region, view, (u, v), reasoning  # type: ignore[return-value]
 
-        (region, (u, v), reasoning), usage = self._ask(
-            messages, validate, "grounding", schemas.grounding_schema(), model=model
+        (region, view, (u, v), reasoning), usage = self._ask(
+            messages, validate, "grounding", schemas.grounding_schema(views), model=model
         )
         return GroundResponse(
             place=str(request.step.params["place"]),
             region=region,
             pixel=(u, v),
+            view=view,
             anchor=None,
             reasoning=reasoning,
             backend=self.name,

@@ -11,7 +11,16 @@ import json
 import math
 from typing import Any
 
-from adaptpnp.contracts import AttemptRecord, CandidateView, EncodedImage, ErrorCode, PlanStep, SceneDescription
+from adaptpnp.contracts import (
+    AttemptRecord,
+    CandidateView,
+    EncodedImage,
+    ErrorCode,
+    Observation,
+    PlanStep,
+    SceneDescription,
+)
+from adaptpnp.contracts.observation import view_of, views_of
 from adaptpnp.geometry import yaw_of
 
 INSTRUCTION_BEGIN = "<<<INSTRUCTION"
@@ -128,3 +137,41 @@ def data_json(**parts: Any) -> str:
 def image_part(image: EncodedImage) -> dict[str, Any]:
     """An OpenAI ``image_url`` content part carrying the PNG inline as a data URL."""
     return {"type": "image_url", "image_url": {"url": f"data:{image.media_type};base64,{image.data}"}}
+
+
+def observation_parts(observation: Observation) -> list[dict[str, Any]]:
+    """The observation's images as content parts: the main view, and the top-down one labelled when there is one."""
+    if observation.top is None:
+        return [image_part(observation.rgb)]
+    scene, top = observation.rgb, observation.top.rgb
+    return [
+        {"type": "text", "text": f"Image 1, the 'scene' view ({scene.width}x{scene.height}): the table at an angle."},
+        image_part(scene),
+        {"type": "text", "text": f"Image 2, the 'top' view ({top.width}x{top.height}): the same, straight down."},
+        image_part(top),
+    ]
+
+
+def camera_facts(observation: Observation) -> dict[str, Any]:
+    """Each view's intrinsics and extrinsics, by view name (for the prompt's structured data)."""
+    return {
+        name: view_of(observation, name).camera.model_dump(mode="json", include={"intrinsics", "extrinsics"})
+        for name in views_of(observation)
+    }
+
+
+def views_text(sent: dict[str, tuple[int, int]]) -> str:
+    """The grounding prompt's sentence on the images sent and how to say which one a pixel is in."""
+    w, h = sent["scene"]
+    text = (
+        f"You see the RGB image of the observation camera ('scene' view, {w} x {h} pixels), which looks at the "
+        "table at an angle from the side across from the robot (the robot is at the back of the image)."
+    )
+    if "top" in sent:
+        tw, th = sent["top"]
+        text += (
+            f" You also see a second image, the 'top' view ({tw} x {th} pixels), looking straight down (the side "
+            "of the table far from the robot at the top of the image). Point into the scene view; point into the top "
+            'view only where a body hides the place in the scene view, and then add "view": "top" to your answer.'
+        )
+    return text

@@ -72,15 +72,17 @@ def selection_schema(numbers: list[int]) -> dict[str, Any]:
     return _strict_object({"reasoning": {"type": "string"}, "index": {"type": "integer", "enum": list(numbers)}})
 
 
-def grounding_schema() -> dict[str, Any]:
-    """A grounding: ``reasoning``, ``region`` in words and ``pixel`` [u, v] (bounds are checked afterwards)."""
-    return _strict_object(
-        {
-            "reasoning": {"type": "string"},
-            "region": {"type": "string"},
-            "pixel": {"type": "array", "items": {"type": "number"}},
-        }
-    )
+def grounding_schema(views: list[str] | None = None) -> dict[str, Any]:
+    """A grounding: ``reasoning``, ``region`` in words, ``pixel`` [u, v] (bounds are checked afterwards) and, when
+    more than one image is sent, the ``view`` the pixel is in."""
+    properties: dict[str, Any] = {
+        "reasoning": {"type": "string"},
+        "region": {"type": "string"},
+        "pixel": {"type": "array", "items": {"type": "number"}},
+    }
+    if views and len(views) > 1:
+        properties["view"] = {"type": "string", "enum": list(views)}
+    return _strict_object(properties)
 
 
 def response_format(kind: ResponseFormat, name: str, schema: dict[str, Any], *, strict: bool) -> dict[str, Any] | None:
