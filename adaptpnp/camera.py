@@ -105,11 +105,22 @@ def oblique_camera(
     el = math.radians(elevation_deg)
     direction = np.array([away[0] * math.cos(el), away[1] * math.cos(el), math.sin(el)])
     points = _workspace_points(bounds, top_z, headroom_m)
-    for distance in np.arange(0.3, 6.0, 0.01):
-        camera = CameraSpec(intrinsics=k, extrinsics=look_at(center + distance * direction, center))
-        if _fits(camera, points):
-            return camera
-    raise ValueError("no camera distance up to 6 m fits the table in the image; widen the field of view")
+
+    def fitted(aim: np.ndarray) -> CameraSpec:
+        for distance in np.arange(0.3, 6.0, 0.01):
+            camera = CameraSpec(intrinsics=k, extrinsics=look_at(center + distance * direction, aim))
+            if _fits(camera, points):
+                return camera
+        raise ValueError("no camera distance up to 6 m fits the table in the image; widen the field of view")
+
+    # Aimed at the centre, a table seen at an angle sits low in the image (its near edge is wider): aim instead
+    # at the table point seen at the middle of the table's rows, which centres it vertically, and fit again.
+    first = fitted(center)
+    v = project(points, first)[:, 1]
+    eye = np.asarray(first.extrinsics.position)
+    ray = deproject(k.cx, float(v.min() + v.max()) / 2, 1.0, first) - eye
+    aim = eye + ray * (top_z - eye[2]) / ray[2] if ray[2] < -1e-9 else center
+    return fitted(aim)
 
 
 def top_down_camera(
@@ -120,15 +131,16 @@ def top_down_camera(
     intrinsics: CameraIntrinsics | None = None,
     height_m: float | None = None,
 ) -> CameraSpec:
-    """A camera straight down over the table top's centre, the side away from the arm at the top of the image.
+    """A camera straight down over the table top's centre, the arm's side at the top of the image.
 
-    At ``height_m`` above the top when given, else as low as fits the whole table top (with a border).
+    So turned, it shows the table the way :func:`oblique_camera` does (the arm at the top, the same side on the
+    left), seen from above. At ``height_m`` above the top when given, else as low as fits the whole table top.
     """
     k = intrinsics or intrinsics_for(640, 480)
     x0, x1, y0, y1 = bounds
     center = np.array([(x0 + x1) / 2, (y0 + y1) / 2, top_z])
     away = _away_from(base_xy, center)
-    up = (float(away[0]), float(away[1]), 0.0)
+    up = (-float(away[0]), -float(away[1]), 0.0)
     if height_m is not None:
         return CameraSpec(intrinsics=k, extrinsics=look_at(center + np.array([0.0, 0.0, height_m]), center, up=up))
     points = _workspace_points(bounds, top_z, 0.0)

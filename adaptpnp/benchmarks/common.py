@@ -42,7 +42,7 @@ def default_camera(table: TableSpec | None = None, width: int = 640, height: int
 
 
 def default_top_camera(table: TableSpec | None = None, width: int = 640, height: int = 480) -> CameraSpec:
-    """The benchmark's second camera: straight down over the table top, the far side at the top of the image."""
+    """The benchmark's second camera: straight down over the table top, turned like the first (the arm at the top)."""
     t = table or default_table()
     return top_down_camera(table_bounds(t), t.height, intrinsics=intrinsics_for(width, height))
 

@@ -18,7 +18,7 @@ import pybullet as p
 from PIL import Image, ImageDraw
 
 from adaptpnp.contracts.execution import MotionRecording
-from adaptpnp.contracts.scene import SceneSpec
+from adaptpnp.contracts.scene import CameraSpec, SceneSpec
 from adaptpnp.panda import load_panda
 from adaptpnp.sim.render import render
 from adaptpnp.sim.world import World
@@ -41,13 +41,39 @@ def _frames(steps: Sequence[ReplayStep], max_frames: int) -> list[tuple[int, int
     return [all_frames[int(k * stride)] for k in range(max_frames)]
 
 
+#: Widest replay frame, pixels: a wider scene camera is scaled down to it (same view, fewer pixels), which keeps
+#: a GIF of a few hundred frames to a few MB and seconds of drawing.
+REPLAY_MAX_WIDTH = 320
+
+
+def scaled_camera(camera: CameraSpec, max_width: int) -> CameraSpec:
+    """The same camera with its image scaled down to at most ``max_width`` pixels wide (the view unchanged)."""
+    k = camera.intrinsics
+    if k.width <= max_width:
+        return camera
+    f = max_width / k.width
+    small = k.model_copy(
+        update={
+            "width": max_width,
+            "height": max(1, round(k.height * f)),
+            "fx": k.fx * f,
+            "fy": k.fy * f,
+            "cx": (k.cx + 0.5) * f - 0.5,
+            "cy": (k.cy + 0.5) * f - 0.5,
+        }
+    )
+    return camera.model_copy(update={"intrinsics": small})
+
+
 def render_replay(
     spec: SceneSpec, steps: Sequence[ReplayStep], out: str | Path, *, fps: float = 10.0, max_frames: int = 300
 ) -> int:
-    """Write the animated GIF of ``steps`` to ``out``; returns the number of frames drawn.
+    """Write the animated GIF of ``steps`` to ``out`` through the scene camera (at most :data:`REPLAY_MAX_WIDTH`
+    pixels wide); returns the number of frames drawn.
 
     Raises ``ValueError`` when there is nothing to draw.
     """
+    camera = scaled_camera(spec.camera, REPLAY_MAX_WIDTH)
     picks = _frames(steps, max_frames)
     if not picks:
         raise ValueError("the recording has no frames (was EXECUTOR_RECORD_HZ 0, or did no step run?)")
@@ -65,7 +91,7 @@ def render_replay(
                     p.resetBasePositionAndOrientation(
                         world.body_ids[name], pose[:3], pose[3:], physicsClientId=world.client
                     )
-            rgb, _, _ = render(world.client, spec.camera)
+            rgb, _, _ = render(world.client, camera)
             image = Image.fromarray(rgb)
             draw = ImageDraw.Draw(image)
             caption = f"step {i + 1}/{len(steps)}: {step.label}  t={frame.t:.1f}s"

@@ -32,6 +32,7 @@ def run_plan(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutc
         executor.create_episode(EpisodeCreate(episode_id=task.id, scene=scene, seed=task.seed))
     obs = ctx.observe(task.id)
     image = ctx.save_png(task.id, f"attempt{job.attempt}-plan-observation.png", obs.rgb)
+    top_image = None if obs.top is None else ctx.save_png(task.id, f"attempt{job.attempt}-plan-top.png", obs.top.rgb)
     history = ctx.history(task.id, job.attempt)
     response = ctx.ask(
         job,
@@ -52,6 +53,7 @@ def run_plan(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutc
         "model": response.model,
         "reasoning": short(plan.reasoning),
         "observation": image,
+        **({"observation_top": top_image} if top_image is not None else {}),
         "history": len(history),
     }
     output = {"plan": plan.model_dump(mode="json"), "backend": response.backend, "model": response.model}

@@ -170,8 +170,8 @@ def views_text(sent: dict[str, tuple[int, int]]) -> str:
     if "top" in sent:
         tw, th = sent["top"]
         text += (
-            f" You also see a second image, the 'top' view ({tw} x {th} pixels), looking straight down (the side "
-            "of the table far from the robot at the top of the image). Point into the scene view; point into the top "
+            f" You also see a second image, the 'top' view ({tw} x {th} pixels), looking straight down and turned "
+            "like the scene view (the robot at the top of the image). Point into the scene view; point into the top "
             'view only where a body hides the place in the scene view, and then add "view": "top" to your answer.'
         )
     return text

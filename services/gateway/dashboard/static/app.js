@@ -252,11 +252,13 @@ function attemptBlock(v, attempt, jobs) {
   const skeleton = v.plans[String(attempt)];
   const obsName = plan && plan.summary.observation;
   const obs = obsName ? loadImage(el("img", { alt: `attempt ${attempt} observation`, testid: "observation-img" }), artifact(taskId, obsName)) : null;
+  const topName = plan && plan.summary.observation_top;
+  const top = topName ? loadImage(el("img", { alt: `attempt ${attempt} top view`, testid: "observation-top-img" }), artifact(taskId, topName)) : null;
   return el("div", { class: `attempt ${status}`, testid: "attempt", "data-attempt": attempt },
     el("h2", {}, `Attempt ${attempt}${attempt > 0 ? " (replan " + attempt + ")" : ""} `, badge(status)),
     el("div", { class: "timeline", testid: "timeline" }, jobs.map(jobChip)),
     el("div", { class: "grid" },
-      el("div", { class: "observation" }, obs, el("div", { class: "muted" }, "observation when planning")),
+      el("div", { class: "observation" }, obs, top, el("div", { class: "muted" }, top ? "observation when planning (scene and top views)" : "observation when planning")),
       el("div", {},
         labels.length ? el("div", {}, el("b", {}, "plan skeleton"), plan.summary.backend ? el("span", { class: "muted" }, ` (${plan.summary.backend})`) : null,
           el("ol", { class: "skeleton", testid: "skeleton" }, labels.map((l) => el("li", {}, l)))) : el("p", { class: "muted" }, plan ? `planning (${plan.status})` : "waiting for a plan"),
