@@ -10,20 +10,31 @@ Place words (:data:`PLACES`): ``"target"`` (the target pose or region), ``"neare
 overhang at the table edge nearest the object), ``"toward target"`` (a point between the object and its
 target, inside the arm's reach), ``"nearest fixture"`` (against the static fixture nearest the object),
 and the name of any fixture of the scene.
+
+Reach decides every place but the target (the user's): the table edge point, the fixture's side and the
+staging point are the nearest the arm reaches (:mod:`services.planner.offline.reach`: the table edge within
+:data:`EDGE_REACH_M` of the base, the others within the reach model); a place with no reachable option is refused
+with ``PlannerError(invalid_request)`` saying how far it is (:func:`place_refusal` asks without raising).
 """
 
 from __future__ import annotations
 
 import math
-import re
 from dataclasses import dataclass
 
 from adaptpnp.camera import project
-from adaptpnp.contracts import ErrorCode, ObjectDescription, SceneDescription
+from adaptpnp.contracts import ErrorCode, ObjectDescription
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec
 from services.planner.base import PlannerError, check_place, fixture_names
-from services.planner.offline.footprints import footprint_distance, footprint_point
+from services.planner.offline.footprints import footprint_distance
+from services.planner.offline.reach import (
+    MIN_REACH_M,
+    fixture_foot,
+    reach_note,
+    robot_base_xy,
+    within_reach,
+)
 from services.planner.offline.scene_facts import Scene, fmt
 
 #: Place words of the offline planner's plans, with what they mean (:func:`offline_ground` grounds them).
@@ -54,14 +65,6 @@ REACH_M = 0.7
 #: the Book task's push out of its shelf toward its +x edge, 0.986 m away, succeeds (the twin keeps only
 #: sub-goals the arm reaches, short of the edge), and at 0.8 m the Book went sideways into its row (0/10).
 EDGE_REACH_M = 1.0
-
-_ROBOT_BASE_RE = re.compile(r"robot base stands at \(\s*(-?\d+(?:\.\d+)?),\s*(-?\d+(?:\.\d+)?)\s*\)")
-
-
-def robot_base_xy(d: SceneDescription) -> tuple[float, float]:
-    """The robot base's (x, y) as the description's text states it ('the robot base stands at (x, y)'), else (0, 0)."""
-    m = _ROBOT_BASE_RE.search(d.text)
-    return (float(m.group(1)), float(m.group(2))) if m else (0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -127,12 +130,16 @@ def table_edge_region(s: Scene) -> GroundedRegion:
 
     options = {k: reachable_point(k) for k in sides}
     reach = {k: v for k, v in options.items() if v is not None}
-    if reach:
-        side = min(reach, key=lambda k: (reach[k][2], k))
-        point = reach[side][:2]
-    else:  # no edge point within reach: the nearest edge, as before
-        side = min(sides, key=lambda k: (gaps[k], k))
-        point = straight[side]
+    if not reach:
+        near = min(math.hypot(straight[k][0] - bx, straight[k][1] - by) for k in sides)
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            f"no point of the table edges ({', '.join(sides)}) is within the arm's {EDGE_REACH_M:.2f} m reach of the "
+            f"robot base at ({bx:.2f}, {by:.2f}) (the nearest across from '{s.name}' is {near:.3f} m away); "
+            "use another place word",
+        )
+    side = min(reach, key=lambda k: (reach[k][2], k))
+    point = reach[side][:2]
     unreachable = sorted(k for k, v in options.items() if v is None or v[:2] != straight[k])
     anchor = (float(point[0]), float(point[1]), float(d.table_top_z))
     skipped = sorted(set(gaps) - set(sides))
@@ -149,7 +156,7 @@ def table_edge_region(s: Scene) -> GroundedRegion:
             if unreachable
             else ""
         )
-        + f". The nearest {'reachable ' if reach else ''}is {side}; the anchor is "
+        + f". The nearest reachable is {side}; the anchor is "
         + (
             "the edge point straight across from its centre"
             if tuple(point) == straight[side]
@@ -161,25 +168,35 @@ def table_edge_region(s: Scene) -> GroundedRegion:
 
 
 def fixture_region(s: Scene, fixture: ObjectDescription, *, nearest: bool = False) -> GroundedRegion:
-    """The foot of a fixture on the side facing the object.
+    """The foot of a fixture on the side facing the object, where the arm reaches.
 
     The anchor is the point of the fixture's footprint boundary nearest the object's centre, moved
     :data:`FIXTURE_CLEARANCE_M` outward (toward the object) and put at table height: a point on the
-    table top in front of that face, which a top-down camera sees.
+    table top in front of that face, which a top-down camera sees. When that point is out of the arm's
+    reach, the nearest point of a face toward the object that is within it (:func:`reach.fixture_foot`);
+    ``PlannerError(invalid_request)`` when none is.
     """
     x, y, _ = s.obj.position
-    wx, wy, normal, face = footprint_point(fixture, x, y)
+    (wx, wy, normal, face), reachable = fixture_foot(s.d, fixture, x, y, clearance=FIXTURE_CLEARANCE_M)
     ax = wx + FIXTURE_CLEARANCE_M * math.cos(normal)
     ay = wy + FIXTURE_CLEARANCE_M * math.sin(normal)
+    if not reachable:
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            f"no side of '{fixture.name}' toward '{s.name}' is within the arm's reach: its nearest foot "
+            f"{reach_note(s.d, ax, ay)}; use another fixture or place word",
+        )
     anchor = (float(ax), float(ay), float(s.d.table_top_z))
     dist = math.hypot(wx - x, wy - y)
+    nearest_point = math.isclose(dist, footprint_distance(fixture, x, y), abs_tol=1e-9)
     which = "the nearest fixture, " if nearest else ""
     text = f"the foot of {which}the {fixture.name}, on its {face} face toward the {s.name}, on the table top"
     reasoning = (
         f"'{fixture.name}' ({fixture.shape} {fixture.size_m[0]:.3f} x {fixture.size_m[1]:.3f} x "
         f"{fixture.size_m[2]:.3f} m at {fmt(fixture.position)}, heading {fixture.yaw_deg:.0f} deg) is {dist:.3f} m "
-        f"from '{s.name}' at its {face} face; the anchor is the nearest point of its footprint, "
-        f"{100 * FIXTURE_CLEARANCE_M:.0f} cm out toward the object at table height: {fmt(anchor)}."
+        f"from '{s.name}' at its {face} face; the anchor is the nearest point of its footprint"
+        + ("" if nearest_point else " within the arm's reach (its nearest point is out of reach)")
+        + f", {100 * FIXTURE_CLEARANCE_M:.0f} cm out toward the object at table height: {fmt(anchor)}."
     )
     return GroundedRegion(text, anchor, reasoning)
 
@@ -188,8 +205,9 @@ def toward_target_region(s: Scene) -> GroundedRegion:
     """A point part-way from the object to its target: at least half way, further if that brings it into reach.
 
     The fraction is the smallest in [:data:`TOWARD_MIN_FRACTION`, 1] that puts the point within :data:`REACH_M`
-    of the robot base (the one nearest the base if none does); the point is kept on the table, at least half the
-    object's smaller extent inside the boundary.
+    of the robot base and outside the arm's own base (:data:`reach.MIN_REACH_M`); if none does, the one nearest
+    the base outside it. The point is kept on the table, at least half the object's smaller extent inside the
+    boundary. ``PlannerError(invalid_request)`` when the point is outside the reach model (:mod:`reach`).
     """
     tp = s.target_point()
     if tp is None:
@@ -205,12 +223,22 @@ def toward_target_region(s: Scene) -> GroundedRegion:
     def at(t: float) -> tuple[float, float]:
         return x + t * (tp[0] - x), y + t * (tp[1] - y)
 
-    reach = [t for t in fractions if math.hypot(at(t)[0] - bx, at(t)[1] - by) <= REACH_M]
-    t = reach[0] if reach else min(fractions, key=lambda f: math.hypot(at(f)[0] - bx, at(f)[1] - by))
+    def base_gap(t: float) -> float:
+        return math.hypot(at(t)[0] - bx, at(t)[1] - by)
+
+    outside = [t for t in fractions if base_gap(t) >= MIN_REACH_M] or fractions
+    reach = [t for t in outside if base_gap(t) <= REACH_M]
+    t = reach[0] if reach else min(outside, key=base_gap)
     px, py = at(t)
     x0, x1, y0, y1 = d.table_bounds
     margin = min(min(s.horizontal_extents()) / 2, (x1 - x0) / 2, (y1 - y0) / 2)
     px, py = min(max(px, x0 + margin), x1 - margin), min(max(py, y0 + margin), y1 - margin)
+    if not within_reach(d, px, py):
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            f"no point from '{s.name}' toward its target is within the arm's reach: the nearest, {100 * t:.0f}% of "
+            f"the way, {reach_note(d, px, py)}; use another place word (a tool extends the reach)",
+        )
     anchor = (float(px), float(py), float(d.table_top_z))
     dist = math.hypot(px - bx, py - by)
     text = f"a point {100 * t:.0f}% of the way from the {s.name} to its target, on the table top"
@@ -251,12 +279,28 @@ def reason_region(s: Scene, place: str) -> GroundedRegion:
                 ErrorCode.invalid_request,
                 "place 'nearest fixture' needs a static fixture in the scene, and it has none; use another place word",
             )
-        f = min(s.fixtures, key=lambda b: (footprint_distance(b, x, y), b.name))
-        return fixture_region(s, f, nearest=True)
+        refused: list[str] = []
+        for f in sorted(s.fixtures, key=lambda b: (footprint_distance(b, x, y), b.name)):
+            try:
+                return fixture_region(s, f, nearest=True)
+            except PlannerError as exc:  # out of reach: the next nearest fixture
+                refused.append(exc.message)
+        raise PlannerError(
+            ErrorCode.invalid_request, "no fixture has a side within the arm's reach: " + "; ".join(refused)
+        )
     by_name = {b.name: b for b in s.fixtures}
     if place not in by_name:  # check_place admits only the generic words and fixture names
         raise PlannerError(ErrorCode.invalid_request, f"no fixture {place!r}; fixtures: {fixture_names(s.d)}")
     return fixture_region(s, by_name[place])
+
+
+def place_refusal(s: Scene, place: str) -> str | None:
+    """Why the place cannot be grounded for the scene's object (out of reach, no such fixture), or None when it can."""
+    try:
+        reason_region(s, place)
+    except PlannerError as exc:
+        return exc.message
+    return None
 
 
 def offline_ground(request: GroundRequest, *, backend: str = "offline") -> GroundResponse:

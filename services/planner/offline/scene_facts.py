@@ -21,6 +21,7 @@ from adaptpnp.contracts import ErrorCode, ObjectDescription, SceneDescription
 from adaptpnp.geometry import quat_to_matrix
 from services.planner.base import PlannerError, movable_object_names
 from services.planner.offline.footprints import footprint_distance, footprints_touch, in_footprint
+from services.planner.offline.reach import fixture_foot
 
 #: A pose target (or an object) is at a surface's level when its centre is this close to resting height on it, m.
 REST_HEIGHT_TOL_M = 0.01
@@ -151,7 +152,9 @@ class Scene:
         """The fixture to push a flat, thin object against so part of it rises (a wall, a ramp, a slot), if any.
 
         Candidates: fixtures within :data:`FIXTURE_REACH_M` of the object's centre (footprint distance),
-        except the one the target rests on (where the object goes, not what tilts it). Fixtures whose
+        except the one the target rests on (where the object goes, not what tilts it) and those with no side toward
+        the object that the arm reaches (:func:`~services.planner.offline.reach.fixture_foot`; 1 cm out, as grounding
+        puts the anchor). Fixtures whose
         footprints touch (within :data:`~services.planner.offline.footprints.FIXTURE_JOIN_M`) form one group
         (a wall and its chamfer, a slot's floor and backstop); the nearest group is taken and named by its
         tallest upright member (the body the others are attached to), else its nearest member. Returns
@@ -162,7 +165,9 @@ class Scene:
         near = [
             f
             for f in self.fixtures
-            if (support is None or f.name != support[0].name) and footprint_distance(f, x, y) <= FIXTURE_REACH_M
+            if (support is None or f.name != support[0].name)
+            and footprint_distance(f, x, y) <= FIXTURE_REACH_M
+            and fixture_foot(self.d, f, x, y, clearance=0.01)[1]
         ]
         if not near:
             return None

@@ -4,7 +4,8 @@ A strategy's builder returns the plan skeleton for a scene, or None when the str
 it (a push when no push can reach the target, a fixture push with no fixture near, a tool plan with no
 tool). The plans use the place words of :data:`~services.planner.offline.grounding.PLACES` (and fixture
 names); which strategy is tried when is the replanning rules' business
-(:mod:`services.planner.offline.replanning`).
+(:mod:`services.planner.offline.replanning`). A strategy whose place the arm cannot reach (grounding would refuse
+it: :func:`~services.planner.offline.grounding.place_refusal`) does not apply.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from adaptpnp.contracts import PlanStep, Primitive
+from services.planner.offline.grounding import place_refusal
 from services.planner.offline.scene_facts import THIN_M, Scene
 
 
@@ -59,7 +61,9 @@ def _push_retry(s: Scene) -> list[PlanStep] | None:
     return [_step(Primitive.push, s.name, place="target", contact="alternate")] if s.planar_target() else None
 
 
-def _edge_then_grasp(s: Scene) -> list[PlanStep]:
+def _edge_then_grasp(s: Scene) -> list[PlanStep] | None:
+    if place_refusal(s, "nearest table edge") is not None:
+        return None
     return [
         _step(Primitive.push, s.name, place="nearest table edge"),
         _step(Primitive.grasp, s.name),
@@ -69,7 +73,7 @@ def _edge_then_grasp(s: Scene) -> list[PlanStep]:
 
 
 def _push_closer_then_pick(s: Scene) -> list[PlanStep] | None:
-    if s.target_point() is None:
+    if s.target_point() is None or place_refusal(s, "toward target") is not None:
         return None
     return [
         _step(Primitive.push, s.name, place="toward target"),
@@ -135,7 +139,7 @@ def _fixture_retry(s: Scene) -> list[PlanStep] | None:
 
 
 def _rotate_then_pick(s: Scene) -> list[PlanStep] | None:
-    if not s.fixtures:
+    if not s.fixtures or place_refusal(s, "nearest fixture") is not None:
         return None
     return [
         _step(Primitive.rotate, s.name, place="nearest fixture"),
