@@ -2,9 +2,9 @@
 
 A mesh scene is the Box task's table and camera with one mesh object (a named asset of :mod:`adaptpnp.assets`)
 in place of the box: it rests in one of its stable resting poses (trimesh's; the one nearest the asset's upright
-orientation unless ``rest`` picks another), at a seeded place and heading in the near half of the table, and its
-target pose is the same resting pose at a seeded place 15-30 cm away, turned up to 45 degrees. Both lie within the
-arm's comfortable reach.
+orientation unless ``rest`` picks another) where the Box task's box starts, (0.45, -0.10) m +-5 cm, at a uniform
+heading; its target pose is the same resting pose where the Box task's target is, (0.52, 0.10) m +-5 cm, turned
+up to 45 degrees from the start heading.
 
     python -m adaptpnp_cli.mesh_scenes export --asset duck --seed 3 --out duck3.json   # a POST /v1/tasks body
     python -m adaptpnp_cli.mesh_scenes measure --assets duck,bunny,stone --seeds 0-4    # episodes, a table
@@ -23,44 +23,55 @@ from typing import Any
 
 import numpy as np
 
-from adaptpnp.assets import MeshError, load_mesh, nearest_resting, resting_poses
+from adaptpnp.assets import MeshError, nearest_resting, resting_poses
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts.scene import MeshSpec
 from adaptpnp.geometry import with_heading
 
-#: The distance (metres) between a mesh scene's start and target positions: uniform in this range.
-TARGET_DISTANCE_M = (0.15, 0.30)
-#: The largest heading change (radians) between start and target.
+#: Start and target centres (the Box task's), each jittered uniformly by +-JITTER_M in x and y.
+START_CENTER = (0.45, -0.10)
+TARGET_CENTER = (0.52, 0.10)
+JITTER_M = 0.05
+#: The largest heading change (radians) between start and target (the start heading is uniform).
 TARGET_TURN_RAD = math.radians(45.0)
 
 
 def mesh_scene(
-    asset: str, seed: int, *, scale: float = 1.0, mass: float = 0.2, friction: float = 0.8, rest: int | None = None
+    asset: str | dict[str, Any],
+    seed: int,
+    *,
+    scale: float = 1.0,
+    mass: float = 0.2,
+    friction: float = 0.8,
+    rest: int | None = None,
+    name: str | None = None,
 ) -> dict[str, Any]:
-    """A ``POST /v1/tasks`` body: the mesh ``asset`` on the Box table, resting in its ``rest``-th most probable
-    stable pose (None: the one nearest the asset's upright orientation), start and target pose drawn from ``seed``
-    (the module docstring gives the ranges)."""
-    mesh = MeshSpec(asset=asset, scale=scale)
-    extents = [float(e) for e in load_mesh(asset, None, None, scale).extents]
+    """A ``POST /v1/tasks`` body: the mesh on the Box table, resting in its ``rest``-th most probable stable pose
+    (None: the one nearest its upright orientation), start and target pose drawn from ``seed`` (the module
+    docstring gives the ranges). ``asset``: a named asset, or a whole ``MeshSpec`` as a dict (inline data)."""
+    mesh_json: dict[str, Any] = {"asset": asset, "scale": scale} if isinstance(asset, str) else dict(asset)
+    mesh = MeshSpec.model_validate(mesh_json)
+    extents = [float(e) for e in mesh.load().extents]
     poses = resting_poses(mesh)
     pose = nearest_resting(mesh, (0.0, 0.0, 0.0, 1.0))[1] if rest is None else poses[min(rest, len(poses) - 1)]
     rng = np.random.default_rng(np.random.SeedSequence([seed, 12]))
     spec = get("box").make_scene(seed).model_dump(mode="json")
     top = spec["table"]["height"]
-    x, y = 0.42 + rng.uniform(-0.05, 0.05), rng.uniform(-0.15, 0.15)
-    dist, bearing = rng.uniform(*TARGET_DISTANCE_M), rng.uniform(-math.pi, math.pi)
-    tx = float(np.clip(x + dist * math.cos(bearing), 0.35, 0.62))
-    ty = float(np.clip(y + dist * math.sin(bearing), -0.30, 0.30))
+    x, y = START_CENTER[0] + rng.uniform(-JITTER_M, JITTER_M), START_CENTER[1] + rng.uniform(-JITTER_M, JITTER_M)
+    tx = TARGET_CENTER[0] + rng.uniform(-JITTER_M, JITTER_M)
+    ty = TARGET_CENTER[1] + rng.uniform(-JITTER_M, JITTER_M)
     yaw = rng.uniform(-math.pi, math.pi)
     tyaw = yaw + rng.uniform(-TARGET_TURN_RAD, TARGET_TURN_RAD)
-    name = "".join(c for c in asset.lower().split(".")[0] if c.isalnum() or c == "_")[:32] or "mesh"
-    name = name if name[0].isalpha() else f"m{name}"[:32]
+    if name is None:
+        stem = asset.lower().split(".")[0] if isinstance(asset, str) else "mesh"
+        name = "".join(c for c in stem if c.isalnum() or c == "_")[:32] or "mesh"
+        name = name if name[0].isalpha() else f"m{name}"[:32]
     spec["name"] = f"mesh-{name}-{seed}"
     spec["objects"] = [
         {
             "name": name,
             "shape": "mesh",
-            "mesh": {"asset": asset, "scale": scale},
+            "mesh": mesh_json,
             "size": extents,
             "pose": {"position": [x, y, top + pose.height], "orientation": list(with_heading(pose.orientation, yaw))},
             "friction": friction,

@@ -15,6 +15,7 @@ import trimesh
 from pydantic import ValidationError
 
 from adaptpnp.assets import (
+    MeshError,
     convex_depth,
     mesh_files,
     nearest_resting,
@@ -190,3 +191,14 @@ def test_a_mesh_reaching_into_the_table_is_refused_by_its_hull() -> None:
     SceneSpec.model_validate(scene_with({"asset": "duck"}, [0.5, -0.1, h]))
     with pytest.raises(ValidationError, match=r"into the table|below the table top"):
         SceneSpec.model_validate(scene_with({"asset": "duck"}, [0.5, -0.1, h - 0.01]))
+
+
+def test_a_shipped_stl_loads_by_name_and_is_written_as_obj() -> None:
+    m = MeshSpec(asset="l_finger.stl", scale=1.0)
+    mesh = m.load()
+    assert len(mesh.faces) > 10 and np.all(mesh.extents > 0.001)
+    visual, _ = mesh_files(m.asset, None, None, m.scale)
+    assert visual.endswith(".obj")
+    assert trimesh.load(visual, force="mesh").extents == pytest.approx(mesh.extents, abs=1e-6)
+    with pytest.raises(MeshError, match=r"no mesh asset 'no_such_mesh\.stl'; known: bunny, duck"):
+        MeshSpec(asset="no_such_mesh.stl").load()
