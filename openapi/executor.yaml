@@ -64,12 +64,12 @@ components:
       description: Pinhole intrinsics in pixels.
       properties:
         cx:
-          default: 160.0
-          description: Principal point x, px.
+          default: 319.5
+          description: Principal point x, px (the image centre by default).
           title: Cx
           type: number
         cy:
-          default: 120.0
+          default: 239.5
           description: Principal point y, px.
           title: Cy
           type: number
@@ -80,19 +80,19 @@ components:
           title: Far
           type: number
         fx:
-          default: 277.0
-          description: Focal length x, px.
+          default: 554.0
+          description: 'Focal length x, px (554 at 640 px wide: a 60-degree horizontal field of view).'
           exclusiveMinimum: 0.0
           title: Fx
           type: number
         fy:
-          default: 277.0
+          default: 554.0
           description: Focal length y, px.
           exclusiveMinimum: 0.0
           title: Fy
           type: number
         height:
-          default: 240
+          default: 480
           description: Image height in pixels.
           exclusiveMinimum: 0.0
           maximum: 4096.0
@@ -105,7 +105,7 @@ components:
           title: Near
           type: number
         width:
-          default: 320
+          default: 640
           description: Image width in pixels.
           exclusiveMinimum: 0.0
           maximum: 4096.0
@@ -535,6 +535,23 @@ components:
           description: 'A named asset (''duck'', ''bunny'', ''teddy'', ''stone'': object-sized and upright) or an OBJ/STL
             file name in pybullet_data (its own units and axes).'
           title: Asset
+        data:
+          anyOf:
+          - maxLength: 4000000
+            type: string
+          - type: 'null'
+          description: Inline mesh file (OBJ, STL or GLB; see 'format' and 'encoding'), read with trimesh when the spec is
+            validated and replaced by its 'vertices' and 'faces' (the stored spec carries those). A GLB's geometry is merged
+            with its node transforms applied; glTF is y-up, so pose the body accordingly.
+          title: Data
+        encoding:
+          default: base64
+          description: 'How ''data'' is encoded: base64 (any format), or text (OBJ, ASCII STL).'
+          enum:
+          - base64
+          - text
+          title: Encoding
+          type: string
         faces:
           anyOf:
           - items:
@@ -550,6 +567,16 @@ components:
           - type: 'null'
           description: 'Inline mesh: triangles as indices into ''vertices''.'
           title: Faces
+        format:
+          anyOf:
+          - enum:
+            - obj
+            - stl
+            - glb
+            type: string
+          - type: 'null'
+          description: File format of 'data' (required with it).
+          title: Format
         scale:
           default: 1.0
           description: Uniform scale applied to the mesh (after a named asset's own).
@@ -636,6 +663,20 @@ components:
           description: Body name.
           title: Name
           type: string
+        orientation:
+          anyOf:
+          - maxItems: 4
+            minItems: 4
+            prefixItems:
+            - type: number
+            - type: number
+            - type: number
+            - type: number
+            type: array
+          - type: 'null'
+          description: 'Full orientation (x, y, z, w) in the world frame, when known: with size_m it is the body''s oriented
+            bounding box (what a grounder needs to tell whether a camera sees past it).'
+          title: Orientation
         position:
           description: Centre in the world frame, metres.
           maxItems: 3
@@ -778,7 +819,7 @@ components:
       type: object
     Observation:
       additionalProperties: false
-      description: One observation of the execution environment.
+      description: 'One observation of the execution environment: the main view, optionally a top-down one, and the state.'
       properties:
         camera:
           $ref: '#/components/schemas/CameraInfo'
@@ -804,18 +845,43 @@ components:
           type: object
         rgb:
           $ref: '#/components/schemas/EncodedImage'
-          description: Colour image from the observation camera.
+          description: Colour image from the observation camera (the 'scene' view).
         sim_time_s:
           default: 0.0
           description: Simulated time since the episode started, seconds.
           title: Sim Time S
           type: number
+        top:
+          anyOf:
+          - $ref: '#/components/schemas/ObservationView'
+          - type: 'null'
+          description: 'The ''top'' view: the same moment from the scene''s top camera straight down, when it has one.'
       required:
       - rgb
       - camera
       - object_poses
       - description
       title: Observation
+      type: object
+    ObservationView:
+      additionalProperties: false
+      description: 'A second view of the same moment: another camera''s colour image, its depth and its matrices.'
+      properties:
+        camera:
+          $ref: '#/components/schemas/CameraInfo'
+          description: Camera matrices for back-projection.
+        depth:
+          anyOf:
+          - $ref: '#/components/schemas/DepthImage'
+          - type: 'null'
+          description: Depth image aligned with the colour image.
+        rgb:
+          $ref: '#/components/schemas/EncodedImage'
+          description: Colour image from this view's camera.
+      required:
+      - rgb
+      - camera
+      title: ObservationView
       type: object
     PlanStep:
       additionalProperties: false
@@ -1043,7 +1109,9 @@ components:
       properties:
         camera:
           $ref: '#/components/schemas/CameraSpec'
-          description: Observation camera.
+          description: 'The observation camera: the image planners see, grounding pixels are picked in and depth is back-projected
+            from, and the view the twin renders its candidates from. The benchmark tasks look at the workspace from the side
+            opposite the arm at an angle (adaptpnp.camera.oblique_camera).'
         fixtures:
           description: Static bodies.
           items:
@@ -1084,6 +1152,13 @@ components:
         target:
           $ref: '#/components/schemas/TargetSpec'
           description: The goal.
+        top_camera:
+          anyOf:
+          - $ref: '#/components/schemas/CameraSpec'
+          - type: 'null'
+          description: 'An optional second camera, straight down over the table: its image is sent beside the main one, and
+            a grounding pixel may be picked in it where the main view does not see a place (behind a fixture). None: one view
+            only.'
       required:
       - objects
       - camera

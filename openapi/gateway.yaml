@@ -92,12 +92,12 @@ components:
       description: Pinhole intrinsics in pixels.
       properties:
         cx:
-          default: 160.0
-          description: Principal point x, px.
+          default: 319.5
+          description: Principal point x, px (the image centre by default).
           title: Cx
           type: number
         cy:
-          default: 120.0
+          default: 239.5
           description: Principal point y, px.
           title: Cy
           type: number
@@ -108,19 +108,19 @@ components:
           title: Far
           type: number
         fx:
-          default: 277.0
-          description: Focal length x, px.
+          default: 554.0
+          description: 'Focal length x, px (554 at 640 px wide: a 60-degree horizontal field of view).'
           exclusiveMinimum: 0.0
           title: Fx
           type: number
         fy:
-          default: 277.0
+          default: 554.0
           description: Focal length y, px.
           exclusiveMinimum: 0.0
           title: Fy
           type: number
         height:
-          default: 240
+          default: 480
           description: Image height in pixels.
           exclusiveMinimum: 0.0
           maximum: 4096.0
@@ -133,7 +133,7 @@ components:
           title: Near
           type: number
         width:
-          default: 320
+          default: 640
           description: Image width in pixels.
           exclusiveMinimum: 0.0
           maximum: 4096.0
@@ -167,7 +167,8 @@ components:
         spec:
           $ref: '#/components/schemas/SceneSpec'
           description: The full scene specification. Plain boxes described with their body axes in another order than the
-            benchmark's are relabelled (docs/scenes.md, 'Body axes').
+            benchmark's are relabelled (docs/scenes.md, 'Body axes'); a mesh standing on the table must be in one of its stable
+            resting poses (docs/scenes.md, 'Meshes').
       required:
       - spec
       title: CustomScene
@@ -443,6 +444,23 @@ components:
           description: 'A named asset (''duck'', ''bunny'', ''teddy'', ''stone'': object-sized and upright) or an OBJ/STL
             file name in pybullet_data (its own units and axes).'
           title: Asset
+        data:
+          anyOf:
+          - maxLength: 4000000
+            type: string
+          - type: 'null'
+          description: Inline mesh file (OBJ, STL or GLB; see 'format' and 'encoding'), read with trimesh when the spec is
+            validated and replaced by its 'vertices' and 'faces' (the stored spec carries those). A GLB's geometry is merged
+            with its node transforms applied; glTF is y-up, so pose the body accordingly.
+          title: Data
+        encoding:
+          default: base64
+          description: 'How ''data'' is encoded: base64 (any format), or text (OBJ, ASCII STL).'
+          enum:
+          - base64
+          - text
+          title: Encoding
+          type: string
         faces:
           anyOf:
           - items:
@@ -458,6 +476,16 @@ components:
           - type: 'null'
           description: 'Inline mesh: triangles as indices into ''vertices''.'
           title: Faces
+        format:
+          anyOf:
+          - enum:
+            - obj
+            - stl
+            - glb
+            type: string
+          - type: 'null'
+          description: File format of 'data' (required with it).
+          title: Format
         scale:
           default: 1.0
           description: Uniform scale applied to the mesh (after a named asset's own).
@@ -748,7 +776,9 @@ components:
       properties:
         camera:
           $ref: '#/components/schemas/CameraSpec'
-          description: Observation camera.
+          description: 'The observation camera: the image planners see, grounding pixels are picked in and depth is back-projected
+            from, and the view the twin renders its candidates from. The benchmark tasks look at the workspace from the side
+            opposite the arm at an angle (adaptpnp.camera.oblique_camera).'
         fixtures:
           description: Static bodies.
           items:
@@ -789,6 +819,13 @@ components:
         target:
           $ref: '#/components/schemas/TargetSpec'
           description: The goal.
+        top_camera:
+          anyOf:
+          - $ref: '#/components/schemas/CameraSpec'
+          - type: 'null'
+          description: 'An optional second camera, straight down over the table: its image is sent beside the main one, and
+            a grounding pixel may be picked in it where the main view does not see a place (behind a fixture). None: one view
+            only.'
       required:
       - objects
       - camera

@@ -70,12 +70,12 @@ components:
       description: Pinhole intrinsics in pixels.
       properties:
         cx:
-          default: 160.0
-          description: Principal point x, px.
+          default: 319.5
+          description: Principal point x, px (the image centre by default).
           title: Cx
           type: number
         cy:
-          default: 120.0
+          default: 239.5
           description: Principal point y, px.
           title: Cy
           type: number
@@ -86,19 +86,19 @@ components:
           title: Far
           type: number
         fx:
-          default: 277.0
-          description: Focal length x, px.
+          default: 554.0
+          description: 'Focal length x, px (554 at 640 px wide: a 60-degree horizontal field of view).'
           exclusiveMinimum: 0.0
           title: Fx
           type: number
         fy:
-          default: 277.0
+          default: 554.0
           description: Focal length y, px.
           exclusiveMinimum: 0.0
           title: Fy
           type: number
         height:
-          default: 240
+          default: 480
           description: Image height in pixels.
           exclusiveMinimum: 0.0
           maximum: 4096.0
@@ -111,7 +111,7 @@ components:
           title: Near
           type: number
         width:
-          default: 320
+          default: 640
           description: Image width in pixels.
           exclusiveMinimum: 0.0
           maximum: 4096.0
@@ -303,7 +303,7 @@ components:
           title: Model
           type: string
         pixel:
-          description: 'Pixel (u, v) of the observation image on the region: u to the right, v down, pixel centres at integers
+          description: 'Pixel (u, v) of the view''s image on the region: u to the right, v down, pixel centres at integers
             (OpenCV); always inside the image.'
           maxItems: 2
           minItems: 2
@@ -335,6 +335,15 @@ components:
           - $ref: '#/components/schemas/ModelUsage'
           - type: 'null'
           description: Model cost of the answer (VLM backends).
+        view:
+          default: scene
+          description: 'The image the pixel is in: ''scene'' (the main camera, the default) or ''top'' (the observation''s
+            top-down view, where the main view does not see the place).'
+          enum:
+          - scene
+          - top
+          title: View
+          type: string
       required:
       - place
       - region
@@ -424,6 +433,20 @@ components:
           description: Body name.
           title: Name
           type: string
+        orientation:
+          anyOf:
+          - maxItems: 4
+            minItems: 4
+            prefixItems:
+            - type: number
+            - type: number
+            - type: number
+            - type: number
+            type: array
+          - type: 'null'
+          description: 'Full orientation (x, y, z, w) in the world frame, when known: with size_m it is the body''s oriented
+            bounding box (what a grounder needs to tell whether a camera sees past it).'
+          title: Orientation
         position:
           description: Centre in the world frame, metres.
           maxItems: 3
@@ -472,7 +495,7 @@ components:
       type: object
     Observation:
       additionalProperties: false
-      description: One observation of the execution environment.
+      description: 'One observation of the execution environment: the main view, optionally a top-down one, and the state.'
       properties:
         camera:
           $ref: '#/components/schemas/CameraInfo'
@@ -498,18 +521,43 @@ components:
           type: object
         rgb:
           $ref: '#/components/schemas/EncodedImage'
-          description: Colour image from the observation camera.
+          description: Colour image from the observation camera (the 'scene' view).
         sim_time_s:
           default: 0.0
           description: Simulated time since the episode started, seconds.
           title: Sim Time S
           type: number
+        top:
+          anyOf:
+          - $ref: '#/components/schemas/ObservationView'
+          - type: 'null'
+          description: 'The ''top'' view: the same moment from the scene''s top camera straight down, when it has one.'
       required:
       - rgb
       - camera
       - object_poses
       - description
       title: Observation
+      type: object
+    ObservationView:
+      additionalProperties: false
+      description: 'A second view of the same moment: another camera''s colour image, its depth and its matrices.'
+      properties:
+        camera:
+          $ref: '#/components/schemas/CameraInfo'
+          description: Camera matrices for back-projection.
+        depth:
+          anyOf:
+          - $ref: '#/components/schemas/DepthImage'
+          - type: 'null'
+          description: Depth image aligned with the colour image.
+        rgb:
+          $ref: '#/components/schemas/EncodedImage'
+          description: Colour image from this view's camera.
+      required:
+      - rgb
+      - camera
+      title: ObservationView
       type: object
     PlanRequest:
       additionalProperties: false
