@@ -351,14 +351,17 @@ class Arm:
                         out.append((sx * hx, cy + sy * hy, FINGER_CENTER_Z_M + sz * hz))
         return np.asarray(out) @ rot.T + np.asarray(pos, dtype=float)
 
-    def lowest_fingertip_over_table(self, pos: Sequence[float], orn: Sequence[float] | None = None) -> float:
+    def lowest_fingertip_over_table(
+        self, pos: Sequence[float], orn: Sequence[float] | None = None, *, aperture: float | None = None
+    ) -> float:
         """World z of the lowest finger point above the table's footprint (fingers may pass below it beside it).
 
         For a hand pointing down this is the fingertip height. Returns +inf when no finger is over the table.
+        ``aperture``: the opening to check at (default: the commanded one).
         """
         if orn is None:
             return float(pos[2]) - FINGERTIP_BELOW_TCP_M
-        corners = self.finger_corners(pos, orn)
+        corners = self.finger_corners(pos, orn, aperture)
         t = self.world.spec.table
         over = (np.abs(corners[:, 0] - t.center[0]) <= t.size[0] / 2) & (
             np.abs(corners[:, 1] - t.center[1]) <= t.size[1] / 2
@@ -367,9 +370,12 @@ class Arm:
             return math.inf
         return float(corners[over, 2].min())
 
-    def check_height(self, pos: Sequence[float], orn: Sequence[float] | None = None) -> None:
-        """Raise ``collision`` when the hand at this pose would put a fingertip over the table below its clearance."""
-        tip = self.lowest_fingertip_over_table(pos, orn)
+    def check_height(
+        self, pos: Sequence[float], orn: Sequence[float] | None = None, *, aperture: float | None = None
+    ) -> None:
+        """Raise ``collision`` when the hand at this pose would put a fingertip over the table below its clearance
+        (at the opening ``aperture``, default the commanded one)."""
+        tip = self.lowest_fingertip_over_table(pos, orn, aperture=aperture)
         if tip < self.table_top + TABLE_CLEARANCE_M - 1e-9:
             raise MotionError(
                 ErrorCode.collision,
@@ -393,34 +399,9 @@ class Arm:
         (the result's ``aborted`` is then set). Raises :class:`MotionError` when a waypoint has no IK solution or would
         take the fingertips below the table top.
         """
-        if speed <= 0 or speed > 1.0:
-            raise ValueError(f"speed {speed} m/s is outside (0, 1]")
-        start_pos, start_orn = self.fk(self._q_cmd)
-        end_orn = tuple(orn) if orn is not None else start_orn
         end_pos = np.asarray(pos, dtype=float)
-        self.check_height(end_pos, end_orn)
-        dist = float(np.linalg.norm(end_pos - start_pos))
-        ang = quat_angle(start_orn, end_orn)
-        dt = STEPS_PER_WAYPOINT * self.world.time_step
-        n = max(1, math.ceil(max(dist / (speed * dt), ang / (1.5 * dt))))
         # plan the whole path first: nothing moves when a waypoint is unreachable
-        qs: list[np.ndarray] = []
-        q_prev = self._q_cmd
-        for i in range(1, n + 1):
-            t = i / n
-            wp = start_pos + (end_pos - start_pos) * t
-            wo = _slerp(start_orn, end_orn, t)
-            q = self.refine_ik(wp, wo, q_prev)
-            if q is None:
-                q = self.solve_ik(wp, wo, q_seed=q_prev, restarts=4)
-                if float(np.max(np.abs(q - q_prev))) > 0.5 and i > 1:
-                    raise MotionError(
-                        ErrorCode.ik_failure,
-                        f"the straight line to ({end_pos[0]:.3f}, {end_pos[1]:.3f}, {end_pos[2]:.3f}) passes a "
-                        "singularity or joint limit (the arm would have to flip); choose another approach",
-                    )
-            qs.append(q)
-            q_prev = q
+        qs = self.linear_path(self._q_cmd, end_pos, orn, speed=speed)
         steps = 0
         for q in qs:
             self._q_cmd = q
@@ -439,6 +420,52 @@ class Arm:
         steps += self._converge(max_steps=120)
         now, _ = self.tcp_pose()
         return MoveResult(tuple(now), float(np.linalg.norm(now - end_pos)), steps)  # type: ignore[arg-type]
+
+    def linear_path(
+        self,
+        q_start: Sequence[float],
+        pos: Sequence[float],
+        orn: Sequence[float] | None = None,
+        *,
+        speed: float = TRANSIT_SPEED,
+        aperture: float | None = None,
+    ) -> list[np.ndarray]:
+        """The joint waypoints of :meth:`move_linear` from joints ``q_start`` (nothing moves): a straight line of the
+        tool centre point to ``pos`` (and ``orn``), one waypoint per ``STEPS_PER_WAYPOINT`` steps at ``speed``.
+
+        Raises :class:`MotionError` when the end pose would take the fingertips below the table top (at the opening
+        ``aperture``, default the commanded one), a waypoint has no IK solution, or the line passes a singularity
+        or joint limit (a joint would jump more than 0.5 rad).
+        """
+        if speed <= 0 or speed > 1.0:
+            raise ValueError(f"speed {speed} m/s is outside (0, 1]")
+        q_start = np.asarray(q_start, dtype=float)
+        start_pos, start_orn = self.fk(q_start)
+        end_orn = tuple(orn) if orn is not None else start_orn
+        end_pos = np.asarray(pos, dtype=float)
+        self.check_height(end_pos, end_orn, aperture=aperture)
+        dist = float(np.linalg.norm(end_pos - start_pos))
+        ang = quat_angle(start_orn, end_orn)
+        dt = STEPS_PER_WAYPOINT * self.world.time_step
+        n = max(1, math.ceil(max(dist / (speed * dt), ang / (1.5 * dt))))
+        qs: list[np.ndarray] = []
+        q_prev = q_start
+        for i in range(1, n + 1):
+            t = i / n
+            wp = start_pos + (end_pos - start_pos) * t
+            wo = _slerp(start_orn, end_orn, t)
+            q = self.refine_ik(wp, wo, q_prev)
+            if q is None:
+                q = self.solve_ik(wp, wo, q_seed=q_prev, restarts=4)
+                if float(np.max(np.abs(q - q_prev))) > 0.5 and i > 1:
+                    raise MotionError(
+                        ErrorCode.ik_failure,
+                        f"the straight line to ({end_pos[0]:.3f}, {end_pos[1]:.3f}, {end_pos[2]:.3f}) passes a "
+                        "singularity or joint limit (the arm would have to flip); choose another approach",
+                    )
+            qs.append(q)
+            q_prev = q
+        return qs
 
     def follow_joint_path(
         self,

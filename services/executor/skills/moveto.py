@@ -9,8 +9,11 @@
    :func:`pivot_places`). IK with restarts within the joint limits, for the place pose and a pre-place
    pose above it; of a side grasp's tilts the least one wins from which the release's withdrawal
    (:func:`~services.executor.skills.release.withdrawal_poses`) has joint solutions too: low over the
-   far side of the workspace a hand pointing back at the base cannot back out. The cheapest (nearest
-   the current joints) of those wins.
+   far side of the workspace a hand pointing back at the base cannot back out. Place poses whose straight
+   descent from the pre-place pose passes a singularity or a joint limit rank after those whose descent
+   is clear; when no symmetric equivalent has joints at all, IK is tried again with
+   :data:`IK_RETRY_RESTARTS` random restarts before the sub-goal is refused. The cheapest (nearest the
+   current joints) of those wins.
 3. **Transit.** RRT-Connect in joint space (:class:`~services.executor.motion.MotionPlanner`: arm plus
    the attached object against the table, fixtures and other objects), executed with joint position
    control while the grasp is watched.
@@ -69,6 +72,11 @@ EDGE_HOLDS_FRICTION = 0.4
 MAX_DESCENT_JUMP_RAD = 0.8
 #: Added to a place pose's cost when the release could not withdraw the hand from it (ranks it last).
 NO_WITHDRAWAL_COST = 100.0
+#: Added to a place pose's cost when the straight descent to it from the pre-place pose passes a singularity or a
+#: joint limit (it ranks after clear descents; the descent then falls back to a short joint-space move).
+NO_DESCENT_COST = 50.0
+#: Random IK restarts of the second try, when no symmetric equivalent had joints with :data:`IK_RESTARTS`.
+IK_RETRY_RESTARTS = 20
 
 
 def _held(arm: Arm, name: str) -> bool:
@@ -168,14 +176,16 @@ def support_friction(world: World, spec: ObjectSpec, subgoal: Pose) -> float:
 
 
 def hand_goals(
-    world: World, arm: Arm, name: str, subgoal: Pose
+    world: World, arm: Arm, name: str, subgoal: Pose, *, restarts: int = IK_RESTARTS
 ) -> list[tuple[float, np.ndarray, tuple, tuple, np.ndarray]]:
     """Feasible ``(cost, q_preplace, place_pose, preplace_pose, q_place)`` for the sub-goal, cheapest first.
 
     The cost is the joint distance from the current joints to the pre-place pose, plus
-    ``NO_WITHDRAWAL_COST`` when the release could not withdraw the hand from the place pose.
+    ``NO_WITHDRAWAL_COST`` when the release could not withdraw the hand from the place pose and
+    ``NO_DESCENT_COST`` when the straight descent to it passes a singularity or a joint limit.
 
-    Raises :class:`MotionError` with the last IK error when no symmetric equivalent is reachable.
+    Raises :class:`MotionError` with the last IK error when no symmetric equivalent is reachable, with ``restarts``
+    random IK restarts nor (a second try) with :data:`IK_RETRY_RESTARTS`.
     """
     spec = world.object_spec(name)
     assert arm.held_in_hand is not None
@@ -208,12 +218,15 @@ def hand_goals(
         for pos, orn in places:
             pre = (pos[0], pos[1], pos[2] + PREPLACE_M)
             try:
-                q_pre = arm.solve_ik(pre, orn, restarts=IK_RESTARTS)
-                q_place = arm.solve_ik(pos, orn, q_seed=q_pre, restarts=IK_RESTARTS)
+                q_pre = arm.solve_ik(pre, orn, restarts=restarts)
+                q_place = arm.solve_ik(pos, orn, q_seed=q_pre, restarts=restarts)
             except MotionError as exc:
                 last = exc
                 continue
-            row = (float(np.linalg.norm(q_pre - arm._q_cmd)), q_pre, (pos, orn), (pre, orn), q_place)
+            cost = float(np.linalg.norm(q_pre - arm._q_cmd)) + (
+                0.0 if _clear_descent(arm, q_pre, pos, orn) else NO_DESCENT_COST
+            )
+            row = (cost, q_pre, (pos, orn), (pre, orn), q_place)
             if _can_withdraw(arm, pos, orn, q_place):
                 out.append(row)
                 fallback = None
@@ -222,11 +235,23 @@ def hand_goals(
                 fallback = (row[0] + NO_WITHDRAWAL_COST, *row[1:])
         if fallback is not None:
             out.append(fallback)
+    if not out and restarts < IK_RETRY_RESTARTS:
+        return hand_goals(world, arm, name, subgoal, restarts=IK_RETRY_RESTARTS)
     if not out:
         assert last is not None
         raise last
     out.sort(key=lambda row: row[0])
     return out
+
+
+def _clear_descent(arm: Arm, q_pre: np.ndarray, pos: Sequence[float], orn: Sequence[float]) -> bool:
+    """Whether the straight descent from the pre-place joints to the place pose passes no singularity or joint
+    limit (checked at waypoints about 3 mm apart; nothing moves)."""
+    try:
+        arm.linear_path(q_pre, pos, orn, speed=VERTICAL_SPEED)
+    except MotionError:
+        return False
+    return True
 
 
 def _can_withdraw(arm: Arm, pos: Sequence[float], orn: Sequence[float], q_place: np.ndarray) -> bool:
