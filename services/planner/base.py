@@ -89,6 +89,7 @@ GENERIC_PLACES: dict[str, str] = {
     "nearest table edge": "the table edge nearest the object (the twin places it overhanging there)",
     "toward target": "a point part-way from the object to its target, inside the arm's reach",
     "nearest fixture": "the foot of the static fixture nearest the object, on the side facing it",
+    "aside": "a free spot near the object, out of the way of the task's object and its target, inside the arm's reach",
 }
 
 

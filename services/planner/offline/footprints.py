@@ -78,3 +78,14 @@ def footprints_touch(a: ObjectDescription, b: ObjectDescription) -> bool:
             if in_footprint(q, x, y) or footprint_distance(q, x, y) <= FIXTURE_JOIN_M:
                 return True
     return False
+
+
+def footprint_gap(a: ObjectDescription, b: ObjectDescription) -> float:
+    """Least distance between two footprints' outlines (sampled), 0 when they overlap."""
+    gap = math.inf
+    for p, q in ((a, b), (b, a)):
+        for x, y in footprint_outline(p):
+            if in_footprint(q, x, y):
+                return 0.0
+            gap = min(gap, footprint_distance(q, x, y))
+    return gap

@@ -9,7 +9,8 @@ so the pixel's depth is that surface and not the background.
 Place words (:data:`PLACES`): ``"target"`` (the target pose or region), ``"nearest table edge"`` (an
 overhang at the table edge nearest the object), ``"toward target"`` (a point between the object and its
 target, inside the arm's reach), ``"nearest fixture"`` (against the static fixture nearest the object),
-and the name of any fixture of the scene.
+``"aside"`` (a free spot near the object, out of the way of the task's object on its way to its target: for an
+object in the way, :func:`aside_region`), and the name of any fixture of the scene.
 
 Reach decides every place but the target (the user's): the table edge point, the fixture's side and the
 staging point are the nearest the arm reaches (:mod:`services.planner.offline.reach`: the table edge within
@@ -27,7 +28,7 @@ from adaptpnp.contracts import ErrorCode, ObjectDescription
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.scene import CameraSpec
 from services.planner.base import PlannerError, check_place, fixture_names
-from services.planner.offline.footprints import footprint_distance
+from services.planner.offline.footprints import footprint_distance, in_footprint
 from services.planner.offline.reach import (
     MIN_REACH_M,
     fixture_foot,
@@ -43,6 +44,7 @@ PLACES: dict[str, str] = {
     "nearest table edge": "a pose overhanging the table edge nearest the object, so a gripper can reach under it",
     "toward target": "a pose between the object and its target, inside the arm's reach",
     "nearest fixture": "against the static fixture nearest the object (tilt about the contact edge)",
+    "aside": "a free spot near the object, out of the way of the task's object and its target, inside the arm's reach",
 }
 
 #: The table-edge anchor sits this far inside the table's boundary on the table top: a pixel exactly on the
@@ -65,6 +67,14 @@ REACH_M = 0.7
 #: the Book task's push out of its shelf toward its +x edge, 0.986 m away, succeeds (the twin keeps only
 #: sub-goals the arm reaches, short of the edge), and at 0.8 m the Book went sideways into its row (0/10).
 EDGE_REACH_M = 1.0
+#: "aside": spots this far (centre to centre) from the object pushed aside, the nearest ring with a free spot wins,
+#: metres; :data:`ASIDE_DIRECTIONS` directions on each ring ...
+ASIDE_DISTANCES_M = (0.12, 0.16, 0.2, 0.25, 0.3)
+ASIDE_DIRECTIONS = 16
+#: ... a spot keeps the object's footprint circle this far from every other body and from the corridor the task's
+#: object sweeps to its target, and the pusher's start (behind the object, :data:`ASIDE_PUSHER_M` back) free, metres.
+ASIDE_CLEARANCE_M = 0.03
+ASIDE_PUSHER_M = 0.06
 
 
 @dataclass(frozen=True)
@@ -251,6 +261,80 @@ def toward_target_region(s: Scene) -> GroundedRegion:
     return GroundedRegion(text, anchor, reasoning)
 
 
+def _segment_distance(px: float, py: float, a: tuple[float, float], b: tuple[float, float]) -> float:
+    dx, dy = b[0] - a[0], b[1] - a[1]
+    n = dx * dx + dy * dy
+    t = 0.0 if n == 0 else min(1.0, max(0.0, ((px - a[0]) * dx + (py - a[1]) * dy) / n))
+    return math.hypot(px - (a[0] + t * dx), py - (a[1] + t * dy))
+
+
+def aside_region(s: Scene) -> GroundedRegion:
+    """A free spot to push the object (one in the way of the task's object) to: out of the way and in reach.
+
+    Spots on rings :data:`ASIDE_DISTANCES_M` around the object, :data:`ASIDE_DIRECTIONS` a ring; a spot counts when it
+    is on the table, within the arm's reach (:mod:`reach`), its footprint circle (half the object's diagonal) and the
+    way there keep :data:`ASIDE_CLEARANCE_M` from every other body's footprint and from the corridor the task's object
+    sweeps to its target, and the pusher's start behind the object is free too. The nearest ring with such a spot
+    wins; on it, the spot farthest from the corridor. ``PlannerError(invalid_request)`` when none is free.
+    """
+    d = s.d
+    main = Scene.of(d)
+    x, y, _ = s.obj.position
+    lo, hi = s.horizontal_extents()
+    radius = math.hypot(lo, hi) / 2
+    others = [b for b in d.bodies if b.role != "table" and b.name != s.name]
+    tp = main.target_point()
+    mx, my, _ = main.obj.position
+    corridor = ((mx, my), (tp[0], tp[1])) if tp is not None and main.name != s.name else None
+    half_main = main.horizontal_extents()[1] / 2
+    x0, x1, y0, y1 = d.table_bounds
+
+    def free(px: float, py: float, pad: float) -> bool:
+        return all(not in_footprint(b, px, py) and footprint_distance(b, px, py) >= pad for b in others)
+
+    best: tuple[float, float, float, float] | None = None
+    for dist in ASIDE_DISTANCES_M:
+        for k in range(ASIDE_DIRECTIONS):
+            ang = 2 * math.pi * k / ASIDE_DIRECTIONS
+            ux, uy = math.cos(ang), math.sin(ang)
+            px, py = x + dist * ux, y + dist * uy
+            if not (x0 + radius <= px <= x1 - radius and y0 + radius <= py <= y1 - radius):
+                continue
+            if not within_reach(d, px, py):
+                continue
+            way = [(x + dist * ux * t, y + dist * uy * t) for t in (0.25, 0.5, 0.75, 1.0)]
+            if not all(free(wx, wy, radius + ASIDE_CLEARANCE_M) for wx, wy in way):
+                continue
+            back = radius + ASIDE_PUSHER_M
+            if not free(x - back * ux, y - back * uy, ASIDE_CLEARANCE_M):
+                continue
+            margin = math.inf
+            if corridor is not None:
+                margin = _segment_distance(px, py, *corridor) - half_main - radius
+                if margin < ASIDE_CLEARANCE_M:
+                    continue
+            if best is None or margin > best[0] + 1e-9:
+                best = (margin, px, py, dist)
+        if best is not None:
+            break
+    if best is None:
+        raise PlannerError(
+            ErrorCode.invalid_request,
+            f"no free spot within {ASIDE_DISTANCES_M[-1]:.2f} m of '{s.name}' at {fmt(s.obj.position)} is on the "
+            f"table, in the arm's reach and out of the way of '{main.name}' and its target; use another place word",
+        )
+    _, px, py, dist = best
+    anchor = (float(px), float(py), float(d.table_top_z))
+    text = f"a free spot {dist:.2f} m from the {s.name}, out of the way of the {main.name}, on the table top"
+    reasoning = (
+        f"'{s.name}' at {fmt(s.obj.position)} is in the way of '{main.name}'"
+        + (f" on its way to {fmt(tp)}" if tp is not None else "")
+        + f"; the nearest free spot in the arm's reach clear of the other bodies and of that way is {dist:.2f} m "
+        f"from it: {fmt(anchor)}."
+    )
+    return GroundedRegion(text, anchor, reasoning)
+
+
 def target_region(s: Scene) -> GroundedRegion:
     """The target: its centre's foot on the table top when it rests there, else the target point itself."""
     tp = s.target_point()
@@ -272,6 +356,8 @@ def reason_region(s: Scene, place: str) -> GroundedRegion:
         return table_edge_region(s)
     if place == "toward target":
         return toward_target_region(s)
+    if place == "aside":
+        return aside_region(s)
     x, y, _ = s.obj.position
     if place == "nearest fixture":
         if not s.fixtures:

@@ -19,9 +19,11 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
     # too wide / too thin to grasp where it lies: push it (pose on the table), or make it graspable first
     # (on another face than the target's, a push cannot turn it over: tip it first, then push or carry it)
     (ErrorCode.no_grasp_found, None): (
+        "clear_then_pick_and_place",
         "push_to_target",
         "tip_then_push",
         "tip_then_pick",
+        "tip_then_place_on_pad",
         "fixture_then_grasp",
         "edge_then_grasp",
         "rotate_then_pick",
@@ -40,12 +42,18 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
     (ErrorCode.out_of_reach, Primitive.moveto): ("use_tool", "push_to_target", "push_closer_then_pick"),
     (ErrorCode.out_of_reach, Primitive.push): ("use_tool", "push_closer_then_pick", "pick_and_place"),
     # the object stopped following the pusher: push again from another face, or carry it instead
-    (ErrorCode.push_stalled, None): ("push_retry", "fixture_retry", "pick_and_place", "edge_then_grasp"),
+    (ErrorCode.push_stalled, None): (
+        "clear_then_push",
+        "push_retry",
+        "fixture_retry",
+        "pick_and_place",
+        "edge_then_grasp",
+    ),
     # no joint solution / contact with the scene: a push needs another contact; a grasp or carry another primitive
     (ErrorCode.ik_failure, Primitive.push): ("push_retry", "pick_and_place", "use_tool"),
     (ErrorCode.ik_failure, None): ("push_to_target", "rotate_to_target", "edge_then_grasp", "use_tool"),
-    (ErrorCode.collision, Primitive.push): ("push_retry", "pick_and_place", "edge_then_grasp"),
-    (ErrorCode.collision, None): ("push_to_target", "edge_then_grasp", "rotate_then_pick"),
+    (ErrorCode.collision, Primitive.push): ("clear_then_push", "push_retry", "pick_and_place", "edge_then_grasp"),
+    (ErrorCode.collision, None): ("clear_then_pick_and_place", "push_to_target", "edge_then_grasp", "rotate_then_pick"),
     # knocked over or off the table: place it gently instead of shoving it
     (ErrorCode.object_fell, None): ("pick_and_place", "push_retry", "push_to_target"),
     (ErrorCode.timeout, None): ("push_retry", "push_to_target", "pick_and_place"),
@@ -73,12 +81,15 @@ DEFAULT_ORDER: tuple[str, ...] = (
     "fixture_retry",
     "tip_then_push",
     "tip_then_pick",
+    "tip_then_place_on_pad",
     "rotate_to_target",
     "rotate_then_pick",
     "use_tool",
     "push_retry",
     "regrasp",
     "tool_retry",
+    "clear_then_pick_and_place",
+    "clear_then_push",
 )
 
 

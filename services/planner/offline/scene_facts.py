@@ -20,7 +20,7 @@ import numpy as np
 from adaptpnp.contracts import ErrorCode, ObjectDescription, SceneDescription
 from adaptpnp.geometry import quat_to_matrix
 from services.planner.base import PlannerError, movable_object_names
-from services.planner.offline.footprints import footprint_distance, footprints_touch, in_footprint
+from services.planner.offline.footprints import footprint_distance, footprint_gap, footprints_touch, in_footprint
 from services.planner.offline.reach import fixture_foot
 
 #: A pose target (or an object) is at a surface's level when its centre is this close to resting height on it, m.
@@ -29,6 +29,12 @@ REST_HEIGHT_TOL_M = 0.01
 THIN_M = 0.02
 #: Fixtures farther than this from a flat object (footprint distance) are not used to tilt it, metres.
 FIXTURE_REACH_M = 0.30
+
+#: Another object is in the way when its footprint comes this close to the corridor the object sweeps toward its
+#: target (the object's half larger extent either side of the line between the centres), metres ...
+CORRIDOR_CLEARANCE_M = 0.02
+#: ... or this close to the object itself, where the fingers go down beside it (a finger is 2 cm thick), metres.
+GRASP_CLEARANCE_M = 0.03
 
 #: An object counts as a tool when its longest horizontal side is this many times its shortest ...
 TOOL_ASPECT = 2.5
@@ -69,6 +75,16 @@ class Scene:
             obj=by_name[d.target_object],
             fixtures=[b for b in d.bodies if b.role == "fixture"],
             others=[b for b in d.bodies if b.role == "object" and b.name != d.target_object],
+        )
+
+    def with_object(self, name: str) -> Scene:
+        """The same scene's facts about another of its movable objects (the target and the rest stay the same)."""
+        by_name = {b.name: b for b in self.d.bodies}
+        return Scene(
+            d=self.d,
+            obj=by_name[name],
+            fixtures=self.fixtures,
+            others=[b for b in self.d.bodies if b.role == "object" and b.name != name],
         )
 
     @property
@@ -201,6 +217,16 @@ class Scene:
         """
         return self.d.target_pose is not None and self.target_on_surface() and self.obj.upright != self.target_upright()
 
+    def needs_tip_onto_pad(self) -> bool:
+        """Whether the object must be tipped before it can be carried to a target on a pad (a fixture): the target
+        rests on a fixture on another face than the object's now, the object lies too wide to grasp, is not thin
+        (a card is raised against a fixture or an edge instead), and fits the gripper on the target's face."""
+        if self.target_support() is None or self.at_target_level() or self.obj.upright == self.target_upright():
+            return False
+        rest = self.obj.size_m[2] if self.obj.upright else min(self.obj.size_m)
+        too_wide = self.horizontal_extents()[0] >= self.d.gripper_max_aperture_m
+        return too_wide and rest >= THIN_M and self.fits_gripper_at_target()
+
     def extents_at_target(self) -> tuple[float, float] | None:
         """The object's horizontal extents (smaller, larger) once it rests as the target pose has it, metres."""
         if self.d.target_pose is None:
@@ -234,6 +260,33 @@ class Scene:
         edges = {"-x": x - x0, "+x": x1 - x, "-y": y - y0, "+y": y1 - y}
         side = min(edges, key=lambda k: (edges[k], k))
         return side, edges[side]
+
+    def obstacle(self) -> tuple[ObjectDescription, str] | None:
+        """Another movable object in the way (the nearest to the object), and where: one whose footprint comes within
+        :data:`CORRIDOR_CLEARANCE_M` of the corridor the object sweeps from its centre to its target's, or within
+        :data:`GRASP_CLEARANCE_M` of the object's own footprint. None when the way is clear or there is no target."""
+        tp = self.target_point()
+        if tp is None:
+            return None
+        x, y, _ = self.obj.position
+        half = self.horizontal_extents()[1] / 2
+        steps = max(2, int(math.hypot(tp[0] - x, tp[1] - y) / 0.01))
+        line = [(x + (tp[0] - x) * i / steps, y + (tp[1] - y) * i / steps) for i in range(steps + 1)]
+        found: list[tuple[float, str, ObjectDescription, str]] = []
+        for b in self.others:
+            gap = footprint_gap(self.obj, b)
+            if gap <= GRASP_CLEARANCE_M:
+                found.append((gap, b.name, b, f"{gap:.3f} m from '{self.name}', where the fingers go down beside it"))
+                continue
+            near = min(0.0 if in_footprint(b, px, py) else footprint_distance(b, px, py) for px, py in line)
+            if near <= half + CORRIDOR_CLEARANCE_M:
+                found.append(
+                    (gap, b.name, b, f"across the way from '{self.name}' to its target ({near:.3f} m from the line)")
+                )
+        if not found:
+            return None
+        _, _, b, why = min(found, key=lambda f: (f[0], f[1]))
+        return b, why
 
     def nearest_fixture(self) -> tuple[ObjectDescription, float] | None:
         if not self.fixtures:

@@ -108,6 +108,45 @@ def _tip_then_pick(s: Scene) -> list[PlanStep] | None:
     ]
 
 
+def _tip_then_place_on_pad(s: Scene) -> list[PlanStep] | None:
+    """Lying too wide to grasp, its target on a pad on a face where it fits the gripper: tip it over on the table
+    (toward the target, where the arm reaches), then grasp it and carry it onto the pad."""
+    if not s.needs_tip_onto_pad() or place_refusal(s, "toward target") is not None:
+        return None
+    return [
+        _step(Primitive.rotate, s.name, place="toward target"),
+        _step(Primitive.grasp, s.name),
+        _step(Primitive.moveto, s.name, place="target"),
+        _step(Primitive.release),
+    ]
+
+
+def _clear_first(s: Scene) -> list[PlanStep] | None:
+    """The step that pushes the object in the way aside (to a free spot in reach), or None when nothing is in the
+    way or no such spot is free."""
+    blocking = s.obstacle()
+    if blocking is None:
+        return None
+    other = s.with_object(blocking[0].name)
+    if place_refusal(other, "aside") is not None:
+        return None
+    return [_step(Primitive.push, blocking[0].name, place="aside")]
+
+
+def _clear_then_pick_and_place(s: Scene) -> list[PlanStep] | None:
+    first = _clear_first(s)
+    if first is None or s.horizontal_extents()[0] >= s.d.gripper_max_aperture_m:
+        return None
+    return [*first, *_pick_and_place(s)]
+
+
+def _clear_then_push(s: Scene) -> list[PlanStep] | None:
+    first = _clear_first(s)
+    if first is None or not s.planar_target():
+        return None
+    return [*first, _step(Primitive.push, s.name, place="target")]
+
+
 def _fixture_then_grasp(s: Scene) -> list[PlanStep] | None:
     """Flat and too thin to pinch, a fixture nearby: push it against the fixture so part of it rises, then grasp it."""
     if not s.flat_and_thin() or s.target_point() is None:
@@ -212,10 +251,27 @@ STRATEGIES: dict[str, Strategy] = {
             _tip_then_pick,
         ),
         Strategy(
+            "tip_then_place_on_pad",
+            "tip it about a support edge on the table onto a face where it fits the gripper, then grasp it and carry "
+            "it onto the pad (or fixture) its target rests on",
+            _tip_then_place_on_pad,
+        ),
+        Strategy(
             "rotate_then_pick", "tilt it against the nearest fixture to expose an edge, then pick", _rotate_then_pick
         ),
         Strategy(
             "use_tool", "take the elongated object as a tool and push or pull the target object with it", _use_tool
+        ),
+        Strategy(
+            "clear_then_pick_and_place",
+            "push the object in the way aside to a free spot the arm reaches, then grasp the object and carry it to "
+            "the target",
+            _clear_then_pick_and_place,
+        ),
+        Strategy(
+            "clear_then_push",
+            "push the object in the way aside to a free spot the arm reaches, then push the object to the target",
+            _clear_then_push,
         ),
         Strategy("tool_retry", "grasp the tool afresh and push or pull the target object with it again", _tool_retry),
     )

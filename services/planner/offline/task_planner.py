@@ -53,8 +53,15 @@ def plan(request: PlanRequest, *, backend: str = "offline") -> PlanResponse:
         if error_code(a) is ErrorCode.no_grasp_found and a.plan.steps and a.plan.steps[0].primitive is Primitive.grasp
     }
 
-    if not history:
-        order: tuple[str, ...] = ("pick_and_place",)
+    blocking = scene.obstacle() if not history else None
+    if not history and blocking is not None:
+        order: tuple[str, ...] = ("clear_then_pick_and_place", "clear_then_push", "pick_and_place")
+        rule_text = (
+            f"There is no execution feedback yet, but '{blocking[0].name}' lies {blocking[1]}: I move it out of the "
+            "way first, then pick and place (or, too wide to grasp, push) the object."
+        )
+    elif not history:
+        order = ("pick_and_place",)
         rule_text = "There is no execution feedback yet, so I start with the simplest plan: a direct pick-and-place."
     else:
         last = history[-1]
