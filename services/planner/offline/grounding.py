@@ -21,12 +21,14 @@ with ``PlannerError(invalid_request)`` saying how far it is (:func:`place_refusa
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from adaptpnp.camera import project
-from adaptpnp.contracts import ErrorCode, ObjectDescription
+from adaptpnp.contracts import ErrorCode, ObjectDescription, Observation, SceneDescription, ViewName
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
-from adaptpnp.contracts.scene import CameraSpec
+from adaptpnp.contracts.observation import camera_spec, view_of, views_of
+from adaptpnp.geometry import quat_from_yaw, segment_box_entry
 from services.planner.base import PlannerError, check_place, fixture_names
 from services.planner.offline.footprints import footprint_distance, in_footprint
 from services.planner.offline.reach import (
@@ -411,24 +413,87 @@ def offline_ground(request: GroundRequest, *, backend: str = "offline") -> Groun
             others=[b for b in d.bodies if b.role == "object" and b.name != step.object],
         )
     region = reason_region(s, place)
-    cam = request.observation.camera
-    k = cam.intrinsics
-    u, v, depth = (float(c) for c in project(region.anchor, CameraSpec(intrinsics=k, extrinsics=cam.extrinsics))[0])
-    if not (
-        math.isfinite(u) and math.isfinite(v) and depth > k.near and 0 <= u <= k.width - 1 and 0 <= v <= k.height - 1
-    ):
-        raise PlannerError(
-            ErrorCode.invalid_request,
-            f"{region.text} ({fmt(region.anchor)}) is not in the camera's view: it projects to "
-            f"({u:.1f}, {v:.1f}) at depth {depth:.3f} m, outside the {k.width}x{k.height} image; "
-            "move the camera so it sees the region or use another place word",
-        )
+    view, (u, v), note = choose_view(request.observation, region.anchor)
+    how = "in the top view (a body hides it in the main view)" if view == "top" else "in the main view"
+    how += f"; {note}" if note else ""
     return GroundResponse(
         place=str(step.params["place"]),
         region=region.text,
         pixel=(u, v),
+        view=view,
         anchor=region.anchor,
-        reasoning=f"{region.reasoning} It projects to pixel ({u:.1f}, {v:.1f}).",
+        reasoning=f"{region.reasoning} It projects to pixel ({u:.1f}, {v:.1f}) {how}.",
         backend=backend,
         model="rules-v1",
+    )
+
+
+#: A body entered this close before the anchor (metres along the line of sight) does not hide it: the anchor lies
+#: on the table a centimetre from a fixture's foot, and the fixture's box reaches down to the table top.
+SIGHT_SLACK_M = 0.005
+#: Where every view's line of sight to the anchor meets a body first, the view whose first hit is nearest the anchor
+#: is used when that hit is at most this far from it (metres): the back-projected depth then lands on a thin body
+#: over or beside the place (a chamfer plate over a wall's foot, a card's edge next to a ramp's foot), close enough
+#: for the twin's sampling around the anchor; farther, the place is refused.
+SIGHT_TOLERANCE_M = 0.03
+
+
+def sight_blocker(eye: Sequence[float], point: Sequence[float], d: SceneDescription) -> tuple[str, float] | None:
+    """The body the segment from a camera at ``eye`` to ``point`` enters first (the table aside) and how far before
+    ``point`` it enters it (metres), or None when none is entered more than :data:`SIGHT_SLACK_M` before it.
+
+    Each body is its oriented bounding box (``size_m`` at its position and orientation; yaw only when the description
+    gives no orientation), so compound and mesh bodies hide a little more than they do.
+    """
+    length = math.dist(eye, point)
+    if length <= SIGHT_SLACK_M:
+        return None
+    first, name = 1.0 - SIGHT_SLACK_M / length, None
+    for b in d.bodies:
+        if b.role == "table":
+            continue
+        q = b.orientation if b.orientation is not None else quat_from_yaw(math.radians(b.yaw_deg))
+        t = segment_box_entry(eye, point, b.position, q, b.size_m)
+        if t is not None and t < first:
+            first, name = t, b.name
+    return None if name is None else (name, (1.0 - first) * length)
+
+
+def choose_view(observation: Observation, anchor: Sequence[float]) -> tuple[ViewName, tuple[float, float], str]:
+    """The view to point at ``anchor`` in, its pixel, and a note on what is in the way (empty when nothing is).
+
+    The main (``scene``) view when its camera sees the anchor, else the first other view that does (the top one);
+    else the view whose line of sight meets a body nearest the anchor, when within :data:`SIGHT_TOLERANCE_M` of it.
+    ``PlannerError(invalid_request)`` when the anchor is outside every image or hidden farther in each (the
+    back-projected depth would land on that body, not on the place); the message says which.
+    """
+    misses: list[str] = []
+    near: list[tuple[float, ViewName, tuple[float, float], str]] = []
+    for name in views_of(observation):
+        cam = view_of(observation, name).camera
+        k = cam.intrinsics
+        u, v, depth = (float(c) for c in project(anchor, camera_spec(cam))[0])
+        if not (
+            math.isfinite(u)
+            and math.isfinite(v)
+            and depth > k.near
+            and 0 <= u <= k.width - 1
+            and 0 <= v <= k.height - 1
+        ):
+            misses.append(f"{name} view: at ({u:.1f}, {v:.1f}), depth {depth:.3f} m, outside {k.width}x{k.height}")
+            continue
+        blocked = sight_blocker(cam.extrinsics.position, anchor, observation.description)
+        if blocked is None:
+            return name, (u, v), ""
+        body, gap = blocked
+        misses.append(f"{name} view: hidden behind {body!r}, met {100 * gap:.1f} cm before it")
+        near.append((gap, name, (u, v), f"{body!r} is in the way, {100 * gap:.1f} cm before it"))
+    if near and min(near)[0] <= SIGHT_TOLERANCE_M:
+        _, name, pixel, note = min(near)
+        return name, pixel, note
+    more = "" if observation.top is not None else "; a scene's top_camera gives a second, top-down view"
+    raise PlannerError(
+        ErrorCode.invalid_request,
+        f"the place's anchor ({fmt(anchor)}) is not in the camera's view of any image ({'; '.join(misses)}); move "
+        f"the camera so it sees the region or use another place word{more}",
     )
