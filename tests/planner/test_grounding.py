@@ -443,3 +443,19 @@ def test_a_backend_without_its_own_grounding_grounds_from_the_description() -> N
     assert r.status_code == 200, r.text
     answer = GroundResponse.model_validate(r.json())
     assert answer.backend == "plans-only" and answer.anchor == ground("nearest table edge").anchor
+
+
+def test_a_thin_body_over_the_anchor_is_tolerated_a_tall_one_is_not() -> None:
+    # one view only; a 2 mm plate 1.2 cm above the table at the wall's foot (like a chamfer): the sight line meets
+    # it within 3 cm of the anchor, so the back-projection lands close enough and the place is grounded
+    wall = body("wall", "fixture", (0.04, 0.40, 0.05), (0.30, 0.30, 0.025))
+    plate = body("plate", "fixture", (0.05, 0.40, 0.002), (0.345, 0.30, 0.012))
+    d = describe(card_xy=(0.45, 0.30), fixtures=[wall, plate])
+    answer = OfflineBackend().ground(request("wall", d, top=None))
+    assert answer.view == "scene" and "'plate' is in the way" in answer.reasoning
+    # a 10 cm block in front of the foot hides it by far more than 3 cm: refused
+    block = body("block", "fixture", (0.04, 0.40, 0.10), (0.40, 0.30, 0.05))
+    d = describe(card_xy=(0.6, 0.30), fixtures=[wall, block])
+    with pytest.raises(PlannerError) as info:
+        OfflineBackend().ground(request("wall", d, top=None))
+    assert "hidden behind" in info.value.message
