@@ -7,7 +7,9 @@ changes it within the ranges in :data:`RANGES`, drawn uniformly from ``numpy.ran
 - the target object's size, each axis scaled independently (so its proportions change too);
 - the mass and friction of every movable object;
 - the whole arrangement (objects, fixtures, target) moved on the table and turned about its centre
-  (fixture position and yaw; the objects keep their place relative to the fixtures they rest in or against);
+  (fixture position and yaw; the objects keep their place relative to the fixtures they rest in or against),
+  except that fixtures belonging to the table's edge (with ``FamilyRanges.edge_fixtures``, those whose centre
+  lies past it: the Slot's floor and backstop) move only along world y and do not turn;
 - the target moved on its own, for tasks whose target is free on the table (box; the tool tasks' regions);
 - mirrored across the arm's x-z plane (world y -> -y) with probability 1/2.
 
@@ -44,17 +46,19 @@ class FamilyRanges:
     yaw_deg: float = 12.0  # arrangement turned up to this much about its centre
     target_shift_m: float = 0.0  # free targets moved up to this far along world x and y on their own
     mirror: bool = True
+    edge_fixtures: bool = False  # fixtures past the table's x edge (a slot) move only along it (world y)
 
 
 #: Per task: the ranges of its family. Boxes keep every horizontal extent above the 8 cm gripper aperture;
-#: cards keep the thickness the fingertips can slide under (1.2-1.6 cm; thinner cards are not yet reliable).
+#: the Edge card's thickness spans 1.0-1.6 cm (the paper's 1 cm included). The Slot's fixtures stay at the
+#: table's far edge (x): only the card, the target and the slot's place along the edge vary.
 RANGES: dict[str, FamilyRanges] = {
     "box": FamilyRanges(size_scale=(0.9, 1.12, 0.9, 1.1, 0.92, 1.1), target_shift_m=0.03),
     "book": FamilyRanges(size_scale=(0.95, 1.05, 1.0, 1.0, 0.95, 1.05), shift_m=0.03, yaw_deg=8.0),
-    "edge": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.85, 1.05)),
+    "edge": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.66, 1.05)),
     "wall": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.95, 1.15)),
     "slope": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.95, 1.15)),
-    "slot": FamilyRanges(size_scale=(0.95, 1.05, 0.95, 1.05, 0.95, 1.1)),
+    "slot": FamilyRanges(size_scale=(0.95, 1.05, 0.95, 1.05, 0.95, 1.1), edge_fixtures=True),
     "tool_hook": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.9, 1.1), target_shift_m=0.03),
     "tool_pusher": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.9, 1.1), target_shift_m=0.03),
 }
@@ -115,8 +119,18 @@ def _draw(task: str, seed: int, draw: int) -> dict:
         for pose in [obj["pose"]] + ([target["pose"]] if target["pose"] is not None else []):
             up = np.abs(quat_to_matrix(Pose.model_validate(pose).orientation)[2, :])
             pose["position"][2] += float(up @ growth) / 2
-    for b in bodies:
+    for b in data["objects"]:
         b["pose"] = _move(Pose.model_validate(b["pose"]), pivot, yaw, shift).model_dump(mode="json")
+    table = base.table
+    for b in data["fixtures"]:
+        x, y = b["pose"]["position"][:2]
+        past_edge = abs(x - table.center[0]) > table.size[0] / 2 or abs(y - table.center[1]) > table.size[1] / 2
+        if ranges.edge_fixtures and past_edge:
+            # a fixture of the table's edge keeps to it: moved along the edge (world y) only, never turned
+            b["pose"] = _move(Pose.model_validate(b["pose"]), pivot, 0.0, np.array([0.0, shift[1]]))
+            b["pose"] = b["pose"].model_dump(mode="json")
+        else:
+            b["pose"] = _move(Pose.model_validate(b["pose"]), pivot, yaw, shift).model_dump(mode="json")
     if target["pose"] is not None:
         tp = _move(Pose.model_validate(target["pose"]), pivot, yaw, shift)
         if tshift is not None:

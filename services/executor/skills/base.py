@@ -10,7 +10,7 @@ import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import ObjectSpec
-from adaptpnp.geometry import box_corners, quat_angle, quat_multiply, quat_to_matrix, wrap_angle, yaw_of
+from adaptpnp.geometry import box_corners, quat_angle, quat_multiply, quat_to_matrix, wrap_angle
 from adaptpnp.sim.world import World
 
 
@@ -53,13 +53,21 @@ def signed_yaw_error(spec: ObjectSpec, pose: Pose, target: Pose) -> float:
     so a box 170 degrees off is turned 10 degrees, not 170.
     """
     best, best_angle = math.inf, 0.0
-    target_yaw = yaw_of(target.orientation)
     for g in spec.symmetries():
         q = quat_multiply(pose.orientation, g)
         a = quat_angle(q, target.orientation)
         if a < best - 1e-9:
-            best, best_angle = a, wrap_angle(target_yaw - yaw_of(q))
+            best, best_angle = a, world_yaw_between(q, target.orientation)
     return best_angle
+
+
+def world_yaw_between(q: Sequence[float], target: Sequence[float]) -> float:
+    """The turn about world z (radians, counter-clockwise positive) in the rotation taking ``q`` to ``target``: the
+    twist of ``target * q^-1`` about z. For two poses resting on the same face it is the whole rotation, whichever
+    body axis points up (a heading read off body x means nothing when body x is the one pointing up)."""
+    qx, qy, qz, qw = q
+    rel = quat_multiply(target, (-qx, -qy, -qz, qw))
+    return wrap_angle(2.0 * math.atan2(float(rel[2]), float(rel[3])))
 
 
 def support_clearance(world: World, points: np.ndarray) -> float:

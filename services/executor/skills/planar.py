@@ -78,6 +78,37 @@ def ray_exit(hull: np.ndarray, origin: np.ndarray, direction: np.ndarray) -> tup
     return origin + best_t * u, best_n
 
 
+def clip_band(poly: np.ndarray, origin: np.ndarray, across: np.ndarray, half_width: float) -> np.ndarray:
+    """The part of a convex polygon within ``half_width`` of the line through ``origin`` normal to ``across``."""
+    v = np.asarray(across, dtype=float) / np.linalg.norm(across)
+    out = np.asarray(poly, dtype=float)
+    for sign in (1.0, -1.0):  # keep sign * (p - origin) . v <= half_width (Sutherland-Hodgman, one half-plane)
+        if len(out) == 0:
+            break
+        f = sign * ((out - origin) @ v) - half_width
+        kept = []
+        for i in range(len(out)):
+            a, b, fa, fb = out[i], out[(i + 1) % len(out)], f[i], f[(i + 1) % len(out)]
+            if fa <= 0:
+                kept.append(a)
+            if fa * fb < 0:
+                kept.append(a + (b - a) * (fa / (fa - fb)))
+        out = np.asarray(kept, dtype=float).reshape(-1, 2)
+    return out
+
+
+def first_contact(hull: np.ndarray, origin: np.ndarray, direction: np.ndarray, half_width: float) -> float:
+    """Where, along the unit ``direction``, a flat pusher face ``2 * half_width`` wide, centred on the line through
+    ``origin`` and moving along it, first meets the outline: the least ``p . direction`` of the outline's part
+    within its width. A corner ahead of the centre line is met before the point where that line leaves the outline
+    (a 4.4 cm face pushing a box near a corner met it up to 2 cm early, and every push went twice as far)."""
+    u = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
+    band = clip_band(hull, np.asarray(origin, dtype=float), np.array([-u[1], u[0]]), half_width)
+    if len(band) == 0:
+        return float(np.asarray(origin, dtype=float) @ u)
+    return float((band @ u).min())
+
+
 def contact_samples(hull: np.ndarray, *, spacing: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Points along every edge (at least ``margin`` from its ends) and their inward normals (the push directions)."""
     pts, normals = [], []

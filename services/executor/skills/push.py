@@ -32,7 +32,7 @@ import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import ObjectSpec
-from adaptpnp.geometry import farthest_point_sampling, quat_from_yaw, quat_to_matrix, yaw_of
+from adaptpnp.geometry import farthest_point_sampling, quat_from_yaw, quat_to_matrix
 from adaptpnp.sim.world import World
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
@@ -46,7 +46,6 @@ from services.executor.arm import (
 )
 from services.executor.skills.base import (
     SkillResult,
-    axis_tilt,
     fell_message,
     lowest_point_z,
     orientation_error,
@@ -54,7 +53,14 @@ from services.executor.skills.base import (
     signed_yaw_error,
     up_axis_change,
 )
-from services.executor.skills.planar import contact_samples, footprint, polygon_distance, ray_exit, rectangle
+from services.executor.skills.planar import (
+    contact_samples,
+    first_contact,
+    footprint,
+    polygon_distance,
+    ray_exit,
+    rectangle,
+)
 
 #: The push speed limit the feasibility study found safe, m/s.
 MAX_PUSH_SPEED = 0.15
@@ -85,6 +91,8 @@ LOW_TIP_M = TABLE_CLEARANCE_M + 0.005
 MIN_PUSH_TIP_M = TABLE_CLEARANCE_M + 0.0005
 #: Least gap between the hand's lower face and a tall object's top while the fingertips push its face, metres.
 HAND_CLEARANCE_M = 0.004
+#: The body axis a scene's object conventionally rests with up (the default of :func:`tilt`).
+BODY_Z = np.array([0.0, 0.0, 1.0])
 #: Pusher force (N) that counts as jammed while pushing an object up an incline.
 CLIMB_BLOCKING_FORCE_N = 45.0
 
@@ -183,6 +191,9 @@ def plan_translation(
     v = target - center
     u = v / np.linalg.norm(v)
     contact, _ = ray_exit(hull, center, -u)
+    # the pusher's flat face meets the outline where it first touches across its width, not on the centre line
+    early = float(contact @ u) - first_contact(hull, center, u, FINGERTIP_HALF_EXTENTS_M[0])
+    contact = contact - u * max(0.0, early)
     touch = contact - u * FINGERTIP_HALF_EXTENTS_M[1]
     start = _clearance_start(hull, contact, u, cfg.approach_m)
     return PushPlan("translate", start, touch + u * length, u, contact, length)
@@ -245,16 +256,20 @@ def push_tip_height(height: float) -> float:
     return max(tip, min(LOW_TIP_M, height / 2), MIN_PUSH_TIP_M)
 
 
-def push_heights(world: World, name: str) -> tuple[float, float]:
-    """Tool-centre-point heights for pushing (fingertips about half the object's height) and for transit."""
+def push_heights(world: World, name: str, up: np.ndarray | None = None) -> tuple[float, float]:
+    """Tool-centre-point heights for pushing (fingertips about half the object's height) and for transit.
+
+    ``up``: the body axis the object rests with up (:func:`resting_axis`; found from the pose when not given).
+    """
     spec = world.object_spec(name)
     top = world.spec.table.height
     pose = world.get_pose(name)
+    up = resting_axis(spec, pose) if up is None else up
     low = lowest_point_z(spec, pose)
     high = 2 * float(pose.position[2]) - low  # the object's top
     h = max(high - top, 0.001)
     tip = push_tip_height(h)
-    if tilt(pose) > TILTED_GOAL_RAD:
+    if tilt(pose, up) > TILTED_GOAL_RAD:
         # a tilted object (leaning on a wall, lying on a ramp): push its low end, just above its lowest point
         tip = max(LOW_TIP_M, low - top + 0.008)
     tallest = max(2 * float(world.get_pose(o).position[2]) - top for o in world.object_names)
@@ -365,37 +380,65 @@ def push_fell_message(world: World, name: str, start: Pose, subgoal: Pose) -> st
     return None
 
 
-def plan_rise(pose: Pose, length: float) -> float:
+def plan_rise(pose: Pose, length: float, up: np.ndarray = BODY_Z) -> float:
     """How much a push of ``length`` (horizontal, beyond contact) must rise to follow an object up its incline."""
-    return length * math.tan(min(tilt(pose), math.radians(60.0)))
+    return length * math.tan(min(tilt(pose, up), math.radians(60.0)))
 
 
-def tilt(pose: Pose) -> float:
-    """How far a pose leans off lying flat, radians: the angle between the body z axis and world z, folded so that
-    an object turned over (z axis down, as a carry may set a card down) lying flat leans 0, not 180 degrees; a box
-    is the same upside down (unfolded, a turned-over card would count as a goal tilted up on a fixture)."""
-    t = axis_tilt(pose)
+def resting_axis(spec: ObjectSpec, pose: Pose) -> np.ndarray:
+    """The body axis (a unit vector of the body frame) that points up, or down, when the object rests in ``pose``.
+
+    The axis nearest world z, whatever the scene calls it: a box described with its thin axis along body y lying
+    on its large face rests with body y up. An object leaning more than 20 degrees (a card on a wall) counts as
+    resting on the face it lies on: of the axes within 70 degrees of vertical, the one across its thinnest extent.
+    """
+    m = quat_to_matrix(pose.orientation)
+    off = [math.acos(min(1.0, abs(float(m[2, i])))) for i in range(3)]
+    best = min(range(3), key=lambda i: off[i])
+    if off[best] > math.radians(20.0):
+        near = [i for i in range(3) if off[i] <= math.radians(70.0)]
+        best = min(near, key=lambda i: (spec.size[i], off[i]))
+    axis = np.zeros(3)
+    axis[best] = 1.0
+    return axis
+
+
+def tilt(pose: Pose, up: np.ndarray = BODY_Z) -> float:
+    """How far a pose leans off resting on the face ``up`` (a body axis, :func:`resting_axis`; body z unless
+    given) points away from, radians: the angle between that axis and world z, folded so that an object turned
+    over (the axis down, as a carry may set a card down) lying flat leans 0, not 180 degrees; a box is the same
+    upside down (unfolded, a turned-over card would count as a goal tilted up on a fixture)."""
+    world_up = quat_to_matrix(pose.orientation) @ np.asarray(up, dtype=float)
+    t = math.acos(float(np.clip(world_up[2], -1.0, 1.0)))
     return min(t, math.pi - t)
 
 
-def tilt_axis(pose: Pose) -> np.ndarray:
+def tilt_axis(pose: Pose, up: np.ndarray = BODY_Z) -> np.ndarray:
     """Unit horizontal direction in which a tilted pose leans (its up-facing side's normal, projected): the push axis.
 
     A card leaning on a wall or lying on a ramp leans along its long axis, a card standing in a slot across its
     width; the push drives the object along this axis, and the fixture sets where across it the object rests.
     """
-    m = quat_to_matrix(pose.orientation)
-    up = m[:2, 2] * (1.0 if m[2, 2] >= 0.0 else -1.0)  # the up-facing side is +z or, turned over, -z
-    norm = float(np.linalg.norm(up))
+    world_up = quat_to_matrix(pose.orientation) @ np.asarray(up, dtype=float)
+    lean = world_up[:2] * (1.0 if world_up[2] >= 0.0 else -1.0)  # the up-facing side is +up or, turned over, -up
+    norm = float(np.linalg.norm(lean))
     if norm < 1e-6:
-        yaw = yaw_of(pose.orientation)
+        yaw = heading_yaw(pose, up)
         return np.array([math.cos(yaw), math.sin(yaw)])
-    return up / norm
+    return lean / norm
 
 
-def heading_pose(pose: Pose) -> Pose:
-    """``pose`` with its orientation replaced by the pure heading (yaw of the body x axis): tilt dropped."""
-    return Pose(position=pose.position, orientation=quat_from_yaw(yaw_of(pose.orientation)))
+def heading_yaw(pose: Pose, up: np.ndarray = BODY_Z) -> float:
+    """Heading of the pose (radians): the world yaw of the first body axis across ``up`` (body x when body z or
+    body y is up, body y when body x is), projected on the table."""
+    i = 1 if abs(float(up[0])) > 0.5 else 0
+    axis = quat_to_matrix(pose.orientation)[:, i]
+    return math.atan2(float(axis[1]), float(axis[0]))
+
+
+def heading_pose(pose: Pose, up: np.ndarray = BODY_Z) -> Pose:
+    """``pose`` with its orientation replaced by the pure heading (:func:`heading_yaw`): tilt dropped."""
+    return Pose(position=pose.position, orientation=quat_from_yaw(heading_yaw(pose, up)))
 
 
 def push(
@@ -418,7 +461,9 @@ def push(
     start_pose = world.get_pose(name)
     target_xy = np.asarray(subgoal.position[:2], dtype=float)
     # a tilted sub-goal gets its tilt from a fixture: the push controls the centre and the heading only
-    heading_only = tilt(subgoal) > TILTED_GOAL_RAD
+    # the face it rests on, found from its pose in the world (whatever body axis the scene made its z)
+    up = resting_axis(spec, start_pose)
+    heading_only = tilt(subgoal, up) > TILTED_GOAL_RAD
     # a goal raised off the table (a card up a ramp) is reached by pushing the object up its incline
     climb = heading_only and lowest_point_z(spec, subgoal) > world.spec.table.height + 0.005
     log: list[str] = []
@@ -457,7 +502,7 @@ def push(
         if heading_only:
             # the fixture sets where along it the object comes to rest: drive it straight at the fixture
             goal_xy = np.asarray(subgoal.position[:2], dtype=float)
-            along = tilt_axis(subgoal)
+            along = tilt_axis(subgoal, up)
             off = np.asarray(pose.position[:2], dtype=float) - goal_xy
             side = off - along * float(off @ along)
             slack = float(np.linalg.norm(side))
@@ -465,11 +510,11 @@ def push(
                 side *= min(1.0, TILTED_GOAL_LATERAL_SLACK_M / slack)
             target_xy = goal_xy + side
             into = -along  # toward the fixture: the object leans away from it
-            if tilt(subgoal) < TILT_PUSH_ON_MAX_RAD and tilt(subgoal) - tilt(pose) > TILT_TOLERANCE_RAD:
+            if tilt(subgoal, up) < TILT_PUSH_ON_MAX_RAD and tilt(subgoal, up) - tilt(pose, up) > TILT_TOLERANCE_RAD:
                 # not tilted up enough yet (its centre may be in tolerance): push on into the fixture
                 target_xy = target_xy + into * TILT_PUSH_ON_M
             d = float(np.linalg.norm(np.asarray(pose.position[:2], dtype=float) - target_xy))
-            if tilt(subgoal) < TILT_PUSH_ON_MAX_RAD:
+            if tilt(subgoal, up) < TILT_PUSH_ON_MAX_RAD:
                 short = float((goal_xy - np.asarray(pose.position[:2], dtype=float)) @ into)
                 if short > TILTED_GOAL_SHORT_M and d <= position_tolerance_m:
                     # in tolerance but short of the goal along the push: aim past it so the next push is not tiny
@@ -477,14 +522,14 @@ def push(
                     d = float(np.linalg.norm(np.asarray(pose.position[:2], dtype=float) - target_xy))
         else:
             d = position_error(pose, subgoal, planar=True)
-        judged, goal = (heading_pose(pose), heading_pose(subgoal)) if heading_only else (pose, subgoal)
+        judged, goal = (heading_pose(pose, up), heading_pose(subgoal, up)) if heading_only else (pose, subgoal)
         dyaw = signed_yaw_error(spec, judged, goal)
         err_yaw = orientation_error(spec, judged, goal)
-        if heading_only and tilt(pose) >= TILTED_GOAL_RAD:
+        if heading_only and tilt(pose, up) >= TILTED_GOAL_RAD:
             # up on the fixture the heading is no longer pushed (see the phase choice): it counts within a wider band
             err_yaw = max(0.0, err_yaw - TILTED_YAW_SLACK_RAD)
         status = f"push {pushes}: position error {d * 100:.1f} cm, orientation error {math.degrees(err_yaw):.1f} deg"
-        tilt_ok = not heading_only or abs(tilt(pose) - tilt(subgoal)) <= TILT_TOLERANCE_RAD
+        tilt_ok = not heading_only or abs(tilt(pose, up) - tilt(subgoal, up)) <= TILT_TOLERANCE_RAD
         if d <= position_tolerance_m and err_yaw <= tol_yaw and short <= TILTED_GOAL_SHORT_M and tilt_ok:
             log.append(status + " -> aligned")
             return SkillResult.ok(
@@ -524,7 +569,7 @@ def push(
         # ramp or a chamfer slides it off sideways or over the top; within twice the tolerance it is left (the small
         # turning pushes that would take it the rest of the way stall, and once up the fixture the band is wider)
         if heading_only:
-            mode = "rotate" if err_yaw > 2.0 * tol_yaw and tilt(pose) < TILTED_GOAL_RAD else "translate"
+            mode = "rotate" if err_yaw > 2.0 * tol_yaw and tilt(pose, up) < TILTED_GOAL_RAD else "translate"
         elif d > cfg.retranslate_factor * position_tolerance_m:
             mode = "translate"
         elif err_yaw > tol_yaw:
@@ -534,7 +579,7 @@ def push(
 
         hull = footprint(spec, pose)
         center = np.asarray(pose.position[:2], dtype=float)
-        z_push, z_safe = push_heights(world, name)
+        z_push, z_safe = push_heights(world, name, up)
         plans: list[PushPlan] = []
         if mode == "translate":
             yaw_pid.reset()
@@ -564,13 +609,14 @@ def push(
         if climb:
             # getting the leading edge over the incline's foot takes a harder shove than sliding on the table
             stroke_cfg = replace(cfg, min_blocking_force_n=max(cfg.min_blocking_force_n, CLIMB_BLOCKING_FORCE_N))
-        if climb and abs(tilt(pose) - tilt(subgoal)) < math.radians(5.0):
+        if climb and abs(tilt(pose, up) - tilt(subgoal, up)) < math.radians(5.0):
             # the object lies on the incline the goal is on and slides up it: push its low end face low down
             # and follow it up the incline instead of running into the support
             low = lowest_point_z(spec, pose) - world.spec.table.height
             z_push += max(TABLE_CLEARANCE_M + 0.002, low + 0.003) - max(LOW_TIP_M, low + 0.008)
-            level = min(spec.size) * math.sin(tilt(pose))  # the low end face lies this far beyond the outline
-            z_end = z_push + plan_rise(pose, max(0.0, plans[0].length - level))
+            # the low end face lies this far beyond the outline
+            level = float(up @ np.asarray(spec.size)) * math.sin(tilt(pose, up))
+            z_end = z_push + plan_rise(pose, max(0.0, plans[0].length - level), up)
         for plan in plans[:4]:
             try:
                 outcome = execute_push(arm, plan, name, z_push, z_safe, stroke_cfg, z_end=z_end, level_m=level)
