@@ -2,7 +2,8 @@
 samples where the tool stands at a tool step's sub-goal).
 
 A tool is a movable object whose longest box part is a shaft along its body x axis (the handle, grasped
-top-down :data:`GRASP_FROM_END_M` from its -x end). A head box at the +x end reaching to one side makes an L
+top-down :data:`GRASP_FROM_END_M` from its -x end, or nearer its centre of mass for a long or heavy tool:
+:func:`grip_from_end`). A head box at the +x end reaching to one side makes an L
 **hook** (it pulls along -x with the head's inner face, the object in the pocket between head and shaft); a
 symmetric head (a T) or none makes a **pusher** (it pushes along +x with the end face).
 """
@@ -11,15 +12,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from adaptpnp.contracts.scene import BoxPart, ObjectSpec
 from adaptpnp.geometry import box_corners
 
-#: The tool is grasped this far from its handle's end, metres.
+#: The tool is grasped at least this far from its handle's end, metres.
 GRASP_FROM_END_M = 0.05
+#: Gravity torque about the grip a top-down grasp holds without the tool turning in the fingers, N m: the
+#: benchmark hook's (0.1 kg, its centre of mass 0.18 m beyond the grip). A longer or heavier tool is grasped
+#: nearer its centre of mass so that its lever stays within this (a 1.5x hook gripped 5 cm from its end slipped).
+HOLD_TORQUE_NM = 0.1 * 9.81 * 0.18
+#: The working face lies at most this far beyond the grip (the benchmark hook's 0.41 m): a longer tool is gripped
+#: nearer its working end, since the hand works a tool near the table only 0.3-0.74 m from the arm's base.
+TOOL_REACH_M = 0.41
 #: A hook's shaft passes the object's side with this gap, metres (the tool skill's ``lateral_clearance_m``).
 LATERAL_CLEARANCE_M = 0.015
 #: Pre-contact gap between a tool's working face and the object before a stroke, metres.
@@ -47,8 +55,30 @@ def _part_bounds(part: BoxPart) -> tuple[np.ndarray, np.ndarray]:
     return corners.min(axis=0), corners.max(axis=0)
 
 
+def grip_from_end(spec: ObjectSpec, handle_end_x: float, face_x: float, least_m: float = GRASP_FROM_END_M) -> float:
+    """How far from the handle's end (body x ``handle_end_x``) to grasp the tool, metres.
+
+    ``least_m`` from the end (the longest reach), but nearer the working face (body x ``face_x``) when that lies
+    more than :data:`TOOL_REACH_M` beyond the grip (the hand would have to work too close to, or too far from,
+    the arm's base), and nearer the centre of mass (the body origin: a compound's mass is centred on its bounding
+    box) when the tool's weight about the grip would exceed :data:`HOLD_TORQUE_NM`.
+    """
+    lever = HOLD_TORQUE_NM / (spec.mass * 9.81)
+    by_weight = -handle_end_x - lever  # the origin lies -handle_end_x beyond the handle's end
+    by_reach = (face_x - handle_end_x) - TOOL_REACH_M
+    return float(min(max(least_m, by_weight, by_reach), (face_x - handle_end_x) / 2))
+
+
 def tool_geometry(spec: ObjectSpec, grasp_from_end_m: float = GRASP_FROM_END_M) -> ToolGeometry:
-    """The tool's working geometry from its spec; ``ValueError`` saying why the body is no usable tool."""
+    """The tool's working geometry from its spec, gripped where :func:`grip_from_end` says (at least
+    ``grasp_from_end_m`` from the handle's end); ``ValueError`` saying why the body is no usable tool."""
+    geometry, handle_end_x = _working_geometry(spec, grasp_from_end_m)
+    from_end = grip_from_end(spec, handle_end_x, geometry.face_x, grasp_from_end_m)
+    return replace(geometry, grasp=(handle_end_x + from_end, geometry.grasp[1]))
+
+
+def _working_geometry(spec: ObjectSpec, grasp_from_end_m: float) -> tuple[ToolGeometry, float]:
+    """The geometry gripped ``grasp_from_end_m`` from the handle's end, and the body x of that end."""
     parts = spec.parts or [BoxPart(size=spec.size)]
     bounds = [_part_bounds(pt) for pt in parts]
     extents = [hi - lo for lo, hi in bounds]
@@ -73,8 +103,8 @@ def tool_geometry(spec: ObjectSpec, grasp_from_end_m: float = GRASP_FROM_END_M) 
             side = 1.0 if reach_plus > reach_minus else -1.0
             inner = float(s_hi[1]) if side > 0 else float(s_lo[1])
             lane = (inner, float(h_hi[1])) if side > 0 else (float(h_lo[1]), inner)
-            return ToolGeometry("hook", grasp, width, float(h_lo[0]), lane, inner, side, height)
-        return ToolGeometry(
+            return ToolGeometry("hook", grasp, width, float(h_lo[0]), lane, inner, side, height), float(s_lo[0])
+        pusher = ToolGeometry(
             "pusher",
             grasp,
             width,
@@ -84,9 +114,11 @@ def tool_geometry(spec: ObjectSpec, grasp_from_end_m: float = GRASP_FROM_END_M) 
             0.0,
             height,
         )
-    return ToolGeometry(
+        return pusher, float(s_lo[0])
+    bare = ToolGeometry(
         "pusher", grasp, width, float(s_hi[0]), (float(s_lo[1]), float(s_hi[1])), shaft_mid, 0.0, height
     )
+    return bare, float(s_lo[0])
 
 
 def tool_origin_behind(
@@ -123,10 +155,13 @@ def tool_origin_behind(
 
 __all__ = [
     "GRASP_FROM_END_M",
+    "HOLD_TORQUE_NM",
     "LATERAL_CLEARANCE_M",
     "STROKE_GAP_M",
     "TOOL_LIFT_M",
+    "TOOL_REACH_M",
     "ToolGeometry",
+    "grip_from_end",
     "tool_geometry",
     "tool_origin_behind",
 ]

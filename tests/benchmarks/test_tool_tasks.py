@@ -312,8 +312,69 @@ def test_a_tool_turned_in_the_hand_is_reported_slipped() -> None:
         world.set_pose(
             "pusher", Pose(position=tool.position, orientation=quat_multiply(quat_from_yaw(0.4), tool.orientation))
         )
-        result = tool_push(world, arm, "block", _region_goal(), "pusher")  # type: ignore[arg-type]
+        refuse = ToolConfig(max_regrasps=0)
+        result = tool_push(world, arm, "block", _region_goal(), "pusher", config=refuse)  # type: ignore[arg-type]
         assert result.code is ErrorCode.slipped and "turned" in result.message, result.message
+
+
+@pytest.mark.slow
+def test_a_tool_that_slipped_in_the_hand_is_set_down_and_grasped_again() -> None:
+    """The slip is seen from the measured tool pose; the recovery re-grasps it and the stroke goes on."""
+    from adaptpnp.geometry import quat_multiply
+    from services.executor.skills.tool import tool_push
+
+    world, arm = _pusher_world()
+    with world:
+        here = world.get_pose("block")
+        assert tool_push(world, arm, "block", here, "pusher").success  # type: ignore[arg-type]
+        tool = world.get_pose("pusher")
+        world.set_pose(
+            "pusher", Pose(position=tool.position, orientation=quat_multiply(quat_from_yaw(0.4), tool.orientation))
+        )
+        goal = _region_goal()
+        result = tool_push(world, arm, "block", goal, "pusher", position_tolerance_m=0.03)  # type: ignore[arg-type]
+        assert any("grasped it again" in line for line in result.log), result.log
+        assert result.success, result.message
+        assert arm.holding == "pusher"
+
+
+def long_hook_scene(seed: int, scale: float = 1.5):  # type: ignore[no-untyped-def]
+    """The Tool Hook scene with the hook's shaft ``scale`` times as long (its handle's end where it was)."""
+    from adaptpnp.benchmarks.tool_hook import hook_parts, tool_object
+
+    spec = get("tool_hook").make_scene(seed)
+    length = 0.46 * scale
+    size, parts = hook_parts(length, 0.15, 0.025)
+    hook = tool_object("hook", size, parts, (0.32 + length / 2, -0.25, 0.0), color=(0.25, 0.35, 0.8, 1.0))
+    return spec.model_copy(update={"objects": [hook if o.name == "hook" else o for o in spec.objects]})
+
+
+def test_a_long_hook_is_gripped_by_its_geometry_not_a_fixed_offset() -> None:
+    bench = tool_geometry(get("tool_hook").make_scene(0).object("hook"))
+    long = tool_geometry(long_hook_scene(0).object("hook"))
+    assert bench.grasp[0] == pytest.approx(-0.23 + 0.05)  # the benchmark hook: 5 cm from its end, as before
+    # the 0.69 m hook: the face stays 0.41 m beyond the grip (the hand within its range), the weight's lever short
+    assert long.face_x - long.grasp[0] == pytest.approx(0.41)
+    assert abs(long.grasp[0]) < 0.18 + 1e-9
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", range(3))
+def test_a_long_hook_pulls_the_block_into_the_region(seed: int) -> None:
+    """A hook 1.5 times as long, gripped 5 cm from its end, slipped out of the fingers at the lift every time."""
+    from services.executor.arm import Arm
+    from services.executor.skills.tool import tool_push
+
+    spec = long_hook_scene(seed)
+    region = spec.target.region
+    assert region is not None
+    world = World(spec)
+    arm = Arm(world, seed=seed)
+    world.settle(max_steps=240)
+    with world:
+        result = tool_push(world, arm, "block", Pose(position=region.center), "hook", position_tolerance_m=0.03)
+        assert result.success, result.message
+        assert region.contains(world.get_pose("block").position)
 
 
 @pytest.mark.slow

@@ -4,13 +4,16 @@ A tool step is the ``push`` primitive with ``params["tool"] = "<tool name>"``:
 ``push(block, place="target", tool="hook")``. The skill
 
 1. **grasps the tool** when the gripper does not hold it yet: a top-down grasp across its square
-   handle near the handle's end (the handle must be narrower than the aperture), lifted and checked;
+   handle where its geometry puts the grip (``adaptpnp.tools.grip_from_end``: near the handle's end, nearer
+   the middle for a long or heavy tool; the handle must be narrower than the aperture), lifted and checked;
    the hand-to-tool transform measured after the lift is what every later motion is planned with;
 2. **strokes**, closed loop on the object's observed pose: each stroke drives the object along
    ``v = target - object`` (planar), with the tool's working face placed a few centimetres behind
    the object (on the side away from the target), lowered there from above, moved through the
    object by a PID law on the remaining distance at no more than 0.15 m/s, backed off and lifted.
    Every stroke is re-planned from the pose the previous one left;
+   A tool that slips in the hand (its measured pose drifts from the hold recorded at the grasp) or drops out
+   of it is set down and grasped again (``max_regrasps`` times) before the skill reports ``slipped``;
 3. stops when the object's centre is within the request's position tolerance of the sub-goal
    (planar; a tool controls the object's position, not its heading), and rests the tool on the
    table, still held, so a following ``release`` just opens the fingers.
@@ -101,6 +104,7 @@ class ToolConfig:
     blocking_force_factor: float = 8.0
     min_blocking_force_n: float = 20.0
     axis_deviations_deg: tuple[float, ...] = (45.0, 25.0, 10.0)  # fallback strokes, ever closer to the radial axis
+    max_regrasps: int = 2  # a tool that slipped in (or out of) the hand is set down and grasped again this often
 
     def __post_init__(self) -> None:
         if not 0 < self.speed <= MAX_PUSH_SPEED:
@@ -414,7 +418,7 @@ def tool_push(
     start_pose = world.get_pose(name)
     target = np.asarray(subgoal.position[:2], dtype=float)
     pid = _PID(cfg.kp, cfg.ki, cfg.kd)
-    best, since_best, strokes, blocked, gap_extra = math.inf, 0, 0, 0, 0.0
+    best, since_best, strokes, blocked, gap_extra, regrasps = math.inf, 0, 0, 0, 0.0, 0
     spec = world.object_spec(name)
     while True:
         pose = world.get_pose(name)
@@ -435,21 +439,21 @@ def tool_push(
         fell = fell_message(world, name, start_pose)
         if fell:
             return SkillResult.fail(ErrorCode.object_fell, fell, actions=actions + strokes, log=log)
-        if not _fingers_on(arm, tool):
-            arm.holding = None
-            arm.held_in_hand = None
+        slip = _slip(world, arm, held, cfg)
+        if slip is not None:
+            if regrasps < cfg.max_regrasps:
+                regrasps += 1
+                again, why = regrasp_tool(world, arm, held, cfg)
+                log.append(f"{status} -> {slip}; set it down and grasped it again ({regrasps} of {cfg.max_regrasps})")
+                if again is not None:
+                    held, best, since_best = again, math.inf, 0
+                    actions += 1
+                    continue
+                slip = f"{slip}, and grasping it again failed: {why}"
             return SkillResult.fail(
                 ErrorCode.slipped,
-                f"the tool {tool!r} dropped out of the gripper after {strokes} strokes; grasp it again",
-                actions=actions + strokes,
-                log=log,
-            )
-        drift, turned = _hold_drift(world, arm, held)
-        if drift > cfg.slip_position_m or turned > cfg.slip_angle_deg:
-            return SkillResult.fail(
-                ErrorCode.slipped,
-                f"the tool {tool!r} slipped in the hand: it shifted {drift * 100:.1f} cm and turned {turned:.0f} deg "
-                "since it was grasped; re-grasp it (a firmer grip or closer to its middle)",
+                f"the tool {tool!r} {slip} after {strokes} strokes ({regrasps} re-grasps); grasp it again, nearer "
+                "its middle, or use another tool",
                 actions=actions + strokes,
                 log=log,
             )
@@ -528,6 +532,38 @@ def tool_push(
             status + f" -> {held.geometry.kind} stroke of {length * 100:.1f} cm along "
             f"{math.degrees(math.atan2(stroke.direction[1], stroke.direction[0])):.0f} deg"
         )
+
+
+def _slip(world: World, arm: Arm, held: Held, cfg: ToolConfig) -> str | None:
+    """How the tool slipped, from its measured pose against the hold recorded at the grasp; None when it did not."""
+    if not _fingers_on(arm, held.name):
+        return "dropped out of the gripper"
+    drift, turned = _hold_drift(world, arm, held)
+    if drift > cfg.slip_position_m or turned > cfg.slip_angle_deg:
+        return f"slipped in the hand (it shifted {drift * 100:.1f} cm and turned {turned:.0f} deg since it was grasped)"
+    return None
+
+
+def regrasp_tool(world: World, arm: Arm, held: Held, cfg: ToolConfig) -> tuple[Held | None, str]:
+    """Set a slipped tool down on the table (when still in the fingers), let go, and grasp it again where its
+    geometry says; the new hold, or None and why not (it came to rest on its side, out of reach, ...)."""
+    try:
+        if _fingers_on(arm, held.name):
+            rest_tool(world, arm, _measure_hold(world, arm, held.name, held.geometry), cfg)
+        arm.open_gripper()
+        here, orn = arm.fk(arm._q_cmd)
+        arm.move_linear((here[0], here[1], here[2] + 0.05), orn, speed=VERTICAL_SPEED)
+        arm.wait(0.3)
+        # up and straight down again (the hand followed the slipped tool's hold), clear of everything for the grasp
+        hand_x = quat_to_matrix(orn)[:, 0]
+        up = (here[0], here[1], max(here[2] + 0.05, world.spec.table.height + 0.21))
+        arm.move_linear(up, top_down_orientation(math.atan2(hand_x[1], hand_x[0])), speed=VERTICAL_SPEED)
+    except MotionError as exc:
+        return None, exc.message
+    arm.holding = None
+    arm.held_in_hand = None
+    again, failure = grasp_tool(world, arm, held.name, cfg)
+    return again, ("" if failure is None else failure.message)
 
 
 def _with_gap(cfg: ToolConfig, gap: float) -> ToolConfig:
