@@ -28,7 +28,6 @@ def standin() -> Iterator[tuple[StandIn, str]]:
 
 def test_image_token_estimate_follows_openai_high_detail_tiles() -> None:
     assert image_tokens(320, 240) == 85 + 170  # one 512 px tile
-    assert image_tokens(640, 480) == 85 + 2 * 170  # the benchmark cameras: two tiles
     assert image_tokens(640, 480) == 85 + 170 * 2
     assert image_tokens(4096, 2048) == 85 + 170 * 6  # fit 2048, then shortest side 768: 1536 x 768
 
