@@ -88,8 +88,24 @@ def test_a_direct_grasp_and_move_fails_with_no_grasp_found(seed: int) -> None:
         manager.close()
 
 
-def run_edge(seed: int) -> tuple[bool, float, float, float, list[ExecutionFeedback]]:
+def thin_card_scene(seed: int, thickness: float):  # type: ignore[no-untyped-def]
+    """The Edge scene of ``seed`` with the card (and its target) ``thickness`` thick, still lying flat."""
     spec = get("edge").make_scene(seed)
+    card, target = spec.object("card"), spec.target.pose
+    assert target is not None
+    dz = (thickness - card.size[2]) / 2
+    card = card.model_copy(
+        update={
+            "size": (card.size[0], card.size[1], thickness),
+            "pose": card.pose.model_copy(update={"position": (*card.pose.position[:2], card.pose.position[2] + dz)}),
+        }
+    )
+    goal = target.model_copy(update={"position": (*target.position[:2], target.position[2] + dz)})
+    return spec.model_copy(update={"objects": [card], "target": spec.target.model_copy(update={"pose": goal})})
+
+
+def run_edge(seed: int, thickness: float | None = None) -> tuple[bool, float, float, float, list[ExecutionFeedback]]:
+    spec = get("edge").make_scene(seed) if thickness is None else thin_card_scene(seed, thickness)
     target = spec.target.pose
     assert target is not None
     manager = EpisodeManager(max_episodes=1)
@@ -136,3 +152,13 @@ def test_push_to_the_edge_then_grasp_moveto_release_succeeds_on_seeds_0_to_9() -
     assert max(r[4] for r in rows) < 40.0, "one episode must stay well under 40 s of wall time"
     assert all(math.isfinite(r[2]) for r in rows)
     assert np.median([r[2] for r in rows]) < 0.02
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_a_thin_card_of_a_generated_thickness_is_slid_over_the_edge_and_placed(seed: int) -> None:
+    """Cards 0.9-1.1 cm thick (the paper's 1 cm; the benchmark's is 1.5 cm), the thickness drawn from the seed:
+    the push keeps the fingertips at the card's mid-height (they used to stay 8 mm up and slide over it)."""
+    thickness = float(np.random.default_rng([seed, 0x7C1D]).uniform(0.009, 0.011))
+    ok, d, e, _wall, feedback = run_edge(100 + seed, thickness)
+    steps = ", ".join("ok" if f.success else (f.error.message if f.error else "?") for f in feedback)
+    assert ok, f"{thickness * 100:.2f} cm card, seed {100 + seed}: [{steps}] {d * 100:.1f} cm {e:.1f} deg"
