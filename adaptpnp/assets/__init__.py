@@ -220,9 +220,17 @@ def contact_vertices(m: MeshLike) -> np.ndarray:
     return _contact_vertices(*_ref(m))
 
 
+@functools.lru_cache(maxsize=64)
+def _hull_vertices(key: str, asset: str | None, vt: tuple | None, ft: tuple | None, scale: float) -> np.ndarray:
+    out = np.asarray(_cached(key, asset, vt, ft, scale).convex_hull.vertices, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
 def hull_vertices(m: MeshLike) -> np.ndarray:
-    """Vertices of the convex hull of the (visual) mesh, in the body frame: what the scene validation checks."""
-    return np.asarray(load_mesh(m.asset, m.vertices, m.faces, m.scale).convex_hull.vertices, dtype=float)
+    """Vertices of the convex hull of the (visual) mesh, in the body frame: what the scene validation checks
+    (read-only)."""
+    return _hull_vertices(*_ref(m))
 
 
 def resting_height(m: MeshLike, orientation: Sequence[float]) -> float:

@@ -13,7 +13,7 @@ import pytest
 
 from adaptpnp.assets import nearest_resting, resting_height, resting_poses
 from adaptpnp.contracts import PlanStep, Pose, SampleRequest, SceneSpec
-from adaptpnp.geometry import quat_from_axis_angle, quat_multiply
+from adaptpnp.geometry import quat_from_axis_angle, quat_multiply, up_in_body
 from adaptpnp_cli.mesh_scenes import mesh_scene
 from services.twin.generators import generate
 from services.twin.moveto_sampler import MESH_RESTS
@@ -70,7 +70,9 @@ def test_moveto_places_a_held_mesh_on_its_most_probable_resting_poses() -> None:
     req = request(spec, "moveto", object_poses={obj.name: held}, anchor=(0.5, 0.1, 0.0), anchor_yaw=0.3)
     cands = generate(req, range(24))
     rests = resting_poses(obj.mesh)[:MESH_RESTS]
-    used = Counter(min(range(len(rests)), key=lambda i: -float(np.dot(rests[i].up(), _up(c.orientation)))) for c in cands)
+    used = Counter(
+        min(range(len(rests)), key=lambda i: -float(np.dot(rests[i].up(), up_in_body(c.orientation)))) for c in cands
+    )
     assert set(used) == set(range(MESH_RESTS))
     for c in cands:
         angle, rest = nearest_resting(obj.mesh, c.orientation)
@@ -93,12 +95,6 @@ def test_rotate_turns_a_mesh_onto_its_other_resting_poses() -> None:
         assert angle < 1.0 and rest != now
     ok, rejected = feasible(req)
     assert len(ok) >= 12, rejected
-
-
-def _up(q: Any) -> np.ndarray:
-    from adaptpnp.geometry import up_in_body
-
-    return up_in_body(q)
 
 
 def test_mesh_worlds_are_cached_like_any_scene() -> None:
