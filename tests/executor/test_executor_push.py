@@ -11,9 +11,10 @@ import pytest
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import FixtureSpec, ObjectSpec
 from adaptpnp.geometry import quat_from_yaw
+from services.executor.arm import FINGERTIP_HALF_EXTENTS_M
 from services.executor.skills import push
 from services.executor.skills.base import orientation_error, position_error, signed_yaw_error
-from services.executor.skills.planar import contact_samples, footprint, ray_exit
+from services.executor.skills.planar import contact_samples, first_contact, footprint, ray_exit
 from services.executor.skills.push import PushConfig, plan_translation, rotation_candidates
 from tests.executor.executor_scenes import box_scene, world_and_arm
 
@@ -37,9 +38,14 @@ def test_translation_pushes_on_the_face_opposite_the_motion_through_the_centre()
     plan = plan_translation(hull, center, target, 0.03, PushConfig())
     u = (target - center) / np.linalg.norm(target - center)
     assert np.allclose(plan.direction, u)
-    # contact on the outline, behind the centre, and the start point further behind on the same line
+    # contact on the line through the centre, behind it, where the pusher's 5.2 cm face first meets the outline
+    # (at or before the line's exit from it: a corner within the face's width is met first), and the start point
+    # further behind on the same line
     exit_point, _ = ray_exit(hull, center, -u)
-    assert np.allclose(plan.contact, exit_point)
+    assert abs(float((plan.contact - exit_point) @ np.array([-u[1], u[0]]))) < 1e-9
+    assert float(plan.contact @ u) == pytest.approx(first_contact(hull, center, u, FINGERTIP_HALF_EXTENTS_M[0]))
+    assert float(plan.contact @ u) <= float(exit_point @ u) + 1e-12
+    assert float(plan.contact @ u) < float(exit_point @ u) - 0.005, "at 0.3 rad a corner is met 5 mm or more early"
     assert float((plan.contact - center) @ u) < 0
     back = plan.contact - plan.start
     assert abs(float(back @ np.array([-u[1], u[0]]))) < 1e-9

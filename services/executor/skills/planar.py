@@ -101,7 +101,7 @@ def first_contact(hull: np.ndarray, origin: np.ndarray, direction: np.ndarray, h
     """Where, along the unit ``direction``, a flat pusher face ``2 * half_width`` wide, centred on the line through
     ``origin`` and moving along it, first meets the outline: the least ``p . direction`` of the outline's part
     within its width. A corner ahead of the centre line is met before the point where that line leaves the outline
-    (a 4.4 cm face pushing a box near a corner met it up to 2 cm early, and every push went twice as far)."""
+    (a 5.2 cm face pushing a box near a corner met it up to 2 cm early, and every push went twice as far)."""
     u = np.asarray(direction, dtype=float) / np.linalg.norm(direction)
     band = clip_band(hull, np.asarray(origin, dtype=float), np.array([-u[1], u[0]]), half_width)
     if len(band) == 0:
