@@ -350,3 +350,36 @@ def test_custom_scene_with_explicit_spec_keeps_the_spec(harness_factory) -> None
     task_id = h.run(spec)
     assert h.store.get_scene(task_id).objects[0].mass == 1.25
     assert h.executor.episodes[0].scene.objects[0].mass == 1.25
+
+
+def test_a_push_that_stops_with_the_object_on_its_target_ends_the_task_succeeded(harness_factory) -> None:
+    """A stalled push whose object already rests within the tolerance is a success, not a replan; one that stops
+    short (or a failed grasp, whose object may be in the hand) is still reflected on and replanned."""
+    from gateway_fakes import ScriptedExecutorClient
+
+    class StopsOnTarget(ScriptedExecutorClient):
+        """Fails the first step with push_stalled, leaving the box ``offset`` m from its target pose."""
+
+        def __init__(self, scene, offset: float) -> None:  # type: ignore[no-untyped-def]
+            super().__init__(scene, [ErrorCode.push_stalled])
+            self.offset = offset
+
+        def step(self, episode_id: str, request: StepRequest):  # type: ignore[no-untyped-def]
+            if self.outcomes:
+                t = self.scene.target.pose
+                self.poses["box"] = Pose(
+                    position=(t.position[0] + self.offset, *t.position[1:]), orientation=t.orientation
+                )
+            return super().step(episode_id, request)
+
+    for offset, replans in ((0.01, 0), (0.05, 1)):
+        h = harness_factory()
+        h.executor = StopsOnTarget(h.scene, offset)
+        h.clients.executor = h.executor
+        task_id = h.run()
+        task = h.store.require_task(task_id)
+        assert task.status is Status.succeeded and task.result.replans == replans, (offset, task.result)
+        if replans == 0:
+            assert "stopped with push_stalled" in task.result.message
+            assert task.result.position_error_m is not None and task.result.position_error_m < 0.03
+            assert [k[0] for k in kinds(h, task_id)] == ["plan", "sample", "select", "execute"]

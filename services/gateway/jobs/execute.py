@@ -4,7 +4,8 @@ The executor dedupes by ``step_id`` = the job id, so a redelivered job never mov
 sub-goal is the pose chosen before (``select``, or the keypoint ablation's ``sample``) for a step that
 needs one; grasp's is the object's current pose; release has none. After the last step the task is
 evaluated against the scene target (:mod:`.evaluation`); a miss is a failure of the last step
-(``target_not_met``).
+(``target_not_met``). A push or rotate that fails with its object already resting on the target ends the task as
+succeeded (the message says which step stopped and why).
 """
 
 from __future__ import annotations
@@ -23,10 +24,10 @@ from adaptpnp.contracts import (
     StepRequest,
     Task,
 )
-from adaptpnp.contracts.plan import NEEDS_SUBGOAL, OBJECTLESS
+from adaptpnp.contracts.plan import NEEDS_SUBGOAL, OBJECTLESS, Primitive
 from services.gateway.jobs.chain import step_job
 from services.gateway.jobs.context import JobContext, JobOutcome, failed, pose_brief
-from services.gateway.jobs.evaluation import evaluate_target
+from services.gateway.jobs.evaluation import TargetEvaluation, evaluate_target
 from services.gateway.store import TaskUpdate
 
 
@@ -65,6 +66,15 @@ def run_execute(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobO
         error = feedback.error or ErrorInfo(
             code=ErrorCode.internal_error, message=f"the executor reported step {index} failed without a reason"
         )
+        if step.primitive in NON_PREHENSILE:  # the object rests where it was left: perhaps on the target already
+            verdict = evaluate_target(scene, feedback.object_poses)
+            if verdict.success:
+                summary["target"] = verdict.message
+                message = (
+                    f"target reached in attempt {job.attempt}: {verdict.message} (step {index}, {step.label()}, "
+                    f"stopped with {error.code.value}, but the object already rests on its target)"
+                )
+                return _reached(summary, output, verdict, job, message)
         return failed(error, summary=summary, output=output)
     if index + 1 < len(plan.steps):
         return JobOutcome(
@@ -82,7 +92,18 @@ def run_execute(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobO
             message=f"every step of attempt {job.attempt} ran, but the target is not met: {verdict.message}",
         )
         return failed(error, summary=summary, output=output)
-    message = f"target reached in attempt {job.attempt}: {verdict.message}"
+    return _reached(summary, output, verdict, job, f"target reached in attempt {job.attempt}: {verdict.message}")
+
+
+#: Steps after which the object is left resting, not held: when one fails with the target already met (a push
+#: stalled on its last centimetres inside the tolerance), the task has succeeded and no replan should disturb it.
+NON_PREHENSILE = frozenset({Primitive.push, Primitive.rotate})
+
+
+def _reached(
+    summary: dict[str, Any], output: dict[str, Any], verdict: TargetEvaluation, job: Job, message: str
+) -> JobOutcome:
+    """The outcome that ends the task as succeeded with ``verdict``'s errors."""
     return JobOutcome(
         Status.succeeded,
         summary=summary,
