@@ -62,32 +62,20 @@ def test_target_place_is_not_grounded(harness_factory) -> None:  # type: ignore[
     assert "grounding" not in sample_jobs(h, task_id)[0].summary
 
 
-def test_a_fixture_is_grounded_at_its_foot_toward_the_object(harness_factory) -> None:  # type: ignore[no-untyped-def]
-    wall = {
-        "name": "wall",
-        "size": [0.04, 0.4, 0.1],
-        "pose": {"position": [0.8, -0.35, 0.05], "orientation": [0, 0, 0, 1]},
-    }
-    spec = edge_scene(fixtures=[wall])
-    h = harness(harness_factory, spec, GroundingPlanner([plan("wall")]))
-    h.run(spec, max_replans=0)
-    (req,) = h.twin.requests
-    # the wall's -x face is at x = 0.78; the anchor is on the table 1 cm in front of it, across from the box
-    assert np.linalg.norm(np.asarray(req.anchor) - np.array([0.77, -0.35, 0.0])) < TOLERANCE_M
+#: A 10 cm wall across from the gateway test box; the oblique camera looks from +x and cannot see its -x foot.
+WALL = {"name": "wall", "size": [0.04, 0.4, 0.1], "pose": {"position": [0.8, -0.35, 0.05], "orientation": [0, 0, 0, 1]}}
 
 
-def test_a_place_hidden_in_the_main_view_is_grounded_in_the_top_view(harness_factory) -> None:  # type: ignore[no-untyped-def]
-    # the oblique camera looks from +x: a 10 cm wall at x = 0.8 hides its own -x foot, where the anchor is
-    wall = {
-        "name": "wall",
-        "size": [0.04, 0.4, 0.1],
-        "pose": {"position": [0.8, -0.35, 0.05], "orientation": [0, 0, 0, 1]},
-    }
+def test_a_fixture_is_grounded_at_its_foot_in_the_view_that_sees_it(harness_factory) -> None:  # type: ignore[no-untyped-def]
+    wall = WALL
     spec = edge_scene(fixtures=[wall])
     h = harness(harness_factory, spec, GroundingPlanner([plan("wall")]))
     task_id = h.run(spec, max_replans=0)
     (job,) = sample_jobs(h, task_id)
     assert job.summary["grounding"]["view"] == "top", job.summary["grounding"]
+    # the wall's -x face is at x = 0.78; the anchor is on the table 1 cm in front of it, across from the box
+    (req,) = h.twin.requests
+    assert np.linalg.norm(np.asarray(req.anchor) - np.array([0.77, -0.35, 0.0])) < TOLERANCE_M
     # without the top camera no image sees the place: the planner refuses it (invalid_plan), naming what hides it
     one_view = edge_scene(fixtures=[wall], top_camera=None)
     h = harness(harness_factory, one_view, GroundingPlanner([plan("wall")]))
