@@ -109,3 +109,38 @@ def test_the_planners_filter_keeps_only_grasps_whose_approach_works() -> None:
     finally:
         arm.close()
         world.close()
+
+
+def test_a_carry_with_no_way_down_descends_from_another_place_pose(monkeypatch) -> None:
+    """The first place pose's descent is made to fail (as the straight line into a joint limit did on Slot seed 2000):
+    the carry goes back to another symmetric equivalent's pre-place pose and sets the box down from there."""
+    from adaptpnp.contracts.common import Pose
+    from adaptpnp.geometry import quat_from_yaw
+    from services.executor.skills import moveto as carry
+    from services.executor.skills.base import orientation_error
+
+    moveto_module = importlib.import_module("services.executor.skills.moveto")
+    world, arm = world_and_arm(narrow_box_scene(0))
+    try:
+        held = grasp_module.grasp(world, arm, "box")
+        assert held.success, held.message
+        real = moveto_module._descend
+        calls = {"n": 0}
+
+        def first_fails(a, place, log):  # type: ignore[no-untyped-def]
+            calls["n"] += 1
+            if calls["n"] == 1:
+                raise MotionError(ErrorCode.ik_failure, "no way down (made to fail by the test)")
+            return real(a, place, log)
+
+        monkeypatch.setattr(moveto_module, "_descend", first_fails)
+        goal = Pose(position=(0.45, 0.15, 0.03), orientation=quat_from_yaw(0.5))
+        result = carry(world, arm, "box", goal)
+        assert result.success, result.message
+        assert calls["n"] >= 2 and any("another place pose" in line for line in result.log), result.log
+        pose = world.get_pose("box")
+        assert np.linalg.norm(np.asarray(pose.position[:2]) - goal.position[:2]) < 0.015
+        assert math.degrees(orientation_error(world.object_spec("box"), pose, goal)) < 5.0
+    finally:
+        arm.close()
+        world.close()

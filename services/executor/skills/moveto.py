@@ -340,16 +340,13 @@ def moveto(
         except MotionError:
             pass
         try:
-            arm.move_linear(place[0], place[1], speed=0.05)
+            _descend(arm, place, log)
         except MotionError as exc:
-            # the straight descent meets a singularity: the same short descent as a joint-space move
             if exc.code is not ErrorCode.ik_failure:
                 raise
-            q_place = arm.solve_ik(place[0], place[1], q_seed=arm._q_cmd, restarts=IK_RESTARTS)
-            if float(np.max(np.abs(q_place - arm._q_cmd))) > MAX_DESCENT_JUMP_RAD:
+            # neither descent works from here: back to another place pose's pre-place pose and down from there
+            if not _descend_elsewhere(world, arm, name, goals, place, seed, plan_budget_s, log):
                 raise
-            log.append("descent: joint-space (the straight line meets a singularity)")
-            arm.move_joints(q_place, speed=0.3)
         arm.wait(0.3)
     except MotionError as exc:
         return SkillResult.fail(exc.code, f"cannot carry {name!r} to the sub-goal: {exc.message}", actions=1, log=log)
@@ -364,6 +361,46 @@ def moveto(
     return SkillResult.ok(
         f"{name!r} carried to the sub-goal ({d * 100:.1f} cm, {err:.1f} deg off), still grasped", actions=1, log=log
     )
+
+
+def _descend(arm: Arm, place: tuple, log: list[str]) -> None:
+    """Straight down to the place pose, or (the line meets a singularity) the same short descent as a joint move of
+    at most :data:`MAX_DESCENT_JUMP_RAD`; raises :class:`MotionError` when neither works."""
+    try:
+        arm.move_linear(place[0], place[1], speed=0.05)
+    except MotionError as exc:
+        if exc.code is not ErrorCode.ik_failure:
+            raise
+        q_place = arm.solve_ik(place[0], place[1], q_seed=arm._q_cmd, restarts=IK_RESTARTS)
+        if float(np.max(np.abs(q_place - arm._q_cmd))) > MAX_DESCENT_JUMP_RAD:
+            raise
+        log.append("descent: joint-space (the straight line meets a singularity)")
+        arm.move_joints(q_place, speed=0.3)
+
+
+def _descend_elsewhere(
+    world: World, arm: Arm, name: str, goals: list, failed: tuple, seed: int, budget_s: float, log: list[str]
+) -> bool:
+    """After the descent to ``failed`` found no way down: transit to the pre-place pose of another place pose (another
+    symmetric equivalent or tilt, cheapest first) and descend there. Whether one worked."""
+    for k, (_, q_pre, place, _pre, _q) in enumerate(goals):
+        if quat_angle(place[1], failed[1]) < math.radians(5.0):
+            continue
+        planner = MotionPlanner(arm, world.spec, world.object_poses(), held=name, held_in_hand=arm.held_in_hand)
+        try:
+            path = planner.plan(arm._q_cmd, q_pre, time_budget_s=budget_s, seed=seed + 10 + k)
+        except MotionError:
+            continue
+        finally:
+            planner.close()
+        arm.follow_joint_path(path[1:], speed=1.0)
+        try:
+            _descend(arm, place, log)
+        except MotionError:
+            continue
+        log.append("descent: from another place pose's pre-place pose (no way down from the first)")
+        return True
+    return False
 
 
 def _observed_in_hand(world: World, arm: Arm, name: str) -> tuple:
