@@ -123,7 +123,8 @@ def run_command(args: argparse.Namespace) -> int:
         method=method,
     )
     print(
-        f"AdaptPNP bench: {len(tasks)} task(s) x {trials} trials ({scene_form} scenes), planner {args.planner}"
+        f"AdaptPNP bench: {len(tasks)} task(s) x {trials} trials ({scene_form} scenes)"
+        + ("" if method == "mppi" else f", planner {args.planner}")  # MPPI plans nothing
         + (f", method {method}" if method != "adaptpnp" else "")
         + (f", ablation {ablation}" if ablation else "")
         + ", "
