@@ -27,8 +27,9 @@ import numpy as np
 from pydantic import ValidationError
 
 from adaptpnp.benchmarks import REGISTRY, TASK_MODULES, get
+from adaptpnp.benchmarks.common import default_cameras
 from adaptpnp.contracts.common import Pose
-from adaptpnp.contracts.scene import SceneSpec
+from adaptpnp.contracts.scene import SceneSpec, TableSpec
 from adaptpnp.geometry import quat_from_yaw, quat_multiply, quat_to_matrix, rotate
 
 #: Redraws allowed before a family gives up on a seed (an error: the ranges are wrong for that task).
@@ -153,8 +154,10 @@ def _draw(task: str, seed: int, draw: int) -> dict:
             target["pose"] = _mirror_pose(Pose.model_validate(target["pose"])).model_dump(mode="json")
         else:
             target["region"]["center"][1] *= -1.0
-        cam = Pose.model_validate(data["camera"]["extrinsics"])
-        data["camera"]["extrinsics"] = _mirror_pose(cam).model_dump(mode="json")
+        # the cameras are fitted to the table (which the family does not move): a mirrored scene keeps them
+        # (reflecting a camera's pose would turn its image upside down: S R S is a proper rotation)
+        table = TableSpec.model_validate(data["table"])
+        data.update({k: c.model_dump(mode="json") for k, c in default_cameras(table).items()})
     return data
 
 

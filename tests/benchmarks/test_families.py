@@ -28,6 +28,8 @@ def test_variants_are_valid_reproducible_and_within_ranges(task: str) -> None:
         m = v.object(v.target.object).mass / base.object(base.target.object).mass
         assert ranges.mass_scale[0] - 1e-9 <= m <= ranges.mass_scale[1] + 1e-9
         mirrored += int(np.sign(v.objects[0].pose.position[1]) != np.sign(base.objects[0].pose.position[1]))
+        # the cameras are the task's, fitted to its table, mirrored or not (the image stays upright)
+        assert (v.camera, v.top_camera) == (base.camera, base.top_camera)
     assert 0 < mirrored < 20  # some variants are mirrored, not all
 
 
