@@ -64,23 +64,13 @@ def _push_retry(s: Scene) -> list[PlanStep] | None:
 def _edge_then_grasp(s: Scene) -> list[PlanStep] | None:
     if place_refusal(s, "nearest table edge") is not None:
         return None
-    return [
-        _step(Primitive.push, s.name, place="nearest table edge"),
-        _step(Primitive.grasp, s.name),
-        _step(Primitive.moveto, s.name, place="target"),
-        _step(Primitive.release),
-    ]
+    return [_step(Primitive.push, s.name, place="nearest table edge"), *_pick_and_place(s)]
 
 
 def _push_closer_then_pick(s: Scene) -> list[PlanStep] | None:
     if s.target_point() is None or place_refusal(s, "toward target") is not None:
         return None
-    return [
-        _step(Primitive.push, s.name, place="toward target"),
-        _step(Primitive.grasp, s.name),
-        _step(Primitive.moveto, s.name, place="target"),
-        _step(Primitive.release),
-    ]
+    return [_step(Primitive.push, s.name, place="toward target"), *_pick_and_place(s)]
 
 
 def _rotate_to_target(s: Scene) -> list[PlanStep] | None:
@@ -100,12 +90,7 @@ def _tip_then_pick(s: Scene) -> list[PlanStep] | None:
     """On another face than the target's and narrow enough to grasp on the target's face: tip it, then carry it."""
     if not s.needs_tip() or not s.fits_gripper_at_target():
         return None
-    return [
-        _step(Primitive.rotate, s.name, place="target"),
-        _step(Primitive.grasp, s.name),
-        _step(Primitive.moveto, s.name, place="target"),
-        _step(Primitive.release),
-    ]
+    return [_step(Primitive.rotate, s.name, place="target"), *_pick_and_place(s)]
 
 
 def _tip_then_place_on_pad(s: Scene) -> list[PlanStep] | None:
@@ -113,12 +98,7 @@ def _tip_then_place_on_pad(s: Scene) -> list[PlanStep] | None:
     (toward the target, where the arm reaches), then grasp it and carry it onto the pad."""
     if not s.needs_tip_onto_pad() or place_refusal(s, "toward target") is not None:
         return None
-    return [
-        _step(Primitive.rotate, s.name, place="toward target"),
-        _step(Primitive.grasp, s.name),
-        _step(Primitive.moveto, s.name, place="target"),
-        _step(Primitive.release),
-    ]
+    return [_step(Primitive.rotate, s.name, place="toward target"), *_pick_and_place(s)]
 
 
 def _clear_first(s: Scene) -> list[PlanStep] | None:
@@ -154,12 +134,7 @@ def _fixture_then_grasp(s: Scene) -> list[PlanStep] | None:
     fx = s.tilt_fixture()
     if fx is None:
         return None
-    return [
-        _step(Primitive.push, s.name, place=fx[0].name),
-        _step(Primitive.grasp, s.name),
-        _step(Primitive.moveto, s.name, place="target"),
-        _step(Primitive.release),
-    ]
+    return [_step(Primitive.push, s.name, place=fx[0].name), *_pick_and_place(s)]
 
 
 def _fixture_retry(s: Scene) -> list[PlanStep] | None:
@@ -169,23 +144,13 @@ def _fixture_retry(s: Scene) -> list[PlanStep] | None:
     fx = s.tilt_fixture()
     if fx is None:
         return None
-    return [
-        _step(Primitive.push, s.name, place=fx[0].name, contact="alternate"),
-        _step(Primitive.grasp, s.name),
-        _step(Primitive.moveto, s.name, place="target"),
-        _step(Primitive.release),
-    ]
+    return [_step(Primitive.push, s.name, place=fx[0].name, contact="alternate"), *_pick_and_place(s)]
 
 
 def _rotate_then_pick(s: Scene) -> list[PlanStep] | None:
     if not s.fixtures or place_refusal(s, "nearest fixture") is not None:
         return None
-    return [
-        _step(Primitive.rotate, s.name, place="nearest fixture"),
-        _step(Primitive.grasp, s.name),
-        _step(Primitive.moveto, s.name, place="target"),
-        _step(Primitive.release),
-    ]
+    return [_step(Primitive.rotate, s.name, place="nearest fixture"), *_pick_and_place(s)]
 
 
 def _use_tool(s: Scene) -> list[PlanStep] | None:
