@@ -13,14 +13,14 @@ from __future__ import annotations
 import base64
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from adaptpnp.contracts.common import DepthImage, EncodedImage, Pose
-from adaptpnp.contracts.observation import Observation, ViewName, view_of
+from adaptpnp.contracts.observation import Observation, ViewName, camera_spec, view_of
 from adaptpnp.contracts.scene import CameraIntrinsics, CameraSpec
-from adaptpnp.geometry import matrix_to_quat, quat_to_matrix
+from adaptpnp.geometry import matrix_to_quat, quat_from_yaw, quat_to_matrix, rotate
 
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0])
 
@@ -73,6 +73,16 @@ def _workspace_points(bounds: tuple[float, float, float, float], top_z: float, h
     return np.array([(x, y, z) for x, y in corners for z in (top_z, top_z + headroom)], dtype=float)
 
 
+def _closest_fit(place: Callable[[float], Pose], k: CameraIntrinsics, points: np.ndarray) -> CameraSpec:
+    """The camera at the smallest distance (``place(distance)`` gives its pose; 0.3-6 m, 1 cm steps) that fits
+    ``points`` in the image with a :data:`FIT_MARGIN` border; ``ValueError`` when none does."""
+    for distance in np.arange(0.3, 6.0, 0.01):
+        camera = CameraSpec(intrinsics=k, extrinsics=place(float(distance)))
+        if _fits(camera, points):
+            return camera
+    raise ValueError("no camera distance up to 6 m fits the table in the image; widen the field of view")
+
+
 def _away_from(base_xy: Sequence[float], center: np.ndarray) -> np.ndarray:
     away = center[:2] - np.asarray(base_xy[:2], dtype=float)
     return away / np.linalg.norm(away) if np.linalg.norm(away) > 1e-6 else np.array([1.0, 0.0])
@@ -90,10 +100,11 @@ def oblique_camera(
 ) -> CameraSpec:
     """A camera looking at a table top from the side opposite the arm, ``elevation_deg`` above the horizontal.
 
-    ``bounds`` is the table top (x_min, x_max, y_min, y_max) at height ``top_z``; the camera aims at its centre
+    ``bounds`` is the table top (x_min, x_max, y_min, y_max) at height ``top_z``; the camera looks at it
     from the direction pointing away from the arm's base (turned by ``azimuth_deg`` about the vertical), as a
     person standing across the table would see it, world up at the top of the image. It stands as close as lets
-    the whole table top and ``headroom_m`` above it fit in the image with a :data:`FIT_MARGIN` border. The
+    the whole table top and ``headroom_m`` above it fit in the image with a :data:`FIT_MARGIN` border, aimed so
+    the table sits in the middle of the image's rows. The
     defaults give the benchmark tasks' view: heights, faces and tilts visible, the arm in the background.
     """
     k = intrinsics or intrinsics_for(640, 480)
@@ -101,17 +112,13 @@ def oblique_camera(
     center = np.array([(x0 + x1) / 2, (y0 + y1) / 2, top_z])
     away = _away_from(base_xy, center)
     az = math.radians(azimuth_deg)
-    away = np.array([away[0] * math.cos(az) - away[1] * math.sin(az), away[0] * math.sin(az) + away[1] * math.cos(az)])
+    away = rotate(quat_from_yaw(az), (away[0], away[1], 0.0))[:2]
     el = math.radians(elevation_deg)
     direction = np.array([away[0] * math.cos(el), away[1] * math.cos(el), math.sin(el)])
     points = _workspace_points(bounds, top_z, headroom_m)
 
     def fitted(aim: np.ndarray) -> CameraSpec:
-        for distance in np.arange(0.3, 6.0, 0.01):
-            camera = CameraSpec(intrinsics=k, extrinsics=look_at(center + distance * direction, aim))
-            if _fits(camera, points):
-                return camera
-        raise ValueError("no camera distance up to 6 m fits the table in the image; widen the field of view")
+        return _closest_fit(lambda d: look_at(center + d * direction, aim), k, points)
 
     # Aimed at the centre, a table seen at an angle sits low in the image (its near edge is wider): aim instead
     # at the table point seen at the middle of the table's rows, which centres it vertically, and fit again.
@@ -141,14 +148,13 @@ def top_down_camera(
     center = np.array([(x0 + x1) / 2, (y0 + y1) / 2, top_z])
     away = _away_from(base_xy, center)
     up = (-float(away[0]), -float(away[1]), 0.0)
+
+    def above(height: float) -> Pose:
+        return look_at(center + np.array([0.0, 0.0, height]), center, up=up)
+
     if height_m is not None:
-        return CameraSpec(intrinsics=k, extrinsics=look_at(center + np.array([0.0, 0.0, height_m]), center, up=up))
-    points = _workspace_points(bounds, top_z, 0.0)
-    for height in np.arange(0.3, 6.0, 0.01):
-        camera = CameraSpec(intrinsics=k, extrinsics=look_at(center + np.array([0.0, 0.0, height]), center, up=up))
-        if _fits(camera, points):
-            return camera
-    raise ValueError("no camera height up to 6 m fits the table in the image; widen the field of view")
+        return CameraSpec(intrinsics=k, extrinsics=above(height_m))
+    return _closest_fit(above, k, _workspace_points(bounds, top_z, 0.0))
 
 
 def extrinsic_matrix(extrinsics: Pose) -> np.ndarray:
@@ -288,7 +294,7 @@ def back_project(observation: Observation, pixel: tuple[float, float], view: Vie
         raise ValueError(
             f"the depth image is {depth.shape[1]}x{depth.shape[0]} but the camera's is {k.width}x{k.height}"
         )
-    camera = CameraSpec(intrinsics=k, extrinsics=seen.camera.extrinsics)
+    camera = camera_spec(seen.camera)
     u, v = float(pixel[0]), float(pixel[1])
     point = pixel_to_world(u, v, depth, camera)
     d = interpolated_depth(depth, u, v, k.far)

@@ -31,7 +31,7 @@ from adaptpnp.contracts import (
     SceneDescription,
     check_plan,
 )
-from adaptpnp.contracts.scene import CameraSpec
+from adaptpnp.contracts.observation import camera_spec
 from services.planner.base import known_places, movable_object_names, normalise_place
 
 #: How much of a bad answer an error message quotes, characters.
@@ -421,7 +421,7 @@ def ground_on_table(u: float, v: float, observation_camera: Any, description: Sc
     A point more than :data:`WORKSPACE_MARGIN_M` outside the table's bounds, or a ray that never meets the
     table plane in front of the camera, is off the workspace.
     """
-    camera = CameraSpec(intrinsics=observation_camera.intrinsics, extrinsics=observation_camera.extrinsics)
+    camera = camera_spec(observation_camera)
     origin = deproject(u, v, 0.0, camera)
     direction = deproject(u, v, 1.0, camera) - origin
     z = description.table_top_z
