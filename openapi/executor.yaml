@@ -285,6 +285,44 @@ components:
       - lease_s
       title: EpisodeLeases
       type: object
+    EpisodeState:
+      additionalProperties: false
+      description: 'An episode''s state without images: poses, the grasp and the structured description (nothing is rendered).'
+      properties:
+        description:
+          $ref: '#/components/schemas/SceneDescription'
+          description: Structured scene description, as in an observation.
+        episode_id:
+          description: Episode id.
+          title: Episode Id
+          type: string
+        held:
+          anyOf:
+          - $ref: '#/components/schemas/HeldObject'
+          - type: 'null'
+          description: The object in the gripper and its grasp transform; none when the hand is empty.
+        object_poses:
+          additionalProperties:
+            $ref: '#/components/schemas/Pose'
+          description: Current pose of every movable object.
+          title: Object Poses
+          type: object
+        sim_time_s:
+          description: Simulated time, seconds.
+          title: Sim Time S
+          type: number
+        steps_executed:
+          description: Steps executed so far.
+          title: Steps Executed
+          type: integer
+      required:
+      - episode_id
+      - steps_executed
+      - sim_time_s
+      - object_poses
+      - description
+      title: EpisodeState
+      type: object
     ErrorCode:
       description: The closed set of failure codes any service reports. Each comes with a human message.
       enum:
@@ -1701,6 +1739,60 @@ paths:
       security:
       - InternalToken: []
       summary: Observe an episode
+  /v1/episodes/{episode_id}/state:
+    get:
+      description: 'Object poses, the grasp and the step count, without rendering: what reading a pose needs (an observation
+
+        renders two camera views, about 0.2 s).'
+      operationId: get_state
+      parameters:
+      - in: path
+        name: episode_id
+        required: true
+        schema:
+          title: Episode Id
+          type: string
+      responses:
+        '200':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/EpisodeState'
+          description: Successful Response
+        '400':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The request could not be processed as sent.
+        '401': *id001
+        '404':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: No live episode has this id.
+        '413':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body is larger than the service accepts.
+        '422':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: The body or parameters failed validation; `errors` says where.
+        '500':
+          content:
+            application/json:
+              schema:
+                $ref: '#/components/schemas/Problem'
+          description: An internal error; the message says what failed.
+      security:
+      - InternalToken: []
+      summary: Read an episode's poses
   /v1/episodes/{episode_id}/steps:
     post:
       description: 'Run the step''s skill to completion. A failed skill is a 200 with ``success: false`` and an error code;

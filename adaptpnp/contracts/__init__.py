@@ -1,7 +1,7 @@
 """Wire contracts of every service boundary (pydantic v2, no FastAPI, Celery or pybullet)."""
 
 from adaptpnp.contracts.common import DepthImage, EncodedImage, ErrorCode, ErrorInfo, Pose, Problem
-from adaptpnp.contracts.execution import EpisodeCreate, EpisodeInfo, ExecutionFeedback, StepRequest
+from adaptpnp.contracts.execution import EpisodeCreate, EpisodeInfo, EpisodeState, ExecutionFeedback, StepRequest
 from adaptpnp.contracts.jobs import (
     BenchmarkInfo,
     BenchmarkList,
@@ -74,6 +74,7 @@ __all__ = [
     "EncodedImage",
     "EpisodeCreate",
     "EpisodeInfo",
+    "EpisodeState",
     "ErrorCode",
     "ErrorInfo",
     "Event",

@@ -7,6 +7,7 @@ from typing import Annotated
 from pydantic import Field
 
 from adaptpnp.contracts.common import Contract, ErrorInfo, FiniteFloat, Pose
+from adaptpnp.contracts.observation import HeldObject, SceneDescription
 from adaptpnp.contracts.plan import PlanStep
 from adaptpnp.contracts.scene import SceneSpec
 
@@ -27,6 +28,19 @@ class EpisodeInfo(Contract):
     episode_id: str = Field(description="Episode id.")
     steps_executed: int = Field(description="Steps executed so far.")
     sim_time_s: FiniteFloat = Field(description="Simulated time, seconds.")
+
+
+class EpisodeState(Contract):
+    """An episode's state without images: poses, the grasp and the structured description (nothing is rendered)."""
+
+    episode_id: str = Field(description="Episode id.")
+    steps_executed: int = Field(description="Steps executed so far.")
+    sim_time_s: FiniteFloat = Field(description="Simulated time, seconds.")
+    object_poses: dict[str, Pose] = Field(description="Current pose of every movable object.")
+    held: HeldObject | None = Field(
+        default=None, description="The object in the gripper and its grasp transform; none when the hand is empty."
+    )
+    description: SceneDescription = Field(description="Structured scene description, as in an observation.")
 
 
 class EpisodeLease(Contract):

@@ -247,7 +247,7 @@ def run_episode(
     s = settings or MPPISettings()
     started = time.monotonic()
     executor.create_episode(EpisodeCreate(episode_id=episode_id, scene=scene, seed=seed))
-    poses = executor.observation(episode_id, depth=False).object_poses
+    poses = executor.state(episode_id).object_poses
     ctl = MPPIController(scene, s, seed=seed)
     errors: list[dict[str, Any]] = []
     rollouts, rollout_wall, pokes, stopped = 0, 0.0, 0, "step_budget"

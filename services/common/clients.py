@@ -28,6 +28,7 @@ from pydantic import BaseModel, ValidationError
 from adaptpnp.contracts import (
     EpisodeCreate,
     EpisodeInfo,
+    EpisodeState,
     ErrorCode,
     ErrorInfo,
     ExecutionFeedback,
@@ -309,6 +310,10 @@ class ExecutorClient(ServiceClient):
     def get_episode(self, episode_id: str) -> EpisodeInfo:
         """``GET /v1/episodes/{episode_id}``."""
         return self._call(EpisodeInfo, "GET", f"/v1/episodes/{episode_id}", timeout_s=30.0)
+
+    def state(self, episode_id: str) -> EpisodeState:
+        """``GET /v1/episodes/{episode_id}/state``: object poses and the grasp, nothing rendered."""
+        return self._call(EpisodeState, "GET", f"/v1/episodes/{episode_id}/state", timeout_s=60.0)
 
     def observation(self, episode_id: str, *, depth: bool = False) -> Observation:
         """``GET /v1/episodes/{episode_id}/observation``: image, poses, camera and scene description."""

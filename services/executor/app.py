@@ -18,6 +18,7 @@ from adaptpnp.contracts.execution import (
     EpisodeInfo,
     EpisodeLease,
     EpisodeLeases,
+    EpisodeState,
     ExecutionFeedback,
     StepRequest,
 )
@@ -129,6 +130,18 @@ def create_app(settings: ExecutorSettings | None = None, manager: EpisodeManager
         """Steps executed and simulated time of an episode."""
         with _domain_errors():
             return mgr.info(episode_id)
+
+    @app.get(
+        "/v1/episodes/{episode_id}/state",
+        response_model=EpisodeState,
+        responses=not_found,
+        summary="Read an episode's poses",
+    )
+    def get_state(episode_id: str) -> EpisodeState:
+        """Object poses, the grasp and the step count, without rendering: what reading a pose needs (an observation
+        renders two camera views, about 0.2 s)."""
+        with _domain_errors():
+            return mgr.state(episode_id)
 
     @app.get(
         "/v1/episodes/{episode_id}/observation",

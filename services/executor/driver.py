@@ -2,7 +2,7 @@
 
 An episode talks to a :class:`Driver`, never to pybullet directly. This release has one driver,
 :class:`SimDriver` (pybullet Franka Panda plus the scene built from the spec). A real cell (an
-xArm with a camera and a pose estimator) plugs in by implementing the same five members and
+xArm with a camera and a pose estimator) plugs in by implementing the same members and
 registering a factory in :data:`DRIVERS` under a new ``EXECUTOR_BACKEND`` name; nothing else in
 the service changes. There is deliberately no stand-in real driver.
 """
@@ -17,10 +17,10 @@ import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.execution import MotionRecording, StepRequest
-from adaptpnp.contracts.observation import HeldObject, Observation
+from adaptpnp.contracts.observation import HeldObject, Observation, SceneDescription
 from adaptpnp.contracts.scene import SceneSpec
 from adaptpnp.geometry import quat_to_matrix
-from adaptpnp.sim.render import observe
+from adaptpnp.sim.render import describe, observe
 from adaptpnp.sim.world import World
 from services.executor.arm import HOME_JOINTS, Arm, MotionError
 from services.executor.motion import MotionPlanner
@@ -42,6 +42,14 @@ class Driver(Protocol):
 
     def object_poses(self) -> dict[str, Pose]:
         """Current pose of every movable object."""
+        ...
+
+    def held(self) -> HeldObject | None:
+        """The object in the gripper and its grasp transform, or None when the hand is empty."""
+        ...
+
+    def description(self) -> SceneDescription:
+        """The structured scene description of an observation, without rendering anything."""
         ...
 
     def observation(self, *, depth: bool) -> Observation:
@@ -85,11 +93,18 @@ class SimDriver:
     def object_poses(self) -> dict[str, Pose]:
         return self.world.object_poses()
 
+    def held(self) -> HeldObject | None:
+        if self.arm.holding is None or self.arm.held_in_hand is None:
+            return None
+        pos, orn = self.arm.held_in_hand
+        return HeldObject(object=self.arm.holding, in_hand=Pose(position=pos, orientation=orn))
+
+    def description(self) -> SceneDescription:
+        return describe(self.world)
+
     def observation(self, *, depth: bool) -> Observation:
         obs = observe(self.world, with_depth=depth)
-        if self.arm.holding is not None and self.arm.held_in_hand is not None:
-            pos, orn = self.arm.held_in_hand
-            obs.held = HeldObject(object=self.arm.holding, in_hand=Pose(position=pos, orientation=orn))
+        obs.held = self.held()
         return obs
 
     def validate(self, request: StepRequest) -> None:

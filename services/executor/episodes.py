@@ -30,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from adaptpnp.contracts.common import ErrorCode, ErrorInfo, Pose
-from adaptpnp.contracts.execution import EpisodeCreate, EpisodeInfo, ExecutionFeedback, StepRequest
+from adaptpnp.contracts.execution import EpisodeCreate, EpisodeInfo, EpisodeState, ExecutionFeedback, StepRequest
 from adaptpnp.contracts.observation import Observation
 from adaptpnp.contracts.scene import SceneSpec
 from services.executor.driver import DRIVERS, Driver
@@ -235,6 +235,21 @@ class EpisodeManager:
         with ep.lock:
             self._check_open(ep)
             return ep.info()
+
+    def state(self, episode_id: str) -> EpisodeState:
+        """The episode's object poses and grasp, read without rendering (waits for a running step, like observe)."""
+        ep = self._get(episode_id)
+        with ep.lock:
+            self._check_open(ep)
+            info = ep.info()
+            return EpisodeState(
+                episode_id=info.episode_id,
+                steps_executed=info.steps_executed,
+                sim_time_s=info.sim_time_s,
+                object_poses=ep.driver.object_poses(),
+                held=ep.driver.held(),
+                description=ep.driver.description(),
+            )
 
     def observation(self, episode_id: str, *, depth: bool = True) -> Observation:
         """Render an observation of the episode's world (never during a step: it waits for the lock)."""

@@ -48,6 +48,7 @@ def test_unknown_episodes_are_404_problems(client: TestClient) -> None:
     for method, path, body in (
         ("GET", "/v1/episodes/nope", None),
         ("GET", "/v1/episodes/nope/observation", None),
+        ("GET", "/v1/episodes/nope/state", None),
         ("POST", "/v1/episodes/nope/steps", step),
         ("DELETE", "/v1/episodes/nope", None),
     ):
@@ -85,6 +86,23 @@ def test_observation_has_image_depth_poses_and_camera(client: TestClient) -> Non
     assert obs["description"]["target_object"] == "box"
     no_depth = client.get("/v1/episodes/task-1/observation", params={"depth": "false"}).json()
     assert no_depth["depth"] is None
+
+
+def test_state_reads_what_the_observation_reads_without_rendering(client: TestClient, monkeypatch) -> None:
+    create(client)
+    obs = client.get("/v1/episodes/task-1/observation", params={"depth": "false"}).json()
+
+    def no_render(*_: object, **__: object) -> None:
+        raise AssertionError("the state endpoint rendered an image")
+
+    monkeypatch.setattr("adaptpnp.sim.render.render", no_render)
+    r = client.get("/v1/episodes/task-1/state")
+    assert r.status_code == 200, r.text
+    state = r.json()
+    assert state["episode_id"] == "task-1" and state["steps_executed"] == 0
+    assert state["object_poses"] == obs["object_poses"] and state["held"] is None
+    assert state["description"] == obs["description"] and state["sim_time_s"] == obs["sim_time_s"]
+    assert "rgb" not in state and "depth" not in state
 
 
 def test_steps_are_idempotent_over_http(client: TestClient) -> None:

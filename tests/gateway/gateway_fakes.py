@@ -25,6 +25,7 @@ from adaptpnp.contracts import (
     EncodedImage,
     EpisodeCreate,
     EpisodeInfo,
+    EpisodeState,
     ErrorCode,
     ErrorInfo,
     ExecutionFeedback,
@@ -182,7 +183,7 @@ class ScriptedExecutorClient:
 
     On success the acted object moves to the sub-goal. A repeated ``step_id`` returns the stored
     feedback and moves nothing, as the real executor does. A successful grasp holds the object with
-    :data:`SCRIPTED_GRASP` as its grasp transform (reported by observations) until a release.
+    :data:`SCRIPTED_GRASP` as its grasp transform (reported by observations and states) until a release.
     """
 
     def __init__(self, scene: SceneSpec, outcomes: list[ErrorCode | None] | None = None) -> None:
@@ -194,16 +195,27 @@ class ScriptedExecutorClient:
         self.step_calls: list[StepRequest] = []
         self.executed: dict[str, ExecutionFeedback] = {}
         self.observations = 0
+        self.states = 0
         self.held: HeldObject | None = None
 
     def create_episode(self, request: EpisodeCreate) -> EpisodeInfo:
         self.episodes.append(request)
         return EpisodeInfo(episode_id=request.episode_id, steps_executed=len(self.executed), sim_time_s=0.0)
 
-    def observation(self, episode_id: str, *, depth: bool = False) -> Observation:
-        self.observations += 1
+    def state(self, episode_id: str) -> EpisodeState:
+        self.states += 1
+        return EpisodeState(
+            episode_id=episode_id,
+            steps_executed=len(self.executed),
+            sim_time_s=0.0,
+            object_poses=dict(self.poses),
+            held=self.held,
+            description=self.description(),
+        )
+
+    def description(self) -> SceneDescription:
         target = self.scene.target
-        description = SceneDescription(
+        return SceneDescription(
             text="a box on a table",
             bodies=[],
             table_top_z=0.0,
@@ -212,6 +224,9 @@ class ScriptedExecutorClient:
             target_pose=target.pose,
             gripper_max_aperture_m=0.08,
         )
+
+    def observation(self, episode_id: str, *, depth: bool = False) -> Observation:
+        self.observations += 1
         camera = CameraInfo(
             intrinsics=CameraIntrinsics(),
             extrinsics=self.scene.camera.extrinsics,
@@ -219,7 +234,7 @@ class ScriptedExecutorClient:
             projection_matrix=[1.0 if i % 5 == 0 else 0.0 for i in range(16)],
         )
         return Observation(
-            rgb=png(), camera=camera, object_poses=dict(self.poses), description=description, held=self.held
+            rgb=png(), camera=camera, object_poses=dict(self.poses), description=self.description(), held=self.held
         )
 
     def step(self, episode_id: str, request: StepRequest) -> ExecutionFeedback:

@@ -13,9 +13,9 @@ from fastapi.testclient import TestClient
 from gateway_fakes import ScriptedExecutorClient, ScriptedPlannerClient, scene_dict
 
 from adaptpnp.benchmarks.common import default_camera, default_top_camera
-from adaptpnp.contracts import ErrorCode, JobKind, Observation, PlanSkeleton, PlanStep, SceneSpec
+from adaptpnp.contracts import ErrorCode, JobKind, Observation, PlanSkeleton, PlanStep, SceneDescription, SceneSpec
 from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
-from adaptpnp.sim.render import observe
+from adaptpnp.sim.render import describe, observe
 from adaptpnp.sim.world import World
 from services.common.clients import PlannerClient
 from services.planner.app import create_app as create_planner_app
@@ -44,6 +44,11 @@ class RenderingExecutor(ScriptedExecutorClient):
     def __init__(self, scene: SceneSpec, outcomes: list[ErrorCode | None] | None = None) -> None:
         super().__init__(scene, outcomes)
         self.depth_requests: list[bool] = []
+
+    def description(self) -> SceneDescription:
+        with World(self.scene) as world:
+            world.set_object_poses(self.poses)
+            return describe(world)
 
     def observation(self, episode_id: str, *, depth: bool = False) -> Observation:
         self.observations += 1

@@ -52,6 +52,8 @@ def test_push_task_runs_plan_sample_select_execute_and_succeeds(harness_factory)
     for name in [jobs[0].summary["observation"], *names]:
         assert (folder / name).read_bytes().startswith(b"\x89PNG")
     assert jobs[2].summary["index"] == 0 and jobs[0].summary["plan"] == ["push(box, place=target)"]
+    # only the plan job needs images: the sample job (place=target) reads the poses from the episode's state
+    assert h.executor.observations == 1 and h.executor.states == 1
 
 
 def test_failed_step_is_reflected_on_and_replanned_with_history(harness_factory) -> None:

@@ -28,6 +28,7 @@ from typing import Any
 from adaptpnp.contracts import (
     AttemptRecord,
     EncodedImage,
+    EpisodeState,
     ErrorCode,
     ErrorInfo,
     Job,
@@ -210,6 +211,10 @@ class JobContext:
                 if output and output.get("record"):
                     records.append(AttemptRecord.model_validate(output["record"]))
         return sorted(records, key=lambda r: r.attempt)[-16:]
+
+    def state(self, task_id: str) -> EpisodeState:
+        """The executor's object poses and grasp of the task's episode, without images (nothing rendered)."""
+        return self.clients.executor.state(task_id)
 
     def observe(self, task_id: str, *, depth: bool = False) -> Observation:
         """The executor's current observation of the task's episode (with the depth image on request)."""

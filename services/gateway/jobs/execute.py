@@ -40,7 +40,7 @@ def subgoal_of(ctx: JobContext, job: Job, task: Task, step: PlanStep) -> Pose | 
         return Pose.model_validate(chosen["pose"])
     if step.primitive in OBJECTLESS or step.object is None:
         return None
-    return ctx.observe(task.id).object_poses.get(step.object)
+    return ctx.state(task.id).object_poses.get(step.object)
 
 
 def run_execute(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOutcome:

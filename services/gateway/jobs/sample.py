@@ -2,7 +2,8 @@
 
 The anchor is the target pose when ``params["place"] == "target"`` (its position and yaw, or the target
 region's centre); any other place word is grounded (:mod:`.grounding`, the observation is then fetched
-with depth); a step with no place samples around the object's current position. The seed derives from
+with depth); a step with no place samples around the object's current position (read from the episode's
+state: nothing is rendered when no image is needed). The seed derives from
 the task seed, attempt and step, so a rerun samples the same candidates. The rendered candidates go to
 the ``select`` job; none feasible is a ``no_feasible_subgoal`` failure.
 """
@@ -13,6 +14,7 @@ import math
 from typing import Any
 
 from adaptpnp.contracts import (
+    EpisodeState,
     ErrorCode,
     ErrorInfo,
     Job,
@@ -32,7 +34,7 @@ from services.gateway.jobs.context import JobContext, JobOutcome, failed, pose_b
 from services.gateway.jobs.grounding import TARGET_PLACE, GroundingError, ground, needs_grounding
 
 
-def held_in_hand(step: PlanStep, obs: Observation) -> Pose | None:
+def held_in_hand(step: PlanStep, obs: Observation | EpisodeState) -> Pose | None:
     """The grasp transform of the object a moveto carries, as the executor's observation reports it (the twin checks
     the hand pose that places it at each candidate); None for other steps or when it is not what the hand holds."""
     held = obs.held
@@ -53,7 +55,13 @@ def target_pose_of(scene: SceneSpec, step: PlanStep) -> Pose | None:
 
 
 def anchor_of(
-    ctx: JobContext, job: Job, task: Task, scene: SceneSpec, step: PlanStep, obs: Observation, prefix: str
+    ctx: JobContext,
+    job: Job,
+    task: Task,
+    scene: SceneSpec,
+    step: PlanStep,
+    obs: Observation | EpisodeState,
+    prefix: str,
 ) -> tuple[tuple[float, float, float], float | None, dict[str, Any] | None]:
     """The world anchor (and heading) to sample around, and a summary of the grounding when there was one.
 
@@ -68,6 +76,7 @@ def anchor_of(
         assert target.region is not None
         return tuple(target.region.center), None, None  # type: ignore[return-value]
     if needs_grounding(step):
+        assert isinstance(obs, Observation), "a grounded place needs the observation's images and depth"
         anchor, grounding = ground(ctx, job, task, step, obs, prefix)
         return anchor, None, grounding
     name = step.object or target.object
@@ -82,7 +91,7 @@ def run_sample(ctx: JobContext, job: Job, task: Task, scene: SceneSpec) -> JobOu
     plan = ctx.require_plan(job)
     index = job.step_index or 0
     step = plan.steps[index]
-    obs = ctx.observe(task.id, depth=needs_grounding(step))
+    obs: Observation | EpisodeState = ctx.observe(task.id, depth=True) if needs_grounding(step) else ctx.state(task.id)
     prefix = f"attempt{job.attempt}-step{index}"
     try:
         anchor, anchor_yaw, grounding = anchor_of(ctx, job, task, scene, step, obs, prefix)
