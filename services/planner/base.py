@@ -90,6 +90,8 @@ GENERIC_PLACES: dict[str, str] = {
     "toward target": "a point part-way from the object to its target, inside the arm's reach",
     "nearest fixture": "the foot of the static fixture nearest the object, on the side facing it",
     "aside": "a free spot near the object, out of the way of the task's object and its target, inside the arm's reach",
+    "waypoint": "the next corner of a push path to the target around what blocks the straight way, inside the arm's "
+    "reach (the target itself once the way is clear)",
 }
 
 

@@ -10,7 +10,8 @@ Place words (:data:`PLACES`): ``"target"`` (the target pose or region), ``"neare
 overhang at the table edge nearest the object), ``"toward target"`` (a point between the object and its
 target, inside the arm's reach), ``"nearest fixture"`` (against the static fixture nearest the object),
 ``"aside"`` (a free spot near the object, out of the way of the task's object on its way to its target: for an
-object in the way, :func:`aside_region`), and the name of any fixture of the scene.
+object in the way, :func:`aside_region`), ``"waypoint"`` (the next corner of a push path around what blocks the
+straight way to the target: :func:`waypoint_region`), and the name of any fixture of the scene.
 
 Reach decides every place but the target (the user's): the table edge point, the fixture's side and the
 staging point are the nearest the arm reaches (:mod:`services.planner.offline.reach`: the table edge within
@@ -20,6 +21,7 @@ with ``PlannerError(invalid_request)`` saying how far it is (:func:`place_refusa
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -30,6 +32,8 @@ from adaptpnp.contracts.grounding import GroundRequest, GroundResponse
 from adaptpnp.contracts.observation import camera_spec, view_of, views_of
 from adaptpnp.geometry import quat_from_yaw, segment_box_entry
 from services.planner.base import PlannerError, check_place, fixture_names
+from services.planner.offline.detour import CLEARANCE_M as DETOUR_CLEARANCE_M
+from services.planner.offline.detour import MAX_WAYPOINTS
 from services.planner.offline.footprints import footprint_distance, in_footprint
 from services.planner.offline.reach import (
     MIN_REACH_M,
@@ -47,6 +51,8 @@ PLACES: dict[str, str] = {
     "toward target": "a pose between the object and its target, inside the arm's reach",
     "nearest fixture": "against the static fixture nearest the object (tilt about the contact edge)",
     "aside": "a free spot near the object, out of the way of the task's object and its target, inside the arm's reach",
+    "waypoint": "the next corner of a push path to the target around what blocks the straight way, inside the arm's "
+    "reach (the target itself once the way is clear)",
 }
 
 #: The table-edge anchor sits this far inside the table's boundary on the table top: a pixel exactly on the
@@ -337,6 +343,45 @@ def aside_region(s: Scene) -> GroundedRegion:
     return GroundedRegion(text, anchor, reasoning)
 
 
+def waypoint_region(s: Scene) -> GroundedRegion:
+    """The next waypoint of the push path from where the object lies to its target around what blocks the way.
+
+    The path (:meth:`Scene.push_detour`: fixtures, and the movable objects the step's ``around`` names) is found
+    afresh from the object's current pose, so a plan of several ``waypoint`` pushes follows it corner by corner;
+    once the straight way is clear the anchor is the target's (the next push heads straight there).
+    ``PlannerError(invalid_request)`` when the way is blocked and no path keeps clear.
+    """
+    tp = s.target_point()
+    if tp is None:
+        raise PlannerError(
+            ErrorCode.invalid_request, "place 'waypoint' needs a target pose or region in the scene description"
+        )
+    detour = s.push_detour()
+    if detour is None:
+        blocked = s.push_blocked()
+        if blocked:
+            raise PlannerError(
+                ErrorCode.invalid_request,
+                f"the straight push of '{s.name}' to its target meets {', '.join(blocked)} and no path of at most "
+                f"{MAX_WAYPOINTS} waypoints on the table and in the arm's reach keeps clear of it; use another plan",
+            )
+        region = target_region(s)
+        return GroundedRegion(
+            region.text, region.anchor, f"The straight way to the target is clear. {region.reasoning}"
+        )
+    wx, wy = detour.waypoints[0]
+    anchor = (float(wx), float(wy), float(s.d.table_top_z))
+    text = f"the next corner of a push path around the {', '.join(detour.blockers)} to the target, on the table top"
+    reasoning = (
+        f"The straight push of '{s.name}' from {fmt(s.obj.position)} to {fmt(tp)} would bring it within "
+        f"{100 * DETOUR_CLEARANCE_M:.0f} cm of {', '.join(detour.blockers)}; the shortest path clear of every "
+        f"obstacle goes through {len(detour.waypoints)} waypoint(s) "
+        + ", ".join(f"({x:.3f}, {y:.3f})" for x, y in detour.waypoints)
+        + f" ({detour.length_m:.3f} m); the next is {fmt(anchor)}."
+    )
+    return GroundedRegion(text, anchor, reasoning)
+
+
 def target_region(s: Scene) -> GroundedRegion:
     """The target: its centre's foot on the table top when it rests there, else the target point itself."""
     tp = s.target_point()
@@ -360,6 +405,8 @@ def reason_region(s: Scene, place: str) -> GroundedRegion:
         return toward_target_region(s)
     if place == "aside":
         return aside_region(s)
+    if place == "waypoint":
+        return waypoint_region(s)
     x, y, _ = s.obj.position
     if place == "nearest fixture":
         if not s.fixtures:
@@ -412,6 +459,9 @@ def offline_ground(request: GroundRequest, *, backend: str = "offline") -> Groun
             fixtures=s.fixtures,
             others=[b for b in d.bodies if b.role == "object" and b.name != step.object],
         )
+    around = step.params.get("around")
+    if isinstance(around, str) and around.strip():
+        s = dataclasses.replace(s, immovable=frozenset(n.strip() for n in around.split(",") if n.strip()))
     region = reason_region(s, place)
     view, (u, v), note = choose_view(request.observation, region.anchor)
     how = "in the top view (a body hides it in the main view)" if view == "top" else "in the main view"

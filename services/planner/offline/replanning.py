@@ -21,6 +21,7 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
     (ErrorCode.no_grasp_found, None): (
         "clear_then_pick_and_place",
         "push_to_target",
+        "push_around",
         "tip_then_push",
         "tip_then_pick",
         "tip_then_place_on_pad",
@@ -30,20 +31,21 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
         "rotate_to_target",
     ),
     # fingers closed on nothing, or the object slid out while carried: grasp differently, or stop grasping
-    (ErrorCode.not_grasped, None): ("regrasp", "push_to_target", "edge_then_grasp"),
-    (ErrorCode.slipped, None): ("push_to_target", "regrasp", "edge_then_grasp"),
+    (ErrorCode.not_grasped, None): ("regrasp", "push_to_target", "push_around", "edge_then_grasp"),
+    (ErrorCode.slipped, None): ("push_to_target", "push_around", "regrasp", "edge_then_grasp"),
     # a push that slips is a tool push: the tool shifted in the hand; grasp it afresh and try again
-    (ErrorCode.slipped, Primitive.push): ("tool_retry", "push_to_target", "push_closer_then_pick"),
+    (ErrorCode.slipped, Primitive.push): ("tool_retry", "push_to_target", "push_around", "push_closer_then_pick"),
     # the arm cannot reach the object or the target: push toward the target first, or extend reach with a tool
-    (ErrorCode.out_of_reach, None): ("push_to_target", "push_closer_then_pick", "use_tool"),
+    (ErrorCode.out_of_reach, None): ("push_to_target", "push_around", "push_closer_then_pick", "use_tool"),
     # the object itself is beyond reach (its grasp failed so): extend the reach with a tool, else try a push
-    (ErrorCode.out_of_reach, Primitive.grasp): ("use_tool", "push_to_target", "push_closer_then_pick"),
+    (ErrorCode.out_of_reach, Primitive.grasp): ("use_tool", "push_to_target", "push_around", "push_closer_then_pick"),
     # it was held but the target is beyond reach: a tool, else a push (a pick after a push nearer gets no closer)
-    (ErrorCode.out_of_reach, Primitive.moveto): ("use_tool", "push_to_target", "push_closer_then_pick"),
+    (ErrorCode.out_of_reach, Primitive.moveto): ("use_tool", "push_to_target", "push_around", "push_closer_then_pick"),
     (ErrorCode.out_of_reach, Primitive.push): ("use_tool", "push_closer_then_pick", "pick_and_place"),
     # the object stopped following the pusher: push again from another face, or carry it instead
     (ErrorCode.push_stalled, None): (
         "clear_then_push",
+        "push_around",
         "push_retry",
         "fixture_retry",
         "pick_and_place",
@@ -51,17 +53,35 @@ REPLAN_RULES: dict[tuple[ErrorCode | None, Primitive | None], tuple[str, ...]] =
     ),
     # no joint solution / contact with the scene: a push needs another contact; a grasp or carry another primitive
     (ErrorCode.ik_failure, Primitive.push): ("push_retry", "pick_and_place", "use_tool"),
-    (ErrorCode.ik_failure, None): ("push_to_target", "rotate_to_target", "edge_then_grasp", "use_tool"),
-    (ErrorCode.collision, Primitive.push): ("clear_then_push", "push_retry", "pick_and_place", "edge_then_grasp"),
-    (ErrorCode.collision, None): ("clear_then_pick_and_place", "push_to_target", "edge_then_grasp", "rotate_then_pick"),
+    (ErrorCode.ik_failure, None): ("push_to_target", "push_around", "rotate_to_target", "edge_then_grasp", "use_tool"),
+    (ErrorCode.collision, Primitive.push): (
+        "clear_then_push",
+        "push_around",
+        "push_retry",
+        "pick_and_place",
+        "edge_then_grasp",
+    ),
+    (ErrorCode.collision, None): (
+        "clear_then_pick_and_place",
+        "push_to_target",
+        "push_around",
+        "edge_then_grasp",
+        "rotate_then_pick",
+    ),
     # knocked over or off the table: place it gently instead of shoving it
-    (ErrorCode.object_fell, None): ("pick_and_place", "push_retry", "push_to_target"),
-    (ErrorCode.timeout, None): ("push_retry", "push_to_target", "pick_and_place"),
+    (ErrorCode.object_fell, None): ("pick_and_place", "push_retry", "push_to_target", "push_around"),
+    (ErrorCode.timeout, None): ("push_retry", "push_to_target", "push_around", "pick_and_place"),
     # the twin found no stable sub-goal for the step: change primitive
-    (ErrorCode.no_feasible_subgoal, None): ("push_to_target", "pick_and_place", "edge_then_grasp", "rotate_to_target"),
+    (ErrorCode.no_feasible_subgoal, None): (
+        "push_to_target",
+        "push_around",
+        "pick_and_place",
+        "edge_then_grasp",
+        "rotate_to_target",
+    ),
     # every step ran but the goal was not met: refine with another push
-    (None, None): ("push_retry", "push_to_target", "pick_and_place"),
-    (ErrorCode.target_not_met, None): ("push_retry", "push_to_target", "pick_and_place"),
+    (None, None): ("push_retry", "push_to_target", "push_around", "pick_and_place"),
+    (ErrorCode.target_not_met, None): ("push_retry", "push_to_target", "push_around", "pick_and_place"),
 }
 
 #: After these errors of the last attempt (every step ran, the result missed), that plan is run once more from the
@@ -75,6 +95,7 @@ REPEAT_ON: frozenset[ErrorCode] = frozenset({ErrorCode.target_not_met})
 DEFAULT_ORDER: tuple[str, ...] = (
     "pick_and_place",
     "push_to_target",
+    "push_around",
     "fixture_then_grasp",
     "edge_then_grasp",
     "push_closer_then_pick",

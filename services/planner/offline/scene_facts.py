@@ -18,8 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from adaptpnp.contracts import ErrorCode, ObjectDescription, SceneDescription
-from adaptpnp.geometry import quat_to_matrix
+from adaptpnp.geometry import quat_to_matrix, yaw_of
 from services.planner.base import PlannerError, movable_object_names
+from services.planner.offline.detour import Detour, blocked_by, find_detour
 from services.planner.offline.footprints import footprint_distance, footprint_gap, footprints_touch, in_footprint
 from services.planner.offline.reach import fixture_foot
 
@@ -52,13 +53,16 @@ class Scene:
     """What the rules need from a scene description, computed once.
 
     ``d`` is the description, ``obj`` the object to manipulate (its target object), ``fixtures`` the static
-    fixtures and ``others`` the other movable objects (tool candidates).
+    fixtures, ``others`` the other movable objects (tool candidates) and ``immovable`` those of them a push
+    failed to move.
     """
 
     d: SceneDescription
     obj: ObjectDescription
     fixtures: list[ObjectDescription]
     others: list[ObjectDescription]
+    #: Other movable objects a push could not move (learnt from the history): pushes go around them too.
+    immovable: frozenset[str] = frozenset()
 
     @classmethod
     def of(cls, d: SceneDescription) -> Scene:
@@ -85,6 +89,7 @@ class Scene:
             obj=by_name[name],
             fixtures=self.fixtures,
             others=[b for b in self.d.bodies if b.role == "object" and b.name != name],
+            immovable=self.immovable,
         )
 
     @property
@@ -298,3 +303,50 @@ class Scene:
 
         f = min(self.fixtures, key=lambda b: (dist(b), b.name))
         return f, dist(f)
+
+    def resting_on(self) -> ObjectDescription | None:
+        """The upright fixture the object rests on (its footprint holds the object's centre, its top at the object's
+        underside within :data:`REST_HEIGHT_TOL_M`: a pad), if any."""
+        x, y, z = self.obj.position
+        bottom = z - self.horizontal_height() / 2
+        for f in self.fixtures:
+            top = f.position[2] + f.size_m[2] / 2
+            if f.upright and in_footprint(f, x, y) and abs(top - bottom) <= REST_HEIGHT_TOL_M:
+                return f
+        return None
+
+    def horizontal_height(self) -> float:
+        """The object's extent along world z as it rests (its body z extent when upright, else its smallest)."""
+        return float(self.obj.size_m[2]) if self.obj.upright else float(min(self.obj.size_m))
+
+    def push_obstacles(self, immovable: frozenset[str] | None = None) -> list[ObjectDescription]:
+        """What a push of the object must keep clear of: every fixture but the one the target rests on and the one the
+        object rests on (a pad is pushed across, not around), and the other movable objects in ``immovable`` (default
+        :attr:`immovable`: those a push could not move aside)."""
+        immovable = self.immovable if immovable is None else immovable
+        support = self.target_support()
+        skip = {support[0].name} if support is not None else set()
+        here = self.resting_on()
+        if here is not None:
+            skip.add(here.name)
+        out = [f for f in self.fixtures if f.name not in skip]
+        return out + [b for b in self.others if b.name in immovable]
+
+    def push_detour(self, immovable: frozenset[str] | None = None) -> Detour | None:
+        """The push path around what blocks the object's straight push to its target
+        (:func:`~services.planner.offline.detour.find_detour` against :meth:`push_obstacles`), or None when the
+        straight way is clear, there is no target point, or no path of few enough waypoints keeps clear."""
+        tp = self.target_point()
+        if tp is None:
+            return None
+        target_yaw = yaw_of(self.d.target_pose.orientation) if self.d.target_pose is not None else None
+        return find_detour(self.d, self.obj, (tp[0], tp[1]), self.push_obstacles(immovable), target_yaw=target_yaw)
+
+    def push_blocked(self) -> tuple[str, ...]:
+        """The bodies of :meth:`push_obstacles` the object's straight push to its target would meet (swept footprint
+        within :data:`~services.planner.offline.detour.CLEARANCE_M`); empty when the way is clear or no target."""
+        tp = self.target_point()
+        if tp is None:
+            return ()
+        target_yaw = yaw_of(self.d.target_pose.orientation) if self.d.target_pose is not None else None
+        return blocked_by(self.d, self.obj, (tp[0], tp[1]), self.push_obstacles(), target_yaw=target_yaw)

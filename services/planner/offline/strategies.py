@@ -54,11 +54,34 @@ def _regrasp(s: Scene) -> list[PlanStep]:
 
 
 def _push_to_target(s: Scene) -> list[PlanStep] | None:
-    return [_step(Primitive.push, s.name, place="target")] if s.planar_target() else None
+    """Straight to the target; not when something blocks the straight way and a path around it exists."""
+    if not s.planar_target() or s.push_detour() is not None:
+        return None
+    return [_step(Primitive.push, s.name, place="target")]
 
 
 def _push_retry(s: Scene) -> list[PlanStep] | None:
-    return [_step(Primitive.push, s.name, place="target", contact="alternate")] if s.planar_target() else None
+    if not s.planar_target() or s.push_detour() is not None:
+        return None
+    return [_step(Primitive.push, s.name, place="target", contact="alternate")]
+
+
+def _push_around(s: Scene) -> list[PlanStep] | None:
+    """A fixture (or an object a push could not move) blocks the straight way: push it from waypoint to waypoint
+    around it (:meth:`Scene.push_detour`), then to the target. Each ``waypoint`` step is grounded afresh from where
+    the object then lies (the next corner of the path from there); ``around`` names the movable objects to avoid."""
+    if not s.planar_target():
+        return None
+    detour = s.push_detour()
+    if detour is None:
+        return None
+    params = {"place": "waypoint"}
+    if s.immovable:
+        params["around"] = ",".join(sorted(s.immovable))
+    return [
+        *(_step(Primitive.push, s.name, **params) for _ in detour.waypoints),
+        _step(Primitive.push, s.name, place="target"),
+    ]
 
 
 def _edge_then_grasp(s: Scene) -> list[PlanStep] | None:
@@ -186,6 +209,11 @@ STRATEGIES: dict[str, Strategy] = {
         Strategy("regrasp", "grasp again from another approach, then carry it", _regrasp, grasps_in_place=True),
         Strategy("push_to_target", "push it over the table to the target (non-prehensile, SE(2))", _push_to_target),
         Strategy("push_retry", "push it to the target again, from another contact face", _push_retry),
+        Strategy(
+            "push_around",
+            "push it around what blocks the straight way, from waypoint to waypoint clear of it, then to the target",
+            _push_around,
+        ),
         Strategy(
             "fixture_then_grasp",
             "push it against the nearby fixture (a wall, ramp or slot: whatever stands there) so that part of it "

@@ -14,6 +14,7 @@ The ``seed`` of a request is not used: the rules have no randomness.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from adaptpnp.contracts import (
@@ -41,8 +42,19 @@ from services.planner.offline.strategies import STRATEGIES, Strategy
 
 def plan(request: PlanRequest, *, backend: str = "offline") -> PlanResponse:
     """The next plan skeleton for the request's scene and attempt history (see the module docstring)."""
-    scene = Scene.of(request.observation.description)
     history = request.history
+    # another object whose push stalled (pushing it aside): too heavy or stuck; later pushes go around it
+    immovable = frozenset(
+        step.object
+        for a in history
+        if error_code(a) is ErrorCode.push_stalled
+        and a.failed_step is not None
+        and 0 <= a.failed_step < len(a.plan.steps)
+        and (step := a.plan.steps[a.failed_step]).primitive is Primitive.push
+        and step.object is not None
+        and step.object != request.observation.description.target_object
+    )
+    scene = dataclasses.replace(Scene.of(request.observation.description), immovable=immovable)
     failures: dict[tuple[str, ...], list[ErrorCode | None]] = {}
     for a in history:
         failures.setdefault(signature(a.plan.steps), []).append(error_code(a))
@@ -55,7 +67,7 @@ def plan(request: PlanRequest, *, backend: str = "offline") -> PlanResponse:
 
     blocking = scene.obstacle() if not history else None
     if not history and blocking is not None:
-        order: tuple[str, ...] = ("clear_then_pick_and_place", "clear_then_push", "pick_and_place")
+        order: tuple[str, ...] = ("clear_then_pick_and_place", "clear_then_push", "push_around", "pick_and_place")
         rule_text = (
             f"There is no execution feedback yet, but '{blocking[0].name}' lies {blocking[1]}: I move it out of the "
             "way first, then pick and place (or, too wide to grasp, push) the object."
@@ -110,6 +122,10 @@ def plan(request: PlanRequest, *, backend: str = "offline") -> PlanResponse:
             continue
         if strategy.grasps_in_place and scene.name in ungraspable_in_place:
             skipped.append(f"{strategy.summary} (no grasp was found where it lies)")
+            continue
+        moved = sorted({st.object for st in steps if st.primitive is Primitive.push and st.object in immovable})
+        if moved:
+            skipped.append(f"{strategy.summary} (a push could not move {', '.join(moved)})")
             continue
         options.append((len(past), rank, strategy, steps))
     if not options:
