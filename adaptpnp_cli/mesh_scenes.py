@@ -8,6 +8,7 @@ up to 45 degrees from the start heading.
 
     python -m adaptpnp_cli.mesh_scenes export --asset duck --seed 3 --out duck3.json   # a POST /v1/tasks body
     python -m adaptpnp_cli.mesh_scenes measure --assets duck,bunny,stone --seeds 0-4    # episodes, a table
+    python -m adaptpnp_cli.mesh_scenes measure --assets bunny --seeds 0-4 --rest 0      # on its likeliest pose
 """
 
 from __future__ import annotations
@@ -97,8 +98,11 @@ def _seeds(text: str) -> list[int]:
     return [int(s) for s in text.split(",")]
 
 
-def measure(assets: list[str], seeds: list[int], out: Path | None = None) -> list[dict[str, Any]]:
-    """Run every asset x seed mesh scene through the embedded stack (offline planner); one row per episode."""
+def measure(
+    assets: list[str], seeds: list[int], out: Path | None = None, *, rest: int | None = None
+) -> list[dict[str, Any]]:
+    """Run every asset x seed mesh scene through the embedded stack (offline planner); one row per episode.
+    ``rest``: the resting pose by probability (0: the likeliest), else the one nearest upright."""
     from adaptpnp_cli.embedded import EmbeddedStack
 
     rows = []
@@ -106,12 +110,13 @@ def measure(assets: list[str], seeds: list[int], out: Path | None = None) -> lis
         for asset in assets:
             for seed in seeds:
                 t0 = time.perf_counter()
-                task = stack.run(stack.submit(mesh_scene(asset, seed)))
+                task = stack.run(stack.submit(mesh_scene(asset, seed, rest=rest)))
                 r = task.result
                 plans = [str(j.summary.get("plan", "?")) for j in stack.jobs(task.id) if j.kind.value == "plan"]
                 row = {
                     "asset": asset,
                     "seed": seed,
+                    "rest": "nearest upright" if rest is None else rest,
                     "success": bool(r and r.success),
                     "position_error_cm": round(100 * r.position_error_m, 2) if r and r.position_error_m else None,
                     "orientation_error_deg": round(r.orientation_error_deg, 1)
@@ -137,20 +142,22 @@ def main(argv: list[str] | None = None) -> int:
     ex.add_argument("--seed", type=int, default=0)
     ex.add_argument("--scale", type=float, default=1.0)
     ex.add_argument("--out")
+    ex.add_argument("--rest", type=int, help="resting pose by probability, 0 the likeliest (default: nearest upright)")
     me = sub.add_parser("measure", help="run asset x seed mesh scenes through the embedded API (offline planner)")
     me.add_argument("--assets", default="duck,bunny,stone")
     me.add_argument("--seeds", default="0-4", help="a range 'a-b' or a list 'a,b,c'")
     me.add_argument("--out")
+    me.add_argument("--rest", type=int, help="resting pose by probability, 0 the likeliest (default: nearest upright)")
     args = ap.parse_args(argv)
     try:
         if args.cmd == "export":
-            text = json.dumps(mesh_scene(args.asset, args.seed, scale=args.scale), indent=1)
+            text = json.dumps(mesh_scene(args.asset, args.seed, scale=args.scale, rest=args.rest), indent=1)
             if args.out:
                 Path(args.out).write_text(text + "\n")
             else:
                 print(text)
             return 0
-        rows = measure(args.assets.split(","), _seeds(args.seeds), Path(args.out) if args.out else None)
+        rows = measure(args.assets.split(","), _seeds(args.seeds), Path(args.out) if args.out else None, rest=args.rest)
     except MeshError as exc:
         print(exc, file=sys.stderr)
         return 2

@@ -11,6 +11,7 @@ from adaptpnp.contracts.scene import ObjectSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import (
     angle_between,
+    heading_of,
     matrix_to_quat,
     quat_from_axis_angle,
     quat_to_matrix,
@@ -63,7 +64,8 @@ def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     """Stable placements of the (held) object around the anchor.
 
     With ``anchor_pose`` (a moveto to the task's target pose) the candidates rest in that pose's
-    orientation, heading sampled as below. Else, when the object lies on a face now (tilted less than
+    orientation, heading sampled as below about that pose's own heading (:func:`heading_of`, not ``anchor_yaw``),
+    so candidate 0 is the anchor pose itself. Else, when the object lies on a face now (tilted less than
     :data:`ON_FACE_DEG` from it), the candidates keep that face (:func:`generate_se2`). Otherwise (a card
     held tilted after a grasp off a wall or a ramp) they rest on its most stable faces (the lowest centre,
     within 1 mm: a card's two broad faces), candidate ``k`` on face ``k mod F``, heading ``anchor_yaw``
@@ -88,5 +90,9 @@ def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     yaw0 = anchor_heading(request, current)
     yaw_range = request.yaw_range_rad
     if request.anchor_pose is not None:
-        yaw_range = min(yaw_range, TARGET_YAW_RANGE_RAD)  # the target's heading is known: sample close to it
+        # the target's heading is known: sample close to it, in this sampler's own convention (heading_of). The
+        # anchor_yaw sent with it is yaw_of, the x axis's heading, which is arbitrary when that axis stands near
+        # vertical (a bunny on its side: candidates 114 degrees from its target at 0.1 deg moveto error)
+        yaw0 = heading_of(request.anchor_pose.orientation)
+        yaw_range = min(yaw_range, TARGET_YAW_RANGE_RAD)
     return placements_on_faces(request, obj, stable, sample_ids, lambda _face: yaw0, yaw_range)

@@ -101,3 +101,19 @@ def test_mesh_worlds_are_cached_like_any_scene() -> None:
     cache = WorldCache(2)
     spec = scene("duck")
     assert cache.get(spec) is cache.get(spec)
+
+
+@pytest.mark.parametrize("asset", ["bunny", "duck", "teddy"])
+def test_moveto_to_a_target_pose_samples_about_that_pose_whatever_axis_stands_up(asset: str) -> None:
+    """Lying on their likeliest resting poses these meshes have the body x axis near vertical, where the gateway's
+    anchor_yaw (the x axis's heading) is arbitrary: the candidates still turn about the target pose itself."""
+    from adaptpnp.geometry import quat_angle, yaw_of
+
+    body = mesh_scene(asset, 2, rest=0)
+    spec = SceneSpec.model_validate(body["scene"]["spec"])
+    target = spec.target.pose
+    assert target is not None
+    req = request(spec, "moveto", anchor_pose=target, anchor_yaw=yaw_of(target.orientation))
+    cands = generate(req, range(24))
+    assert quat_angle(cands[0].orientation, target.orientation) < 1e-6
+    assert max(math.degrees(quat_angle(c.orientation, target.orientation)) for c in cands) <= 5.0 + 1e-6
