@@ -172,3 +172,37 @@ def make_variant(task: str, seed: int) -> SceneSpec:
         except ValidationError as exc:
             last = exc
     raise ValueError(f"{task} family: no valid variant for seed {seed} in {MAX_DRAWS} draws; last: {last}")
+
+
+def turn_fixtures(spec: SceneSpec, yaw_deg: float) -> SceneSpec:
+    """The scene with its fixtures (those on the table) turned by ``yaw_deg`` about the target object's centre.
+
+    The objects, the target and the fixture the target rests on (its pad) stay where they are: only what the object
+    is pushed against turns around it, so the object keeps its distance to the fixtures' faces while the faces point
+    another way (a wall turned 60 degrees). Fixtures past the table's edge (a slot) do not turn. A ``ValueError`` when
+    the turned scene does not validate (a fixture turned into another body or off the table).
+    """
+    data = spec.model_dump(mode="json")
+    data["name"] = f"{spec.name}_turned{yaw_deg:+.0f}"
+    obj = spec.object(spec.target.object)
+    pivot = np.asarray(obj.pose.position, dtype=float)
+    tp = spec.target.pose
+    table = spec.table
+    for b in data["fixtures"]:
+        x, y = b["pose"]["position"][:2]
+        past_edge = abs(x - table.center[0]) > table.size[0] / 2 or abs(y - table.center[1]) > table.size[1] / 2
+        sx, sy = b["size"][0] / 2, b["size"][1] / 2
+        holds_target = tp is not None and abs(tp.position[0] - x) <= sx and abs(tp.position[1] - y) <= sy
+        if past_edge or holds_target:
+            continue
+        moved = _move(Pose.model_validate(b["pose"]), pivot, math.radians(yaw_deg), np.zeros(2))
+        b["pose"] = moved.model_dump(mode="json")
+        for part in b.get("parts") or []:
+            part["pose"] = _move(Pose.model_validate(part["pose"]), pivot, math.radians(yaw_deg), np.zeros(2))
+            part["pose"] = part["pose"].model_dump(mode="json")
+    try:
+        return SceneSpec.model_validate(data)
+    except ValidationError as exc:
+        raise ValueError(f"{spec.name} with its fixtures turned {yaw_deg:+.0f} deg is not a valid scene: {exc}") from (
+            exc
+        )

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -54,3 +56,26 @@ def test_a_family_trial_sends_the_variant_as_a_custom_scene() -> None:
             planner="offline", tasks=("wall",), trials=2, seed_base=7000, workers=1, out="x", scene_form="family"
         ).command()
     )  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("deg", [30.0, 45.0, 60.0, 90.0, -60.0])
+def test_turned_fixtures_keep_their_distance_to_the_object_and_leave_the_pad(deg: float) -> None:
+    from adaptpnp.benchmarks.families import turn_fixtures
+    from adaptpnp.geometry import yaw_of
+
+    base = get("wall").make_scene(2001)
+    turned = turn_fixtures(base, deg)
+    card = np.asarray(base.object("card").pose.position[:2])
+    for f in base.fixtures:
+        g = next(t for t in turned.fixtures if t.name == f.name)
+        if f.name == "pad":  # the target's support stays
+            assert g.pose == f.pose
+            continue
+        before, after = np.asarray(f.pose.position[:2]) - card, np.asarray(g.pose.position[:2]) - card
+        assert np.linalg.norm(after) == pytest.approx(np.linalg.norm(before))
+        turn = math.degrees(math.atan2(after[1], after[0]) - math.atan2(before[1], before[0]))
+        assert (turn - deg + 180) % 360 - 180 == pytest.approx(0.0, abs=1e-6)
+        dyaw = math.degrees(yaw_of(g.pose.orientation) - yaw_of(f.pose.orientation))
+        if f.name == "wall":
+            assert (dyaw - deg + 180) % 360 - 180 == pytest.approx(0.0, abs=1e-6)
+    assert turned.objects == base.objects and turned.target == base.target
