@@ -21,8 +21,15 @@ MAX_APERTURE_M = 0.08
 #: the approach), and the z of its centre: the pads run from 4.3 cm behind the TCP to the tips 1.15 cm ahead.
 FINGER_HALF_EXTENTS_M = (0.011, 0.009, 0.02725)
 FINGER_CENTER_Z_M = -0.01575
-#: Fingertip bottoms lie this far below the tool centre point (the grasp target frame), metres.
+#: Fingertip bottoms lie this far below the tool centre point (the grasp target frame), metres: the finger box
+#: model's, 3.25 mm deeper than the real fingertips (a margin every height planned from it keeps).
 FINGERTIP_BELOW_TCP_M = 0.0115
+#: Where contact with the fingertips really begins below the tool centre point, metres: the finger collision
+#: mesh's lowest point (7.25 mm below the TCP) plus pybullet's 1 mm contact margin, measured as the closest
+#: distance from the fingers of a hand pointing down to the table (tests/executor/test_push_thin.py). A push
+#: that must reach low (a 5 mm card) aims with this; commanded with the box model's depth, fingertips "3.5 mm"
+#: above the table were 6.75 mm above it and passed over the card.
+FINGERTIP_CONTACT_BELOW_TCP_M = 0.00825
 
 PANDA_URDF = "franka_panda/panda.urdf"
 ARM_JOINT_NAMES = tuple(f"panda_joint{i}" for i in range(1, 8))
@@ -212,6 +219,7 @@ class PandaKinematics:
 
 __all__ = [
     "FINGERTIP_BELOW_TCP_M",
+    "FINGERTIP_CONTACT_BELOW_TCP_M",
     "FINGER_CENTER_Z_M",
     "FINGER_HALF_EXTENTS_M",
     "MAX_APERTURE_M",

@@ -34,6 +34,7 @@ from adaptpnp.panda import (
     FINGER_CENTER_Z_M,
     FINGER_HALF_EXTENTS_M,
     FINGERTIP_BELOW_TCP_M,
+    FINGERTIP_CONTACT_BELOW_TCP_M,
     MAX_APERTURE_M,
     MAX_REACH_M,
     PANDA_URDF,
@@ -352,16 +353,28 @@ class Arm:
         return np.asarray(out) @ rot.T + np.asarray(pos, dtype=float)
 
     def lowest_fingertip_over_table(
-        self, pos: Sequence[float], orn: Sequence[float] | None = None, *, aperture: float | None = None
+        self,
+        pos: Sequence[float],
+        orn: Sequence[float] | None = None,
+        *,
+        aperture: float | None = None,
+        mesh_tips: bool = False,
     ) -> float:
         """World z of the lowest finger point above the table's footprint (fingers may pass below it beside it).
 
         For a hand pointing down this is the fingertip height. Returns +inf when no finger is over the table.
-        ``aperture``: the opening to check at (default: the commanded one).
+        ``aperture``: the opening to check at (default: the commanded one). ``mesh_tips``: where the fingertips
+        really are (``FINGERTIP_CONTACT_BELOW_TCP_M``), not the deeper box model: the box's tip end is raised along
+        the approach axis by the difference (a motion that must reach low, a push of a thin card).
         """
+        slack = FINGERTIP_BELOW_TCP_M - FINGERTIP_CONTACT_BELOW_TCP_M if mesh_tips else 0.0
         if orn is None:
-            return float(pos[2]) - FINGERTIP_BELOW_TCP_M
+            return float(pos[2]) - FINGERTIP_BELOW_TCP_M + slack
         corners = self.finger_corners(pos, orn, aperture)
+        if slack:
+            approach = quat_to_matrix(orn)[:, 2]
+            corners = corners.copy()
+            corners[1::2] -= slack * approach  # the fingertip ends (the box corners ahead along the approach)
         t = self.world.spec.table
         over = (np.abs(corners[:, 0] - t.center[0]) <= t.size[0] / 2) & (
             np.abs(corners[:, 1] - t.center[1]) <= t.size[1] / 2
@@ -371,11 +384,17 @@ class Arm:
         return float(corners[over, 2].min())
 
     def check_height(
-        self, pos: Sequence[float], orn: Sequence[float] | None = None, *, aperture: float | None = None
+        self,
+        pos: Sequence[float],
+        orn: Sequence[float] | None = None,
+        *,
+        aperture: float | None = None,
+        mesh_tips: bool = False,
     ) -> None:
         """Raise ``collision`` when the hand at this pose would put a fingertip over the table below its clearance
-        (at the opening ``aperture``, default the commanded one)."""
-        tip = self.lowest_fingertip_over_table(pos, orn, aperture=aperture)
+        (at the opening ``aperture``, default the commanded one; ``mesh_tips``: see
+        :meth:`lowest_fingertip_over_table`)."""
+        tip = self.lowest_fingertip_over_table(pos, orn, aperture=aperture, mesh_tips=mesh_tips)
         if tip < self.table_top + TABLE_CLEARANCE_M - 1e-9:
             raise MotionError(
                 ErrorCode.collision,
@@ -391,17 +410,19 @@ class Arm:
         speed: float = TRANSIT_SPEED,
         stop_on_contact: str | None = None,
         abort_if: Callable[[], bool] | None = None,
+        mesh_tips: bool = False,
     ) -> MoveResult:
         """Straight-line move of the tool centre point to ``pos`` (and ``orn``), tracked waypoint by waypoint.
 
         The path starts at the last commanded pose. ``stop_on_contact`` names a body: the move ends early
         once the arm touches it; ``abort_if`` is polled after every waypoint and ends the move when true
         (the result's ``aborted`` is then set). Raises :class:`MotionError` when a waypoint has no IK solution or would
-        take the fingertips below the table top.
+        take the fingertips below the table top (``mesh_tips``: judged where they really are,
+        :meth:`lowest_fingertip_over_table`).
         """
         end_pos = np.asarray(pos, dtype=float)
         # plan the whole path first: nothing moves when a waypoint is unreachable
-        qs = self.linear_path(self._q_cmd, end_pos, orn, speed=speed)
+        qs = self.linear_path(self._q_cmd, end_pos, orn, speed=speed, mesh_tips=mesh_tips)
         steps = 0
         for q in qs:
             self._q_cmd = q
@@ -429,6 +450,7 @@ class Arm:
         *,
         speed: float = TRANSIT_SPEED,
         aperture: float | None = None,
+        mesh_tips: bool = False,
     ) -> list[np.ndarray]:
         """The joint waypoints of :meth:`move_linear` from joints ``q_start`` (nothing moves): a straight line of the
         tool centre point to ``pos`` (and ``orn``), one waypoint per ``STEPS_PER_WAYPOINT`` steps at ``speed``.
@@ -443,7 +465,7 @@ class Arm:
         start_pos, start_orn = self.fk(q_start)
         end_orn = tuple(orn) if orn is not None else start_orn
         end_pos = np.asarray(pos, dtype=float)
-        self.check_height(end_pos, end_orn, aperture=aperture)
+        self.check_height(end_pos, end_orn, aperture=aperture, mesh_tips=mesh_tips)
         dist = float(np.linalg.norm(end_pos - start_pos))
         ang = quat_angle(start_orn, end_orn)
         dt = STEPS_PER_WAYPOINT * self.world.time_step

@@ -36,6 +36,7 @@ from adaptpnp.geometry import farthest_point_sampling, quat_from_yaw, quat_to_ma
 from adaptpnp.sim.world import World
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
+    FINGERTIP_CONTACT_BELOW_TCP_M,
     FINGERTIP_HALF_EXTENTS_M,
     HAND_ABOVE_FINGERTIP_M,
     TABLE_CLEARANCE_M,
@@ -85,6 +86,8 @@ TILTED_YAW_SLACK_RAD = math.radians(10.0)
 #: Goals tilted more than this (standing) have no well-defined lean direction: no pushing on for them.
 TILT_PUSH_ON_MAX_RAD = math.radians(75.0)
 #: Fingertip height above the table a push keeps to when the object is tall enough (1.6 cm or more), metres.
+#: Push heights are real fingertip heights: the push aims with ``FINGERTIP_CONTACT_BELOW_TCP_M`` (where contact
+#: with the fingertips begins), not the arm's deeper box model, and its motions are height-checked the same way.
 LOW_TIP_M = TABLE_CLEARANCE_M + 0.005
 #: The lowest fingertip height any push uses (a card thinner than 1.6 cm, pushed at its mid-height): the arm's
 #: table clearance plus 0.5 mm for the fingertips' sag while pushing, metres.
@@ -274,7 +277,7 @@ def push_heights(world: World, name: str, up: np.ndarray | None = None) -> tuple
         tip = max(LOW_TIP_M, low - top + 0.008)
     tallest = max(2 * float(world.get_pose(o).position[2]) - top for o in world.object_names)
     safe_tip = max(tallest, h) + 0.05
-    return top + tip + FINGERTIP_BELOW_TCP_M, top + safe_tip + FINGERTIP_BELOW_TCP_M
+    return top + tip + FINGERTIP_CONTACT_BELOW_TCP_M, top + safe_tip + FINGERTIP_CONTACT_BELOW_TCP_M
 
 
 def blocking_force(world: World, name: str, cfg: PushConfig) -> float:
@@ -319,21 +322,28 @@ def execute_push(
     if pos[2] < z_safe - 0.005:
         arm.move_linear((pos[0], pos[1], z_safe), speed=VERTICAL_SPEED)
     arm.transit((plan.start[0], plan.start[1], z_safe), orn, min_fingertip_z=z_safe - FINGERTIP_BELOW_TCP_M - 0.01)
-    arm.move_linear((plan.start[0], plan.start[1], z_push), orn, speed=VERTICAL_SPEED, stop_on_contact=name)
+    # the low moves are height-checked where the fingertips really are (push heights are real, see LOW_TIP_M)
+    arm.move_linear(
+        (plan.start[0], plan.start[1], z_push), orn, speed=VERTICAL_SPEED, stop_on_contact=name, mesh_tips=True
+    )
     if arm.contacts(name):
         arm.move_linear((plan.start[0], plan.start[1], z_safe), orn, speed=VERTICAL_SPEED)
         return "landed"
     if z_end != z_push:
         # level up to the contact, then up the incline
         touch = plan.end - plan.direction * (plan.length - min(level_m, plan.length))
-        stroke = arm.move_linear((touch[0], touch[1], z_push), orn, speed=cfg.speed, abort_if=jammed)
+        stroke = arm.move_linear((touch[0], touch[1], z_push), orn, speed=cfg.speed, abort_if=jammed, mesh_tips=True)
         if not stroke.aborted:
-            stroke = arm.move_linear((plan.end[0], plan.end[1], z_end), orn, speed=cfg.speed, abort_if=jammed)
+            stroke = arm.move_linear(
+                (plan.end[0], plan.end[1], z_end), orn, speed=cfg.speed, abort_if=jammed, mesh_tips=True
+            )
     else:
-        stroke = arm.move_linear((plan.end[0], plan.end[1], z_end), orn, speed=cfg.speed, abort_if=jammed)
+        stroke = arm.move_linear(
+            (plan.end[0], plan.end[1], z_end), orn, speed=cfg.speed, abort_if=jammed, mesh_tips=True
+        )
     here = np.asarray(stroke.position[:2], dtype=float)
     back = here - plan.direction * 0.005
-    arm.move_linear((back[0], back[1], float(stroke.position[2])), orn, speed=cfg.speed)
+    arm.move_linear((back[0], back[1], float(stroke.position[2])), orn, speed=cfg.speed, mesh_tips=True)
     arm.wait(cfg.settle_s)
     arm.move_linear((back[0], back[1], z_safe), orn, speed=VERTICAL_SPEED)
     return "blocked" if stroke.aborted else "pushed"
