@@ -75,24 +75,13 @@ def test_direct_grasp_of_the_flat_card_finds_no_grasp(seed: int) -> None:
 #: Seeds of the full oracle sequence: all ten reach the target (measured with the side-grasp placing tilted about the
 #: card's far edge, the lift up and back along the approach and the room below the fingers measured above the
 #: target pad; before these only 0, 1, 2, 6 and 8 did; 0 and 9 slid on release while the pad was not counted).
+#: Seeds 2 and 4 missed by 3.04 / 3.13 cm after the world-frame push (d1a8c48) until the release opened the fingers
+#: gradually: let go at once they sprang apart and flicked the pinched card 1-2 cm (docs/executor.md).
 ORACLE_SEEDS = list(SEEDS)
-#: Known misses since the push finds the resting face in the world (d1a8c48): the card rests on the ramp 5 mm and
-#: 10 degrees differently, and after the carry the release drags it 3.04 cm (seed 2) and 3.13 cm (seed 4) off the
-#: target, just past the 3 cm tolerance (before: 1.0 and 0.1 cm). The release's drag on the pad is the fragile part
-#: (docs/executor.md); marked, not hidden: pytest reports them as xfail, or xpass once fixed.
-RELEASE_DRAG_SEEDS = {2, 4}
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    "seed",
-    [
-        pytest.param(s, marks=pytest.mark.xfail(reason="release drags the card just past 3 cm", strict=False))
-        if s in RELEASE_DRAG_SEEDS
-        else s
-        for s in ORACLE_SEEDS
-    ],
-)
+@pytest.mark.parametrize("seed", ORACLE_SEEDS)
 def test_push_up_the_ramp_then_grasp_carry_release_reaches_the_target(seed: int) -> None:
     spec = get("slope").make_scene(seed)
     manager = EpisodeManager(max_episodes=1)

@@ -2,7 +2,8 @@
 
 For a top-down grasp the hand opens and lifts straight up. When a finger is under the object (a side
 grasp: the closing axis more than 30 degrees from horizontal, or tilted, as moveto sets such objects down
-tilted on their far edge), the fingers open (the hand rising if the lower finger would reach the table),
+tilted on their far edge), the fingers open gradually (``OPEN_SPEED``; the hand rising first if the lower finger
+would reach the table),
 the lower finger drops away from the object's underside as far as the table allows, and the hand
 withdraws horizontally back along its approach, briskly, before lifting.
 The object is then left to settle: ``object_fell`` when it ends off the table (its lowest point well
@@ -30,6 +31,9 @@ WITHDRAW_TRIES_M = (0.07, 0.05, 0.035, 0.025, 0.018)
 DROP_M = 0.025
 #: Speed of that withdrawal, m/s.
 WITHDRAW_SPEED = 0.25
+#: Speed at which the fingers of a finger-under hold open (total opening, m/s): let go at once, the fingers
+#: spring apart within 0.08 s and flick a pinched card 1-2 cm up and away (Slope seeds 2 and 4, docs/executor.md).
+OPEN_SPEED = 0.1
 
 
 def _move(
@@ -77,6 +81,17 @@ def withdrawal_poses(pos: Sequence[float], orn: Sequence[float]) -> list[tuple[f
     return [tuple(float(v) for v in q) for q in (drop, out, up)]  # type: ignore[misc]
 
 
+def _open_gently(arm: Arm, speed: float = OPEN_SPEED) -> None:
+    """Open the fingers fully at ``speed`` (total opening, m/s): the finger target moves in small steps, so the
+    pinch eases off and the object is let down rather than flicked by fingers springing apart."""
+    start = arm.aperture()
+    dt = 4 * arm.world.time_step
+    n = max(1, math.ceil((MAX_APERTURE_M - start) / (speed * dt)))
+    for k in range(1, n + 1):
+        arm._finger_target = (start + (MAX_APERTURE_M - start) * k / n) / 2
+        arm.wait(dt)
+
+
 def _retract(arm: Arm, orn: tuple) -> None:
     """Lift the opened hand clear: straight up, else back along its approach axis, else a shorter way up.
 
@@ -120,10 +135,10 @@ def release(world: World, arm: Arm) -> SkillResult:
             room = support_clearance(world, arm.finger_corners(pos, orn)) - (TABLE_CLEARANCE_M + 0.002)
             travel = (MAX_APERTURE_M - arm.aperture()) / 2 * abs(float(rot[2, 1]))
             rise = max(0.0, travel - room)
-            arm._finger_target = MAX_APERTURE_M / 2
             if rise > 0:
                 arm.move_linear((pos[0], pos[1], pos[2] + rise), orn, speed=0.03)
-            arm.wait(0.4)
+            _open_gently(arm)
+            arm.wait(0.2)
             # drop the lower finger away from the object's underside as far as the table allows, then pull
             # it out horizontally and briskly (a slow drag turns the object resting on it)
             here = np.asarray(arm.fk(arm._q_cmd)[0])
