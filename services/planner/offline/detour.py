@@ -16,8 +16,8 @@ corners, seen from above):
 - the object's swept footprint along a segment clears an obstacle exactly when the centre's segment misses that
   polygon; the path is the shortest one over the visibility graph of the corners of each polygon's bounding
   rectangle along the obstacle's heading (:data:`CORNER_OFFSET_M` beyond it), each vertex on the table and within
-  reach, and each leg's pusher start (behind the object, :data:`PUSHER_BACK_M` beyond its outline) clear of every
-  body.
+  reach, and each leg's pusher (behind the object, :data:`PUSHER_BACK_M` beyond its outline) clear of every body
+  where it starts and within reach where it starts and ends.
 
 A start or target inside an obstacle's grown polygon (a target set against a fixture's face, an object lying close to
 a block) is checked against that obstacle's polygon for the object's footprint at its current heading only, without
@@ -35,7 +35,7 @@ import numpy as np
 
 from adaptpnp.contracts import ObjectDescription, SceneDescription
 from adaptpnp.geometry import box_corners, quat_from_yaw
-from services.planner.offline.reach import within_reach
+from services.planner.offline.reach import MIN_REACH_M, base_distance, max_planar_reach
 
 Point = tuple[float, float]
 
@@ -51,6 +51,9 @@ CORNER_OFFSET_M = 0.01
 PUSHER_BACK_M = 0.06
 #: Each waypoint costs as much as this much more path (a push step of its own, with its own drift), metres.
 WAYPOINT_COST_M = 0.05
+#: A plan's path keeps its waypoints and pusher this far inside the reach model (grounding then finds the rest of the
+#: path from where a push left the object, a few centimetres off, without the margin), metres.
+PLAN_REACH_MARGIN_M = 0.03
 #: Paths with more waypoints than this are not proposed (each is a push step).
 MAX_WAYPOINTS = 3
 #: Directions of the polygon that stands for the clearance disc.
@@ -265,12 +268,19 @@ def find_detour(
     obstacles: Sequence[ObjectDescription],
     *,
     target_yaw: float | None = None,
+    reach_margin: float = 0.0,
 ) -> Detour | None:
     """The push path of ``obj`` from where it lies to ``goal`` around ``obstacles``, or None.
 
     None when the straight way is clear (no detour needed) or when no path of at most :data:`MAX_WAYPOINTS` waypoints
-    keeps clear (then the straight push is all there is). See the module docstring for the geometry.
+    keeps clear (then the straight push is all there is). See the module docstring for the geometry. Waypoints and the
+    pusher keep ``reach_margin`` inside the reach model.
     """
+
+    def within_reach(d: SceneDescription, x: float, y: float) -> bool:
+        r = base_distance(d, x, y)
+        return MIN_REACH_M + reach_margin <= r <= max_planar_reach(d) - reach_margin
+
     start = (float(obj.position[0]), float(obj.position[1]))
     fp = _footprint(obj, headings_of(obj, target_yaw))
     grown = _grown(obstacles, fp, start, goal, _footprint(obj, [math.radians(obj.yaw_deg)]))
@@ -296,6 +306,8 @@ def find_detour(
         ux, uy = (b[0] - a[0]) / length, (b[1] - a[1]) / length
         back = max(-(x * ux + y * uy) for x, y in fp) + PUSHER_BACK_M
         s = (a[0] - back * ux, a[1] - back * uy)
+        if not within_reach(d, *s) or not within_reach(d, b[0] - back * ux, b[1] - back * uy):
+            return False  # the hand pushes from behind the object: from there to the leg's end it must reach
         return all(point_polygon_distance(o, s) >= CLEARANCE_M for o in outlines)
 
     def leg_free(a: Point, b: Point) -> bool:

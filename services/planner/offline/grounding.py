@@ -356,7 +356,7 @@ def waypoint_region(s: Scene) -> GroundedRegion:
         raise PlannerError(
             ErrorCode.invalid_request, "place 'waypoint' needs a target pose or region in the scene description"
         )
-    detour = s.push_detour()
+    detour = s.push_detour(planning=False)
     if detour is None:
         blocked = s.push_blocked()
         if blocked:

@@ -20,7 +20,7 @@ import numpy as np
 from adaptpnp.contracts import ErrorCode, ObjectDescription, SceneDescription
 from adaptpnp.geometry import quat_to_matrix, yaw_of
 from services.planner.base import PlannerError, movable_object_names
-from services.planner.offline.detour import Detour, blocked_by, find_detour
+from services.planner.offline.detour import PLAN_REACH_MARGIN_M, Detour, blocked_by, find_detour
 from services.planner.offline.footprints import footprint_distance, footprint_gap, footprints_touch, in_footprint
 from services.planner.offline.reach import fixture_foot
 
@@ -332,15 +332,19 @@ class Scene:
         out = [f for f in self.fixtures if f.name not in skip]
         return out + [b for b in self.others if b.name in immovable]
 
-    def push_detour(self, immovable: frozenset[str] | None = None) -> Detour | None:
+    def push_detour(self, immovable: frozenset[str] | None = None, *, planning: bool = True) -> Detour | None:
         """The push path around what blocks the object's straight push to its target
         (:func:`~services.planner.offline.detour.find_detour` against :meth:`push_obstacles`), or None when the
-        straight way is clear, there is no target point, or no path of few enough waypoints keeps clear."""
+        straight way is clear, there is no target point, or no path of few enough waypoints keeps clear. A plan's path
+        (``planning``) keeps :data:`~services.planner.offline.detour.PLAN_REACH_MARGIN_M` inside the reach model, the
+        grounding of its next waypoint (not ``planning``) none."""
         tp = self.target_point()
         if tp is None:
             return None
         target_yaw = yaw_of(self.d.target_pose.orientation) if self.d.target_pose is not None else None
-        return find_detour(self.d, self.obj, (tp[0], tp[1]), self.push_obstacles(immovable), target_yaw=target_yaw)
+        margin = PLAN_REACH_MARGIN_M if planning else 0.0
+        obstacles = self.push_obstacles(immovable)
+        return find_detour(self.d, self.obj, (tp[0], tp[1]), obstacles, target_yaw=target_yaw, reach_margin=margin)
 
     def push_blocked(self) -> tuple[str, ...]:
         """The bodies of :meth:`push_obstacles` the object's straight push to its target would meet (swept footprint
