@@ -16,16 +16,19 @@ candidates here are drawn in that family, then settled like any other candidate
 2. **Orientation.** The object's face that is down now is laid against the fixture's face (its outward
    normal turned to the fixture face's inward normal), and of its two other axes the one most aligned with
    the push (the horizontal direction into the face) points up the face (along the face's steepest ascent):
-   the edge that leads the push is the one that rode up. Candidates after the first of each face turn about
-   the face normal by up to ``min(yaw_range_rad, 5 degrees)`` (a push does not turn an object that is up on
-   a fixture; it aligns the heading on the table before).
+   the edge that leads the push is the one that rode up. When the other horizontal axis is the longer one (the
+   object lies across the face, as a card before a turned wall), candidates with the longer axis leading are
+   drawn too, after the others (the push turns the object on the table first; a longer leading side stands it
+   higher up the face, clear of the fixture's top for a grasp); the ranking's grasp check decides. Candidates
+   after the first of each (face, axis) turn about the face normal by up to ``min(yaw_range_rad, 5 degrees)``
+   (a push does not turn an object that is up on a fixture; it aligns the heading on the table before).
 3. **Position.** Across the face: where the object is now (its centre projected on the face's horizontal
    direction), plus up to ``position_radius_m`` for later candidates, kept on the face. Up the face: the
    object's lowest point on the support under it (the table, or a fixture other than the face's own, like a
    slot's floor), plus, for later candidates, up to the face's height (whether it stays up there is for the
    simulation to say: on a slippery chamfer it slides back down, on a grippy ramp it stays).
 
-Candidate ``k`` uses face ``k mod F``; candidates ``0..F-1`` are the unjittered ones.
+Candidate ``k`` uses pair ``k mod F`` of the (face, leading axis) pairs; candidates ``0..F-1`` are the unjittered ones.
 """
 
 from __future__ import annotations
@@ -197,8 +200,23 @@ def _support_below(request: SampleRequest, face: Face, x: float, y: float) -> fl
     return max(tops) if tops else None
 
 
-def against_orientation(current_q: Sequence[float], face: Face) -> np.ndarray:
-    """Rotation matrix of the object laid on ``face`` (see the module docstring, step 2)."""
+def leading_axes(current_q: Sequence[float], face: Face, size: Sequence[float] | None = None) -> list[int]:
+    """The body axes that may lead the push up ``face``: the one most aligned with the push, then, when ``size`` is
+    given and the other horizontal axis is longer, that one too (see the module docstring, step 2)."""
+    m = quat_to_matrix(current_q)
+    i_down = int(np.argmax(np.abs(m[2, :])))
+    push = -face.normal.copy()
+    push[2] = 0.0
+    push /= max(np.linalg.norm(push), 1e-9)
+    others = sorted((j for j in range(3) if j != i_down), key=lambda j: -abs(float(m[:, j] @ push)))
+    if size is not None and float(size[others[1]]) > float(size[others[0]]) + 1e-6:
+        return others
+    return others[:1]
+
+
+def against_orientation(current_q: Sequence[float], face: Face, lead: int | None = None) -> np.ndarray:
+    """Rotation matrix of the object laid on ``face`` (see the module docstring, step 2); ``lead`` is the body axis
+    that points up the face (default: the one most aligned with the push)."""
     m = quat_to_matrix(current_q)
     i_down = int(np.argmax(np.abs(m[2, :])))
     down_b = np.zeros(3)
@@ -206,8 +224,7 @@ def against_orientation(current_q: Sequence[float], face: Face) -> np.ndarray:
     push = -face.normal.copy()
     push[2] = 0.0
     push /= max(np.linalg.norm(push), 1e-9)
-    others = [j for j in range(3) if j != i_down]
-    j_up = max(others, key=lambda j: abs(float(m[:, j] @ push)))
+    j_up = leading_axes(current_q, face)[0] if lead is None else lead
     up_b = np.zeros(3)
     up_b[j_up] = math.copysign(1.0, float(m[:, j_up] @ push))  # body axis leading the push
     body = np.column_stack([down_b, up_b, np.cross(down_b, up_b)])
@@ -248,13 +265,18 @@ def generate_against(request: SampleRequest, sample_ids: Sequence[int], fixture:
     current = current_poses(request)[obj.name]
     lateral0 = np.asarray(current.position, dtype=float)
     usable: list[tuple[Face, np.ndarray, float]] = []
-    for face in faces_for(request, fixture, current.position):
-        if face.up[2] < 0.05:
-            continue
-        rot = against_orientation(current.orientation, face)
-        placed = _place_on(request, face, rot, float((lateral0 - face.centre) @ face.across), 0.0, None)
-        if placed is not None:
-            usable.append((face, rot, placed[1]))
+    faces = [f for f in faces_for(request, fixture, current.position) if f.up[2] >= 0.05]
+    # every face with the most aligned axis leading first; then, where the other is longer, with that one leading
+    # (it stands the object higher up the face: a card turned across a wall has its long side leading again)
+    for rank in (0, 1):
+        for face in faces:
+            axes = leading_axes(current.orientation, face, obj.size)
+            if rank >= len(axes):
+                continue
+            rot = against_orientation(current.orientation, face, axes[rank])
+            placed = _place_on(request, face, rot, float((lateral0 - face.centre) @ face.across), 0.0, None)
+            if placed is not None:
+                usable.append((face, rot, placed[1]))
     if not usable:
         return None
     turn_max = min(float(request.yaw_range_rad), FACE_TURN_MAX_RAD)
@@ -289,5 +311,6 @@ __all__ = [
     "faces_for",
     "fixture_group",
     "generate_against",
+    "leading_axes",
     "place_fixture",
 ]
