@@ -1,11 +1,14 @@
 """Tools' working geometry, shared by the executor's tool skill (which strokes with them) and the twin (which
 samples where the tool stands at a tool step's sub-goal).
 
-A tool is a movable object whose longest box part is a shaft along its body x axis (the handle, grasped
-top-down :data:`GRASP_FROM_END_M` from its -x end, or nearer its centre of mass for a long or heavy tool:
-:func:`grip_from_end`). A head box at the +x end reaching to one side makes an L
-**hook** (it pulls along -x with the head's inner face, the object in the pocket between head and shaft); a
-symmetric head (a T) or none makes a **pusher** (it pushes along +x with the end face).
+A tool is a movable object whose longest box part is a shaft (the handle), whichever body axis it lies along:
+its geometry is worked out in the **tool frame** (:func:`tool_frame`): x along the shaft toward the working end,
+z the side that is up as the tool lies (the tool's thinnest extent across the shaft when no pose is given), y
+completing the frame. The handle is grasped top-down :data:`GRASP_FROM_END_M` from its -x end, or nearer its
+centre of mass for a long or heavy tool (:func:`grip_from_end`). A head box at the +x end reaching to one side
+makes an L **hook** (it pulls along -x with the head's inner face, the object in the pocket between head and
+shaft); a symmetric head (a T) or none makes a **pusher** (it pushes along +x with the end face). Poses of the
+tool frame and of the body convert with :func:`tool_pose_of` and :func:`body_pose_of`.
 """
 
 from __future__ import annotations
@@ -17,7 +20,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from adaptpnp.contracts.scene import BoxPart, ObjectSpec
-from adaptpnp.geometry import box_corners
+from adaptpnp.geometry import box_corners, matrix_to_quat, pose_multiply, quat_conjugate, quat_multiply, quat_to_matrix
+
+Quat = tuple[float, float, float, float]
+Transform = tuple[tuple[float, float, float], Quat]
 
 #: The tool is grasped at least this far from its handle's end, metres.
 GRASP_FROM_END_M = 0.05
@@ -38,7 +44,7 @@ TOOL_LIFT_M = 0.004
 
 @dataclass(frozen=True)
 class ToolGeometry:
-    """Where a tool is held and which face does the work, in the tool's body frame (x: handle end -> working end)."""
+    """Where a tool is held and which face does the work, in the tool frame (x: handle end -> working end; z up)."""
 
     kind: str  # "hook" (pulls along -x with the head's inner face) or "pusher" (pushes along +x with the end face)
     grasp: tuple[float, float]  # grasp point (x, y)
@@ -48,11 +54,73 @@ class ToolGeometry:
     shaft_inner_y: float  # hook: y of the shaft's side facing the pocket (else the shaft's centre line)
     side: float  # hook: +1 when the head reaches +y from the shaft, -1 for -y; pusher: 0
     height: float  # thickness of the tool along z
+    frame: Quat = (0.0, 0.0, 0.0, 1.0)  # the tool frame's orientation in the body frame (:func:`tool_frame`)
 
 
 def _part_bounds(part: BoxPart) -> tuple[np.ndarray, np.ndarray]:
     corners = box_corners(part.pose.position, part.pose.orientation, part.size)
     return corners.min(axis=0), corners.max(axis=0)
+
+
+def tool_frame(spec: ObjectSpec, orientation: Sequence[float] | None = None) -> Quat:
+    """The tool frame's orientation in the body frame, from the tool's geometry, not its axis labels.
+
+    x: the long axis of the longest box (the shaft), pointing toward the other boxes (the head) when there are
+    any; z: of the shaft's two other axes, the one nearer world up when the body's world ``orientation`` is given
+    (pointing up), else the one across which the whole tool is thinnest (ties: the one nearer body z); y = z x x.
+    A tool described with its shaft along body x and lying flat, body z up, has the identity frame.
+    """
+    parts = spec.parts or [BoxPart(size=spec.size)]
+    shaft_i = max(range(len(parts)), key=lambda i: max(parts[i].size))
+    shaft = parts[shaft_i]
+    axes = quat_to_matrix(shaft.pose.orientation)
+    k = int(np.argmax(shaft.size))
+    x = axes[:, k]
+    heads = [pt for i, pt in enumerate(parts) if i != shaft_i]
+    if heads:
+        centre = np.mean([np.asarray(pt.pose.position) for pt in heads], axis=0)
+        if float((centre - np.asarray(shaft.pose.position)) @ x) < 0:
+            x = -x
+    across = [i for i in range(3) if i != k]
+    if orientation is not None:
+        world = quat_to_matrix(orientation)
+        up_i = max(across, key=lambda i: (abs(float((world @ axes[:, i])[2])), -i))
+        z = axes[:, up_i] * (1.0 if float((world @ axes[:, up_i])[2]) >= 0 else -1.0)
+    else:
+        corners = np.concatenate([box_corners(pt.pose.position, pt.pose.orientation, pt.size) for pt in parts])
+        spans = {i: float(np.ptp(corners @ axes[:, i])) for i in across}
+        up_i = min(across, key=lambda i: (round(spans[i], 6), -abs(float(axes[2, i]))))
+        z = axes[:, up_i] * (1.0 if float(axes[2, up_i]) >= 0 else -1.0)
+    m = np.column_stack([x, np.cross(z, x), z])
+    if np.allclose(m, np.eye(3), atol=1e-12):
+        return (0.0, 0.0, 0.0, 1.0)
+    return matrix_to_quat(m)
+
+
+def tool_pose_of(geometry: ToolGeometry, body_pose: Transform) -> Transform:
+    """The world pose of the tool frame of a tool whose body is at ``body_pose``."""
+    return pose_multiply(body_pose, ((0.0, 0.0, 0.0), geometry.frame))  # type: ignore[return-value]
+
+
+def body_pose_of(geometry: ToolGeometry, tool_pose: Transform) -> Transform:
+    """The world pose of the body whose tool frame is at ``tool_pose``."""
+    return pose_multiply(tool_pose, ((0.0, 0.0, 0.0), quat_conjugate(geometry.frame)))  # type: ignore[return-value]
+
+
+def _in_tool_frame(part: BoxPart, frame: Quat) -> BoxPart:
+    """A part posed in the tool frame instead of the body frame (the same box)."""
+    if frame == (0.0, 0.0, 0.0, 1.0):
+        return part
+    inverse = quat_conjugate(frame)
+    position = quat_to_matrix(inverse) @ np.asarray(part.pose.position, dtype=float)
+    orientation = quat_multiply(inverse, part.pose.orientation)
+    return part.model_copy(
+        update={
+            "pose": part.pose.model_copy(
+                update={"position": tuple(float(v) for v in position), "orientation": orientation}
+            )
+        }
+    )
 
 
 def grip_from_end(spec: ObjectSpec, handle_end_x: float, face_x: float, least_m: float = GRASP_FROM_END_M) -> float:
@@ -69,25 +137,30 @@ def grip_from_end(spec: ObjectSpec, handle_end_x: float, face_x: float, least_m:
     return float(min(max(least_m, by_weight, by_reach), (face_x - handle_end_x) / 2))
 
 
-def tool_geometry(spec: ObjectSpec, grasp_from_end_m: float = GRASP_FROM_END_M) -> ToolGeometry:
-    """The tool's working geometry from its spec, gripped where :func:`grip_from_end` says (at least
-    ``grasp_from_end_m`` from the handle's end); ``ValueError`` saying why the body is no usable tool."""
-    geometry, handle_end_x = _working_geometry(spec, grasp_from_end_m)
+def tool_geometry(
+    spec: ObjectSpec, grasp_from_end_m: float = GRASP_FROM_END_M, orientation: Sequence[float] | None = None
+) -> ToolGeometry:
+    """The tool's working geometry from its spec, in its tool frame (:func:`tool_frame`, with the body's world
+    ``orientation`` when known), gripped where :func:`grip_from_end` says (at least ``grasp_from_end_m`` from the
+    handle's end); ``ValueError`` saying why the body is no usable tool."""
+    frame = tool_frame(spec, orientation)
+    geometry, handle_end_x = _working_geometry(spec, grasp_from_end_m, frame)
     from_end = grip_from_end(spec, handle_end_x, geometry.face_x, grasp_from_end_m)
-    return replace(geometry, grasp=(handle_end_x + from_end, geometry.grasp[1]))
+    return replace(geometry, grasp=(handle_end_x + from_end, geometry.grasp[1]), frame=frame)
 
 
-def _working_geometry(spec: ObjectSpec, grasp_from_end_m: float) -> tuple[ToolGeometry, float]:
-    """The geometry gripped ``grasp_from_end_m`` from the handle's end, and the body x of that end."""
-    parts = spec.parts or [BoxPart(size=spec.size)]
+def _working_geometry(spec: ObjectSpec, grasp_from_end_m: float, frame: Quat) -> tuple[ToolGeometry, float]:
+    """The geometry (in the tool frame ``frame``) gripped ``grasp_from_end_m`` from the handle's end, and the x of
+    that end."""
+    parts = [_in_tool_frame(pt, frame) for pt in (spec.parts or [BoxPart(size=spec.size)])]
     bounds = [_part_bounds(pt) for pt in parts]
     extents = [hi - lo for lo, hi in bounds]
     shaft_i = max(range(len(parts)), key=lambda i: extents[i][0])
     s_lo, s_hi = bounds[shaft_i]
     if extents[shaft_i][0] < 2.5 * extents[shaft_i][1]:
         raise ValueError(
-            f"{spec.name!r} has no shaft along its body x axis (its longest box is "
-            f"{extents[shaft_i][0]:.3f} x {extents[shaft_i][1]:.3f} m); a tool's handle must lie along body x"
+            f"{spec.name!r} has no shaft: its longest box is {extents[shaft_i][0]:.3f} m long and "
+            f"{extents[shaft_i][1]:.3f} m wide; a tool's handle must be at least 2.5 times as long as it is wide"
         )
     width = float(extents[shaft_i][1])
     grasp = (float(s_lo[0] + grasp_from_end_m), float((s_lo[1] + s_hi[1]) / 2))

@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from adaptpnp.camera import intrinsics_for, oblique_camera, top_down_camera
 from adaptpnp.contracts.common import Pose
-from adaptpnp.contracts.scene import CameraSpec, FixtureSpec, RobotSpec, Shape, TableSpec
+from adaptpnp.contracts.scene import CameraSpec, FixtureSpec, ObjectSpec, RobotSpec, Shape, TableSpec
+from adaptpnp.geometry import box_corners, quat_conjugate, quat_multiply, quat_to_matrix
 
 #: Position (metres) and yaw (radians) noise of the paper's randomisation: +-5 cm, +-30 degrees.
 POSITION_NOISE_M = 0.05
@@ -75,3 +77,37 @@ def target_pad(center: tuple[float, float], name: str = "pad", side: float = PAD
         color=(0.75, 0.72, 0.6, 1.0),
         pose=Pose(position=(center[0], center[1], PAD_HEIGHT_M / 2)),
     )
+
+
+def relabel_axes(obj: ObjectSpec, rotation: Sequence[float]) -> ObjectSpec:
+    """The same physical object described in a body frame turned by ``rotation`` (a quaternion that maps the new
+    body axes onto the old: a quarter turn about x, say, puts the old body z along the new body y).
+
+    Its world geometry is unchanged: the world orientation becomes ``q * rotation``, a compound's parts are posed
+    in the new frame and ``size`` is their bounding box, a plain box's size is permuted. ``rotation`` must turn
+    axes onto axes (multiples of 90 degrees) so that the box stays a box; meshes are not relabelled (their frame
+    is the mesh file's).
+    """
+    r = quat_to_matrix(rotation)
+    if not np.allclose(np.abs(r), np.round(np.abs(r)), atol=1e-9):
+        raise ValueError("relabel_axes takes a rotation that turns axes onto axes (multiples of 90 degrees)")
+    r = np.round(r)  # exactly a signed permutation: sizes and positions are permuted, not rounded off
+    if obj.mesh is not None:
+        raise ValueError(f"{obj.name!r} is a mesh: its body frame is the mesh's own")
+    inverse = quat_conjugate(rotation)
+    orientation = quat_multiply(obj.pose.orientation, rotation)
+    pose = obj.pose.model_copy(update={"orientation": orientation})
+    if obj.parts is None:
+        size = tuple(float(v) for v in np.abs(r.T) @ np.asarray(obj.size))
+        return obj.model_copy(update={"size": size, "pose": pose})
+    parts = []
+    for pt in obj.parts:
+        position = tuple(float(v) for v in r.T @ np.asarray(pt.pose.position))
+        parts.append(
+            pt.model_copy(
+                update={"pose": Pose(position=position, orientation=quat_multiply(inverse, pt.pose.orientation))}
+            )
+        )
+    corners = np.concatenate([box_corners(pt.pose.position, pt.pose.orientation, pt.size) for pt in parts])
+    size = tuple(float(v) for v in corners.max(axis=0) - corners.min(axis=0))
+    return ObjectSpec.model_validate({**obj.model_dump(), "size": size, "pose": pose, "parts": parts})

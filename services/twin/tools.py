@@ -25,7 +25,15 @@ from adaptpnp.contracts.plan import Primitive
 from adaptpnp.contracts.twin import SampleRequest
 from adaptpnp.geometry import box_corners, pose_multiply, with_heading, yaw_of
 from adaptpnp.panda import FINGERTIP_BELOW_TCP_M, top_down_orientation
-from adaptpnp.tools import STROKE_GAP_M, TOOL_LIFT_M, ToolGeometry, tool_geometry, tool_origin_behind
+from adaptpnp.tools import (
+    STROKE_GAP_M,
+    TOOL_LIFT_M,
+    ToolGeometry,
+    body_pose_of,
+    tool_geometry,
+    tool_origin_behind,
+    tool_pose_of,
+)
 from services.twin.candidates import resting_offset
 from services.twin.reach import HandPose, push_direction
 from services.twin.scene import current_poses
@@ -51,7 +59,7 @@ def _geometry(request: SampleRequest, tool: str) -> ToolGeometry | None:
     if tool not in names or tool == request.step.object:
         return None
     try:
-        return tool_geometry(request.scene.object(tool))
+        return tool_geometry(request.scene.object(tool), orientation=current_poses(request)[tool].orientation)
     except ValueError:
         return None
 
@@ -76,7 +84,9 @@ def place_tool(
     reasons = []
     for gap in TOOL_GAPS_M:
         xy, yaw = tool_origin_behind(geometry, hull, pose.position, u, gap)
-        orn = with_heading(current[tool].orientation, yaw)
+        # the tool frame turned to the stroke's heading, as it lies now; the body's orientation follows from it
+        frame_now = tool_pose_of(geometry, current[tool].as_tuple())[1]
+        orn = body_pose_of(geometry, ((0.0, 0.0, 0.0), with_heading(frame_now, yaw)))[1]
         z = request.scene.table.height + resting_offset(tool_spec, orn)
         placement = Placement(sample_id, (float(xy[0]), float(xy[1]), float(z)), orn)
         with world.lock:
@@ -98,8 +108,9 @@ def tool_hand_poses(request: SampleRequest, tool_pose: Pose, pose: Pose) -> list
     u = push_direction(request.scene, current, pose)
     bottom = float(box_corners(tool_pose.position, tool_pose.orientation, spec.size)[:, 2].min())
     z = bottom + TOOL_LIFT_M + GRIP_ABOVE_BOTTOM_M + FINGERTIP_BELOW_TCP_M
-    orn = (top_down_orientation(yaw_of(tool_pose.orientation)),)
-    grip, _ = pose_multiply(tool_pose.as_tuple(), ((geometry.grasp[0], geometry.grasp[1], 0.0), (0, 0, 0, 1)))
+    frame = tool_pose_of(geometry, tool_pose.as_tuple())
+    orn = (top_down_orientation(yaw_of(frame[1])),)
+    grip, _ = pose_multiply(frame, ((geometry.grasp[0], geometry.grasp[1], 0.0), (0, 0, 0, 1)))
     out = []
     for label, back in (("tool at the sub-goal", 0.0), ("tool stroke pre-contact", STROKE_GAP_M)):
         xy = np.asarray(grip[:2], dtype=float) - back * u

@@ -16,6 +16,7 @@ import pybullet as p
 import pytest
 
 from adaptpnp.benchmarks import get
+from adaptpnp.benchmarks.common import relabel_axes
 from adaptpnp.benchmarks.tool_hook import make_hook
 from adaptpnp.benchmarks.tool_hook import oracle_plan as hook_oracle
 from adaptpnp.benchmarks.tool_pusher import make_pusher
@@ -23,10 +24,11 @@ from adaptpnp.benchmarks.tool_pusher import oracle_plan as pusher_oracle
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.execution import EpisodeCreate, StepRequest
 from adaptpnp.contracts.plan import PlanStep, Primitive
-from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.contracts.scene import ObjectSpec, SceneSpec
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.geometry import quat_from_yaw
+from adaptpnp.geometry import quat_angle, quat_from_axis_angle, quat_from_yaw, quat_multiply
 from adaptpnp.sim.world import World
+from adaptpnp.tools import tool_pose_of
 from services.executor.episodes import EpisodeManager
 from services.executor.skills.planar import footprint
 from services.executor.skills.tool import ToolConfig, plan_stroke, tool_geometry
@@ -109,6 +111,46 @@ def test_tool_geometry_tells_a_hook_from_a_pusher() -> None:
         tool_geometry(cube)
 
 
+#: Relabellings of a tool's body frame (new axes onto old): shaft along body y, thickness along body y, body z
+#: pointing down (the same tool described upside down), and a turn about all three axes.
+RELABELS = {
+    "shaft along y": quat_from_axis_angle((0.0, 0.0, 1.0), math.pi / 2),
+    "thin along y": quat_from_axis_angle((1.0, 0.0, 0.0), math.pi / 2),
+    "z down": quat_from_axis_angle((1.0, 0.0, 0.0), math.pi),
+    "all turned": quat_multiply(
+        quat_from_axis_angle((0.0, 0.0, 1.0), math.pi / 2), quat_from_axis_angle((1.0, 0.0, 0.0), -math.pi / 2)
+    ),
+}
+
+
+def relabelled_scene(name: str, seed: int, relabel: str):  # type: ignore[no-untyped-def]
+    """The task's scene with its tool described in another body frame: physically the same tool, same place."""
+    spec = get(name).make_scene(seed)
+    tool = TOOLS[name]
+    objects = [relabel_axes(o, RELABELS[relabel]) if o.name == tool else o for o in spec.objects]
+    return type(spec).model_validate({**spec.model_dump(), "objects": [o.model_dump() for o in objects]})
+
+
+@pytest.mark.parametrize("relabel", sorted(RELABELS))
+@pytest.mark.parametrize("name", sorted(TOOLS))
+def test_a_tools_geometry_does_not_depend_on_which_body_axes_describe_it(name: str, relabel: str) -> None:
+    """Same tool, other axis labels: the same kind, grip, working face and lane, and its tool frame lies in the
+    world where the benchmark tool's body frame lies (the benchmark tool's tool frame is its body frame)."""
+    tool = TOOLS[name]
+    bench = get(name).make_scene(3).object(tool)
+    other = relabelled_scene(name, 3, relabel).object(tool)
+    assert other.size != bench.size or relabel == "z down"
+    g0 = tool_geometry(bench, orientation=bench.pose.orientation)
+    g1 = tool_geometry(other, orientation=other.pose.orientation)
+    assert g0.frame == (0.0, 0.0, 0.0, 1.0)
+    assert (g1.kind, g1.side) == (g0.kind, g0.side)
+    for field in ("grasp", "face_x", "lane_y", "shaft_inner_y", "handle_width", "height"):
+        assert getattr(g1, field) == pytest.approx(getattr(g0, field), abs=1e-9), field
+    pos, orn = tool_pose_of(g1, other.pose.as_tuple())
+    assert pos == pytest.approx(bench.pose.position, abs=1e-12)
+    assert quat_angle(orn, bench.pose.orientation) < 1e-9
+
+
 @pytest.mark.parametrize("yaw", [0.0, 0.4, -0.5])
 def test_a_hook_stroke_puts_the_blade_behind_the_object_and_the_shaft_beside_it(yaw: float) -> None:
     block = ObjectSpec(name="block", size=(0.06, 0.06, 0.05), mass=0.2, pose=Pose(position=(0.95, 0.02, 0.025)))
@@ -168,10 +210,11 @@ def test_both_tasks_are_reproducible_randomised_and_need_the_tool() -> None:
                 assert math.hypot(obj[0], obj[1]) < 0.8 and math.hypot(region[0], region[1]) > 0.94
 
 
-def _manager_episode(name: str, seed: int) -> tuple[EpisodeManager, str]:
+def _manager_episode(name: str, seed: int, spec: SceneSpec | None = None) -> tuple[EpisodeManager, str]:
     manager = EpisodeManager(max_episodes=1)
     episode = f"{name}-{seed}"
-    manager.create(EpisodeCreate(episode_id=episode, scene=get(name).make_scene(seed), seed=seed))
+    scene = get(name).make_scene(seed) if spec is None else spec
+    manager.create(EpisodeCreate(episode_id=episode, scene=scene, seed=seed))
     return manager, episode
 
 
@@ -225,13 +268,14 @@ def _twin_subgoal(spec, poses: dict[str, Pose], step: PlanStep, seed: int) -> Po
     return min(result.candidates, key=lambda c: math.dist(c.pose.position[:2], anchor[:2])).pose
 
 
-def run_oracle(name: str, seed: int) -> tuple[bool, float, list[str]]:
-    """Drive the task's oracle plan through the executor; (object inside the region, wall seconds, errors)."""
+def run_oracle(name: str, seed: int, spec: SceneSpec | None = None) -> tuple[bool, float, list[str]]:
+    """Drive the task's oracle plan through the executor (on ``spec``, by default the task's scene of ``seed``);
+    (object inside the region, wall seconds, errors)."""
     t0 = time.perf_counter()
-    manager, episode = _manager_episode(name, seed)
+    spec = get(name).make_scene(seed) if spec is None else spec
+    manager, episode = _manager_episode(name, seed, spec)
     errors: list[str] = []
     try:
-        spec = get(name).make_scene(seed)
         obs = manager.observation(episode, depth=False)
         plan = (hook_oracle if name == "tool_hook" else pusher_oracle)(obs.description)
         poses = obs.object_poses
@@ -336,6 +380,18 @@ def test_a_tool_that_slipped_in_the_hand_is_set_down_and_grasped_again() -> None
         assert any("grasped it again" in line for line in result.log), result.log
         assert result.success, result.message
         assert arm.holding == "pusher"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(TOOLS))
+def test_a_tool_described_with_other_axes_does_the_same_job(name: str) -> None:
+    """The oracle plan with the tool relabelled (before: 'no shaft along its body x axis', or 'does not lie flat'
+    for the tool described upside down) succeeds where the benchmark tool does."""
+    rows = []
+    for seed, relabel in ((0, "shaft along y"), (1, "z down"), (2, "all turned")):
+        ok, _, errors = run_oracle(name, seed, relabelled_scene(name, seed, relabel))
+        rows.append((seed, relabel, ok, errors))
+    assert all(ok for _, _, ok, _ in rows), rows
 
 
 def long_hook_scene(seed: int, scale: float = 1.5):  # type: ignore[no-untyped-def]

@@ -18,10 +18,11 @@ A tool step is the ``push`` primitive with ``params["tool"] = "<tool name>"``:
    (planar; a tool controls the object's position, not its heading), and rests the tool on the
    table, still held, so a following ``release`` just opens the fingers.
 
-Tool geometry comes from the tool's spec (:func:`tool_geometry`): the longest box is the shaft,
-along the body x axis; a head box at the +x end reaching to one side makes an L **hook** (it pulls
-with the head's inner face, the object in the pocket between head and shaft); a symmetric head (a T)
-or none makes a **pusher** (it pushes with the +x end face).
+Tool geometry comes from the tool's spec and how it lies (:func:`tool_geometry`, in the tool frame of
+:func:`adaptpnp.tools.tool_frame`): the longest box is the shaft, whichever body axis it lies along; a
+head box at its working end reaching to one side makes an L **hook** (it pulls with the head's inner
+face, the object in the pocket between head and shaft); a symmetric head (a T) or none makes a
+**pusher** (it pushes with the end face).
 
 Failures (closed set): ``push_stalled`` (strokes stopped making progress, or the object is
 jammed: the tool met a force far above what sliding it takes), ``slipped`` (the tool dropped out
@@ -58,8 +59,10 @@ from adaptpnp.tools import (
     STROKE_GAP_M,
     TOOL_LIFT_M,
     ToolGeometry,
+    body_pose_of,
     tool_geometry,
     tool_origin_behind,
+    tool_pose_of,
 )
 from services.executor.arm import (
     FINGERTIP_BELOW_TCP_M,
@@ -165,10 +168,12 @@ def _hold_drift(world: World, arm: Arm, held: Held) -> tuple[float, float]:
 
 
 def tcp_for_tool(held: Held, xy: np.ndarray, yaw: float, bottom_z: float) -> Transform:
-    """TCP pose putting the tool flat, its origin at planar pose (``xy``, ``yaw``), its lowest point at ``bottom_z``."""
+    """TCP pose putting the tool flat, its tool frame's origin at planar pose (``xy``, ``yaw``), its lowest point at
+    ``bottom_z``."""
     spec_half = held.geometry.height / 2
     tool = ((float(xy[0]), float(xy[1]), bottom_z + spec_half), quat_from_yaw(yaw))
-    tcp_pos, tcp_orn = pose_multiply(tool, pose_invert(held.in_hand))
+    body = body_pose_of(held.geometry, tool)  # type: ignore[arg-type]
+    tcp_pos, tcp_orn = pose_multiply(body, pose_invert(held.in_hand))
     return tcp_pos, tcp_orn  # type: ignore[return-value]
 
 
@@ -180,8 +185,9 @@ def _fingers_on(arm: Arm, name: str) -> bool:
 def grasp_tool(world: World, arm: Arm, name: str, cfg: ToolConfig) -> tuple[Held | None, SkillResult | None]:
     """Top-down grasp across the tool's handle near its end; the hold, or the failure."""
     spec = world.object_spec(name)
+    pose = world.get_pose(name)
     try:
-        geometry = tool_geometry(spec, cfg.grasp_from_end_m)
+        geometry = tool_geometry(spec, cfg.grasp_from_end_m, pose.orientation)
     except ValueError as exc:
         return None, SkillResult.fail(ErrorCode.no_grasp_found, f"cannot use {name!r} as a tool: {exc}")
     if geometry.handle_width > MAX_APERTURE_M - 0.02:
@@ -195,14 +201,13 @@ def grasp_tool(world: World, arm: Arm, name: str, cfg: ToolConfig) -> tuple[Held
             ErrorCode.not_grasped,
             f"the grip of {arm.grip_force_n:.0f} N is below the {MIN_TOOL_GRIP_N:.0f} N a tool needs",
         )
-    pose = world.get_pose(name)
-    if float(quat_to_matrix(pose.orientation)[2, 2]) < math.cos(math.radians(10)):
+    tool_t = tool_pose_of(geometry, pose.as_tuple())  # type: ignore[arg-type]
+    if float(quat_to_matrix(tool_t[1])[2, 2]) < math.cos(math.radians(10)):
         return None, SkillResult.fail(
             ErrorCode.no_grasp_found, f"{name!r} does not lie flat; a tool is grasped from above lying flat"
         )
-    tool_t = pose.as_tuple()
     grasp_pt, _ = pose_multiply(tool_t, ((geometry.grasp[0], geometry.grasp[1], 0.0), (0.0, 0.0, 0.0, 1.0)))
-    tool_yaw = yaw_of(pose.orientation)
+    tool_yaw = yaw_of(tool_t[1])
     hand_yaw = wrap_angle(tool_yaw)  # closing across the shaft; the working end then points away from the wrist
     orn = top_down_orientation(hand_yaw)
     top = world.spec.table.height
@@ -410,7 +415,7 @@ def tool_push(
         log.append(f"grasped the tool {tool!r} by its handle with {arm.grip_force_n:.0f} N ({held.geometry.kind})")
     else:
         try:
-            geometry = tool_geometry(world.object_spec(tool), cfg.grasp_from_end_m)
+            geometry = tool_geometry(world.object_spec(tool), cfg.grasp_from_end_m, world.get_pose(tool).orientation)
         except ValueError as exc:
             return SkillResult.fail(ErrorCode.invalid_request, f"cannot use {tool!r} as a tool: {exc}")
         held = _reference_hold(world, arm, tool, geometry)

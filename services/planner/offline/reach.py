@@ -21,7 +21,7 @@ import math
 import re
 
 from adaptpnp.contracts import ObjectDescription, SceneDescription
-from services.planner.offline.footprints import footprint_point
+from services.planner.offline.footprints import footprint_point, planar_box
 
 #: :data:`adaptpnp.panda.MAX_REACH_M`: the farthest a hand position may lie from the shoulder, metres.
 SHOULDER_REACH_M = 0.94
@@ -93,9 +93,8 @@ def fixture_foot(
     wx, wy, normal, face = footprint_point(f, x, y)
     if within_reach(d, wx + clearance * math.cos(normal), wy + clearance * math.sin(normal)):
         return (wx, wy, normal, face), True
-    yaw = math.radians(f.yaw_deg)
+    hx, hy, yaw = planar_box(f)
     c, sn = math.cos(yaw), math.sin(yaw)
-    hx, hy = f.size_m[0] / 2, f.size_m[1] / 2
     sides = {"+x": ((hx, -hy), (hx, hy), (1.0, 0.0)), "-x": ((-hx, -hy), (-hx, hy), (-1.0, 0.0)),
              "+y": ((-hx, hy), (hx, hy), (0.0, 1.0)), "-y": ((-hx, -hy), (hx, -hy), (0.0, -1.0))}  # fmt: skip
     best: tuple[float, tuple[float, float, float, str]] | None = None

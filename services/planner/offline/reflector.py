@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from adaptpnp.contracts import ErrorCode, Primitive, Reflection, ReflectRequest, ReflectResponse
 from services.planner.base import PlannerError
+from services.planner.offline.footprints import resting_extents, resting_height
 from services.planner.offline.scene_facts import THIN_M, Scene, fmt
 
 
@@ -25,7 +26,7 @@ def reflect(request: ReflectRequest, *, backend: str = "offline") -> ReflectResp
     step = request.plan.steps[request.failed_step]
     by_name = {b.name: b for b in d.bodies}
     obj = by_name.get(step.object or "", scene.obj)
-    lo = min(obj.size_m[:2]) if obj.upright else sorted(obj.size_m)[0]
+    lo = resting_extents(obj, d.table_top_z)[0]
     aperture = d.gripper_max_aperture_m
     planar = scene.planar_target()
     code = request.error.code
@@ -37,9 +38,10 @@ def reflect(request: ReflectRequest, *, backend: str = "offline") -> ReflectResp
                 f"'{obj.name}' is {lo:.3f} m across at its narrowest horizontal side, wider than the gripper's "
                 f"{aperture:.3f} m opening, so no parallel-jaw grasp fits around it."
             )
-        elif obj.size_m[2] < THIN_M:
+        elif resting_height(obj, d.table_top_z) < THIN_M:
             cause = (
-                f"'{obj.name}' is only {obj.size_m[2]:.3f} m thick and lies flat on the table; the fingers cannot "
+                f"'{obj.name}' is only {resting_height(obj, d.table_top_z):.3f} m thick and lies flat on the table; "
+                "the fingers cannot "
                 "get under or around it."
             )
         else:

@@ -3,7 +3,7 @@
 The rules see only ``observation.description`` (a :class:`SceneDescription`), as a VLM would read the
 prompt, never a benchmark's name. From it :class:`Scene` answers the questions the strategies ask:
 whether a push can reach the target (the target on the table, the object on the same face as the target:
-the description's ``upright`` flag against the target orientation, or the object already resting at the
+the body axis up now against the target orientation's, whatever the axes are called, or the object resting at the
 target's level); when it rests on another face, whether its extents on the target's face fit the gripper's
 opening; whether the target rests on a fixture (a pad, a shelf: a push cannot lift the object there);
 whether the object lies flat and too thin to pinch, and which nearby fixture it could be pushed against so
@@ -21,7 +21,15 @@ from adaptpnp.contracts import ErrorCode, ObjectDescription, SceneDescription
 from adaptpnp.geometry import quat_to_matrix, yaw_of
 from services.planner.base import PlannerError, movable_object_names
 from services.planner.offline.detour import PLAN_REACH_MARGIN_M, Detour, blocked_by, find_detour
-from services.planner.offline.footprints import footprint_distance, footprint_gap, footprints_touch, in_footprint
+from services.planner.offline.footprints import (
+    footprint_distance,
+    footprint_gap,
+    footprints_touch,
+    in_footprint,
+    resting_extents,
+    resting_height,
+    up_axis,
+)
 from services.planner.offline.reach import fixture_foot
 
 #: A pose target (or an object) is at a surface's level when its centre is this close to resting height on it, m.
@@ -105,10 +113,17 @@ class Scene:
         x0, x1, y0, y1 = self.d.table_bounds
         return x0 <= x <= x1 and y0 <= y <= y1
 
-    def target_upright(self) -> bool:
+    def target_up_axis(self) -> int | None:
+        """The body axis nearest world up at the target pose (None without a pose target)."""
         if self.d.target_pose is None:
-            return True
-        return float(quat_to_matrix(self.d.target_pose.orientation)[2, 2]) > math.cos(math.radians(10))
+            return None
+        return int(np.argmax(np.abs(quat_to_matrix(self.d.target_pose.orientation)[2, :])))
+
+    def same_face_as_target(self) -> bool:
+        """Whether the object rests on the target pose's pair of faces (the same body axis up; a box turned over
+        rests on the same pair), whatever its axes are called; a region target takes any face."""
+        up = self.target_up_axis()
+        return up is None or up_axis(self.obj, self.d.table_top_z) == up
 
     def target_rest_half_height(self) -> float | None:
         """Half the object's height once it rests as the target pose has it (its extent along the up axis), m."""
@@ -151,23 +166,23 @@ class Scene:
     def at_target_level(self) -> bool:
         """Whether the object already rests at the target's height on the same face (e.g. on the target's pad).
 
-        The description's ``upright`` flag says only whether the body's z axis points up: a box turned over (z axis
-        down, as a carry may set it down) rests on the same pair of faces. So when the flags differ the height
-        decides: at the target's height, the object rests on a face of the target's extent, and when no other
-        extent of the object is that tall within the tolerance, on the target's pair of faces.
+        On the target's pair of faces (:meth:`same_face_as_target`: a box turned over, as a carry may set it down,
+        rests on the same pair) it does; otherwise the height decides: at the target's height, the object rests on a
+        face of the target's extent, and when no other extent of the object is that tall within the tolerance, on
+        the target's pair of faces.
         """
         if self.d.target_pose is None:
             return False
         half = self.target_rest_half_height()
         if half is None or abs(self.obj.position[2] - self.d.target_pose.position[2]) > REST_HEIGHT_TOL_M:
             return False
-        if self.obj.upright == self.target_upright():
+        if self.same_face_as_target():
             return True
         return sum(1 for extent in self.obj.size_m if abs(extent / 2 - half) <= REST_HEIGHT_TOL_M) == 1
 
     def flat_and_thin(self) -> bool:
         """Lying flat and thinner than :data:`THIN_M`: fingers can neither get under it nor around its thickness."""
-        return self.obj.upright and self.obj.size_m[2] < THIN_M
+        return resting_height(self.obj, self.d.table_top_z) < THIN_M
 
     def tilt_fixture(self) -> tuple[ObjectDescription, list[ObjectDescription], float] | None:
         """The fixture to push a flat, thin object against so part of it rises (a wall, a ramp, a slot), if any.
@@ -212,7 +227,7 @@ class Scene:
     def planar_target(self) -> bool:
         """Whether a push (SE(2): x, y, yaw on its support) can in principle reach the target: the target rests on
         the table on the object's current face, or the object already rests at the target's level (on its pad)."""
-        return (self.target_on_surface() and self.obj.upright == self.target_upright()) or self.at_target_level()
+        return (self.target_on_surface() and self.same_face_as_target()) or self.at_target_level()
 
     def needs_tip(self) -> bool:
         """Whether the object rests on another face than the target pose's (upright now but not there, or the reverse).
@@ -220,15 +235,15 @@ class Scene:
         Only a pose target on the table counts: the description's ``upright`` flag and the target's orientation
         are all the planner sees of the faces.
         """
-        return self.d.target_pose is not None and self.target_on_surface() and self.obj.upright != self.target_upright()
+        return self.d.target_pose is not None and self.target_on_surface() and not self.same_face_as_target()
 
     def needs_tip_onto_pad(self) -> bool:
         """Whether the object must be tipped before it can be carried to a target on a pad (a fixture): the target
         rests on a fixture on another face than the object's now, the object lies too wide to grasp, is not thin
         (a card is raised against a fixture or an edge instead), and fits the gripper on the target's face."""
-        if self.target_support() is None or self.at_target_level() or self.obj.upright == self.target_upright():
+        if self.target_support() is None or self.at_target_level() or self.same_face_as_target():
             return False
-        rest = self.obj.size_m[2] if self.obj.upright else min(self.obj.size_m)
+        rest = resting_height(self.obj, self.d.table_top_z)
         too_wide = self.horizontal_extents()[0] >= self.d.gripper_max_aperture_m
         return too_wide and rest >= THIN_M and self.fits_gripper_at_target()
 
@@ -247,17 +262,17 @@ class Scene:
         return ext is not None and ext[0] < self.d.gripper_max_aperture_m
 
     def horizontal_extents(self) -> tuple[float, float]:
-        sx, sy, _ = self.obj.size_m
-        return (min(sx, sy), max(sx, sy)) if self.obj.upright else tuple(sorted(self.obj.size_m)[:2])  # type: ignore[return-value]
+        """The object's horizontal extents as it rests (smaller, larger), metres."""
+        return resting_extents(self.obj, self.d.table_top_z)
 
     def tool(self) -> ObjectDescription | None:
         """An elongated movable object that could serve as a hook or pusher, if any (longest first)."""
         tools = []
         for b in self.others:
-            lo, hi = sorted(b.size_m[:2])
+            lo, hi = resting_extents(b, self.d.table_top_z)
             if hi >= TOOL_MIN_LENGTH_M and hi >= TOOL_ASPECT * lo:
                 tools.append(b)
-        return max(tools, key=lambda b: (max(b.size_m[:2]), b.name)) if tools else None
+        return max(tools, key=lambda b: (resting_extents(b, self.d.table_top_z)[1], b.name)) if tools else None
 
     def nearest_edge(self) -> tuple[str, float]:
         x, y, _ = self.obj.position
@@ -316,8 +331,8 @@ class Scene:
         return None
 
     def horizontal_height(self) -> float:
-        """The object's extent along world z as it rests (its body z extent when upright, else its smallest)."""
-        return float(self.obj.size_m[2]) if self.obj.upright else float(min(self.obj.size_m))
+        """The object's extent along world z as it rests (along the body axis nearest up)."""
+        return resting_height(self.obj, self.d.table_top_z)
 
     def push_obstacles(self, immovable: frozenset[str] | None = None) -> list[ObjectDescription]:
         """What a push of the object must keep clear of: every fixture but the one the target rests on and the one the

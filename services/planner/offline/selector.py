@@ -17,11 +17,11 @@ from adaptpnp.contracts import CandidateView, ObjectDescription, Primitive, Sele
 from adaptpnp.geometry import (
     box_symmetries,
     cylinder_symmetries,
+    heading_of,
     quat_multiply,
     quat_to_matrix,
     symmetric_orientation_error,
     wrap_angle,
-    yaw_of,
 )
 from services.planner.base import check_candidates
 
@@ -30,11 +30,12 @@ from services.planner.base import check_candidates
 YAW_WEIGHT_M_PER_RAD = 0.03 / math.radians(10.0)
 
 
-def _yaw_sym_deg(obj: ObjectDescription) -> float:
-    """Yaw period of the object's footprint: 360 / (its rotational symmetry order about z), degrees."""
+def _yaw_sym_deg(obj: ObjectDescription, up: int = 2) -> float:
+    """Yaw period of the object's footprint resting with body axis ``up`` up: 360 / (its rotational symmetry order
+    about world z), degrees."""
     if obj.shape == "cylinder":
-        return 0.0
-    sx, sy, _ = obj.size_m
+        return 0.0 if up == 2 else 180.0
+    sx, sy = (v for i, v in enumerate(obj.size_m) if i != up)
     return 90.0 if abs(sx - sy) < 1e-4 else 180.0
 
 
@@ -84,12 +85,13 @@ def select(request: SelectRequest, *, backend: str = "offline") -> SelectRespons
         return _select_face(request, backend=backend)
     if about_target and d.target_pose is not None:
         obj = next((b for b in d.bodies if b.name == d.target_object), None)
-        period = _yaw_sym_deg(obj) if obj is not None else 180.0
-        target_yaw = yaw_of(d.target_pose.orientation)
+        up = int(np.argmax(np.abs(quat_to_matrix(d.target_pose.orientation)[2, :])))  # the target's up axis
+        period = _yaw_sym_deg(obj, up) if obj is not None else 180.0
+        target_yaw = heading_of(d.target_pose.orientation)
 
         def score(c):  # type: ignore[no-untyped-def]
             pos = math.dist(c.pose.position, d.target_pose.position)  # type: ignore[union-attr]
-            yaw = _yaw_error(yaw_of(c.pose.orientation), target_yaw, period)
+            yaw = _yaw_error(heading_of(c.pose.orientation), target_yaw, period)
             return pos + YAW_WEIGHT_M_PER_RAD * yaw, pos, yaw
 
         scored = sorted(((score(c), c.index, c) for c in request.candidates), key=lambda t: (t[0][0], t[1]))

@@ -97,7 +97,7 @@ def _push_closer_then_pick(s: Scene) -> list[PlanStep] | None:
 
 
 def _rotate_to_target(s: Scene) -> list[PlanStep] | None:
-    if s.d.target_pose is None or not s.target_on_surface() or s.obj.upright == s.target_upright():
+    if s.d.target_pose is None or not s.target_on_surface() or s.same_face_as_target():
         return None
     return [_step(Primitive.rotate, s.name, place="target")]
 
@@ -162,7 +162,7 @@ def _fixture_then_grasp(s: Scene) -> list[PlanStep] | None:
 
 def _fixture_retry(s: Scene) -> list[PlanStep] | None:
     """The fixture plan again from where the object is now (after its push stalled), from another contact."""
-    if s.obj.size_m[2] >= THIN_M or s.target_point() is None:
+    if min(s.obj.size_m) >= THIN_M or s.target_point() is None:  # a thin card, however it lies now
         return None
     fx = s.tilt_fixture()
     if fx is None:

@@ -185,7 +185,7 @@ def _reasoning(
         f"the table top is at z={d.table_top_z:.3f} m spanning x {d.table_bounds[0]:.2f}..{d.table_bounds[1]:.2f}, "
         f"y {d.table_bounds[2]:.2f}..{d.table_bounds[3]:.2f} m",
         f"the gripper opens to {d.gripper_max_aperture_m:.3f} m; '{s.name}' measures {lo:.3f} x {hi:.3f} m "
-        f"across and {s.obj.size_m[2]:.3f} m high",
+        f"across and {s.horizontal_height():.3f} m high",
     ]
     if tp is not None:
         support = s.target_support()
@@ -201,7 +201,7 @@ def _reasoning(
     if s.flat_and_thin():
         fx = s.tilt_fixture()
         env.append(
-            f"'{s.name}' lies flat and is only {s.obj.size_m[2]:.3f} m thick"
+            f"'{s.name}' lies flat and is only {s.horizontal_height():.3f} m thick"
             + (
                 f"; the fixture '{fx[0].name}' ({', '.join(b.name for b in fx[1])}) stands {fx[2]:.3f} m from it, "
                 "something to push it against so part of it rises"
