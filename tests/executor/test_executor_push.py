@@ -178,3 +178,37 @@ def test_a_turned_over_box_lying_flat_is_flat_to_the_push() -> None:
     finally:
         arm.close()
         world.close()
+
+
+@pytest.mark.parametrize("seed", [2003])
+def test_a_card_set_down_off_its_target_on_a_pad_is_pushed_onto_it(seed: int) -> None:
+    """The Edge card placed 1.5 cm and 15 degrees off its target on the 2 cm pad (the offline Edge seed 2003's
+    carry left it so), pushed at its own height above the pad: 4 pushes, before the fingertips stayed 8 mm above
+    the table, pushed the pad and stalled (8 pushes, 4.3 cm / 21.8 deg)."""
+    from adaptpnp.benchmarks import get
+    from adaptpnp.geometry import quat_multiply
+
+    spec = get("edge").make_scene(seed)
+    goal = spec.target.pose
+    assert goal is not None
+    turn = float(np.random.default_rng(seed).uniform(0, 2 * math.pi))
+    start = Pose(
+        position=(
+            goal.position[0] + 0.015 * math.cos(turn),
+            goal.position[1] + 0.015 * math.sin(turn),
+            goal.position[2] + 0.001,
+        ),
+        orientation=quat_multiply(quat_from_yaw(math.radians(15)), goal.orientation),
+    )
+    card = spec.object("card").model_copy(update={"pose": start})
+    spec = spec.model_copy(update={"objects": [card]})
+    world, arm = world_and_arm(spec, seed)
+    try:
+        result = push(world, arm, "card", goal, position_tolerance_m=0.015, orientation_tolerance_deg=5.0, seed=seed)
+        pose = world.get_pose("card")
+        assert result.success, result.message
+        assert position_error(pose, goal, planar=True) <= 0.015 + 1e-9
+        assert orientation_error(card, pose, goal) <= math.radians(5.0) + 1e-9
+    finally:
+        arm.close()
+        world.close()

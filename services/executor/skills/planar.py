@@ -1,4 +1,5 @@
-"""Planar geometry of pushing (numpy only): an object's footprint, ray exits, contact samples, clearances."""
+"""Planar geometry of pushing (numpy; a mesh body's contact hull from adaptpnp.assets): an object's footprint,
+ray exits, contact samples, clearances."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import numpy as np
 
 from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.scene import ObjectSpec, Shape
-from adaptpnp.geometry import box_corners
+from adaptpnp.geometry import box_corners, quat_to_matrix
 
 
 def convex_hull(points: np.ndarray) -> np.ndarray:
@@ -34,7 +35,16 @@ def convex_hull(points: np.ndarray) -> np.ndarray:
 
 
 def footprint(spec: ObjectSpec, pose: Pose) -> np.ndarray:
-    """The object's outline seen from above: the CCW convex hull of its projected shape, (N, 2) metres."""
+    """The object's outline seen from above: the CCW convex hull of its projected shape, (N, 2) metres.
+
+    A mesh's outline is its contact shape's (the V-HACD hull's vertices) projected, not its bounding box: a duck
+    lying on its side fills about half of its box's outline, and pushes planned on the box's faces ended short of
+    the body or met it at a corner that was not there."""
+    if spec.shape is Shape.mesh and spec.mesh is not None:
+        from adaptpnp.assets import contact_vertices  # trimesh: only for mesh bodies
+
+        pts = np.asarray(contact_vertices(spec.mesh), dtype=float) @ quat_to_matrix(pose.orientation).T
+        return convex_hull(pts[:, :2] + np.asarray(pose.position[:2], dtype=float))
     if (
         spec.shape is Shape.cylinder
         and abs(float(np.asarray(pose.orientation)[:2] @ np.asarray(pose.orientation)[:2])) < 1e-3

@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from adaptpnp.contracts.common import ErrorCode, Pose
-from adaptpnp.contracts.scene import ObjectSpec
+from adaptpnp.contracts.scene import ObjectSpec, Shape
 from adaptpnp.geometry import farthest_point_sampling, quat_from_yaw, quat_to_matrix
 from adaptpnp.sim.world import World
 from services.executor.arm import (
@@ -270,8 +270,11 @@ def push_heights(world: World, name: str, up: np.ndarray | None = None) -> tuple
     up = resting_axis(spec, pose) if up is None else up
     low = lowest_point_z(spec, pose)
     high = 2 * float(pose.position[2]) - low  # the object's top
-    h = max(high - top, 0.001)
-    tip = push_tip_height(h)
+    # pushed at its own height above what it rests on (a card placed on a 2 cm pad: the fingertips used to stay
+    # 8 mm above the table and push the pad, "no progress"); on the table the same as above the table
+    base = max(low - top, 0.0)
+    h = max(high - top - base, 0.001)
+    tip = base + push_tip_height(h)
     if tilt(pose, up) > TILTED_GOAL_RAD:
         # a tilted object (leaning on a wall, lying on a ramp): push its low end, just above its lowest point
         tip = max(LOW_TIP_M, low - top + 0.008)
@@ -401,8 +404,13 @@ def resting_axis(spec: ObjectSpec, pose: Pose) -> np.ndarray:
     The axis nearest world z, whatever the scene calls it: a box described with its thin axis along body y lying
     on its large face rests with body y up. An object leaning more than 20 degrees (a card on a wall) counts as
     resting on the face it lies on: of the axes within 70 degrees of vertical, the one across its thinnest extent.
+    A mesh rests on its hull's stable poses, which need not put any body axis up (a duck on its side leans 15
+    degrees off its nearest axis, so it counted as a goal tilted on a fixture and was never turned): its up axis
+    is the body direction pointing up in ``pose``, so the pose it starts in lies flat.
     """
     m = quat_to_matrix(pose.orientation)
+    if spec.shape is Shape.mesh:
+        return np.asarray(m[2, :], dtype=float)  # R^T z: world up in the body frame
     off = [math.acos(min(1.0, abs(float(m[2, i])))) for i in range(3)]
     best = min(range(3), key=lambda i: off[i])
     if off[best] > math.radians(20.0):
