@@ -9,6 +9,7 @@ up to 45 degrees from the start heading.
     python -m adaptpnp_cli.mesh_scenes export --asset duck --seed 3 --out duck3.json   # a POST /v1/tasks body
     python -m adaptpnp_cli.mesh_scenes measure --assets duck,bunny,stone --seeds 0-4    # episodes, a table
     python -m adaptpnp_cli.mesh_scenes measure --assets bunny --seeds 0-4 --rest 0      # on its likeliest pose
+    python -m adaptpnp_cli.mesh_scenes rotations --assets duck,bunny,teddy             # the rotate skill, directly
 """
 
 from __future__ import annotations
@@ -134,6 +135,63 @@ def measure(
     return rows
 
 
+def rotations(assets: list[str], seed: int = 0, *, starts: int = 4, max_deg: float = 115.0) -> list[dict[str, Any]]:
+    """Drive the executor's rotate skill from each of an asset's ``starts`` likeliest resting poses onto every other
+    one at most ``max_deg`` away (the sub-goal at the mesh's place and heading); one row per rotation."""
+    from adaptpnp.contracts import SceneSpec
+    from adaptpnp.contracts.common import Pose
+    from adaptpnp.contracts.execution import StepRequest
+    from adaptpnp.contracts.plan import PlanStep, Primitive
+    from adaptpnp.geometry import heading_of, up_in_body
+    from adaptpnp.sim.world import World
+    from services.executor.arm import Arm
+    from services.executor.skills import run_step
+    from services.executor.skills.tipping import mesh_tip_plans
+
+    rows = []
+    for asset in assets:
+        poses = resting_poses(MeshSpec.model_validate({"asset": asset}))
+        ups = [up_in_body(r.orientation) for r in poses]
+        for i in range(min(starts, len(poses))):
+            for j in range(len(poses)):
+                angle = math.degrees(math.acos(float(np.clip(ups[i] @ ups[j], -1.0, 1.0))))
+                if j == i or angle > max_deg:
+                    continue
+                spec = SceneSpec.model_validate(mesh_scene(asset, seed, rest=i)["scene"]["spec"])
+                obj = spec.objects[0]
+                world = World(spec)
+                arm = Arm(world, seed=seed)
+                try:
+                    world.settle(max_steps=240)
+                    start = world.get_pose(obj.name)
+                    goal = Pose(
+                        position=(*start.position[:2], poses[j].height),
+                        orientation=with_heading(poses[j].orientation, heading_of(start.orientation)),
+                    )
+                    plan = mesh_tip_plans(obj, start, goal)
+                    step = PlanStep(primitive=Primitive.rotate, object=obj.name, params={"place": "target"})
+                    result = run_step(world, arm, StepRequest(step_id="r", step=step, subgoal=goal))
+                    now = up_in_body(world.get_pose(obj.name).orientation)
+                    moved = np.asarray(world.get_pose(obj.name).position[:2]) - np.asarray(start.position[:2])
+                finally:
+                    arm.close()
+                    world.close()
+                row = {
+                    "asset": asset,
+                    "from": i,
+                    "to": j,
+                    "angle_deg": round(angle),
+                    "stands_up": bool(plan and plan[0].stands_up),
+                    "success": result.success,
+                    "code": result.code.value if result.code else None,
+                    "rests_on": int(np.argmax([float(now @ u) for u in ups])),
+                    "moved_cm": round(float(np.linalg.norm(moved)) * 100, 1),
+                }
+                rows.append(row)
+                print(json.dumps(row), flush=True)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="python -m adaptpnp_cli.mesh_scenes", description=__doc__.split("\n")[0])
     sub = ap.add_subparsers(dest="cmd", required=True)
@@ -148,8 +206,19 @@ def main(argv: list[str] | None = None) -> int:
     me.add_argument("--seeds", default="0-4", help="a range 'a-b' or a list 'a,b,c'")
     me.add_argument("--out")
     me.add_argument("--rest", type=int, help="resting pose by probability, 0 the likeliest (default: nearest upright)")
+    ro = sub.add_parser("rotations", help="drive the rotate skill between an asset's resting poses (no API)")
+    ro.add_argument("--assets", default="duck,bunny,teddy")
+    ro.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
     try:
+        if args.cmd == "rotations":
+            rows = rotations(args.assets.split(","), args.seed)
+            for kind, mine in (
+                ("tip down", [r for r in rows if not r["stands_up"]]),
+                ("stand up", [r for r in rows if r["stands_up"]]),
+            ):
+                print(f"{kind}: {sum(r['success'] for r in mine)}/{len(mine)} accepted")
+            return 0
         if args.cmd == "export":
             text = json.dumps(mesh_scene(args.asset, args.seed, scale=args.scale, rest=args.rest), indent=1)
             if args.out:

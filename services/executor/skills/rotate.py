@@ -40,12 +40,20 @@ pose and tilt (a plain push would hold it down by friction; see there), easing o
 so gravity lays it on the new face without going over. With no support and too little friction the skill
 fails with ``push_stalled`` before anything moves, saying so.
 
+**Meshes** (:func:`~services.executor.skills.tipping.mesh_tip_plans`): the sub-goal is another of the mesh's resting
+poses; the tip is toward the side its down side faces now, by the angle between it and straight down, about the
+pivot its contact hull has on the table farthest that way, pushed from the hull's back with the same stroke.
+Standing a mesh up (its centre rises) is refused before anything moves (``push_stalled``): there is no stop search
+for a mesh, and where friction should have held the pivot the push slid it 2.4-6 cm (4 of 4). Measured
+(docs/scenes.md): an upright duck tips onto its side, the bunny onto either side; other tip-downs slide (the
+fingertips advancing along a face that rises as it tips hold it down by friction, as standing a box up showed).
+
 Failures: ``push_stalled`` (the object did not rotate: blocked, or it slid instead of tipping, or
 the stroke ran out; or standing up with nothing to pivot against), ``object_fell`` (off the table, or
 over onto a face other than the sub-goal's), ``ik_failure`` / ``out_of_reach`` (no arm motion for the
 push), ``timeout`` (the simulated-time budget ran out), ``invalid_plan`` (the sub-goal's face is not
-adjacent to the current one, or the object is not a box). What a failed push did to the object stays
-done.
+adjacent to the current one, or the object is neither a box nor a mesh). What a failed push did to the object
+stays done.
 """
 
 from __future__ import annotations
@@ -70,7 +78,7 @@ from services.executor.arm import (
     top_down_orientation,
 )
 from services.executor.skills.base import SkillResult, lowest_point_z, position_error
-from services.executor.skills.tipping import TipPlan, face_error, tilt_from, tip_plans
+from services.executor.skills.tipping import TipPlan, face_error, mesh_tip_plans, tilt_from, tip_plans
 
 #: The push speed limit the feasibility study found safe, m/s.
 MAX_PUSH_SPEED = 0.15
@@ -113,14 +121,30 @@ class RotateConfig:
             raise ValueError(f"rotate push speed {self.speed} m/s must be in (0, {MAX_PUSH_SPEED}]")
 
 
+def _hull_z(spec: ObjectSpec, pose: Pose) -> tuple[float, float] | None:
+    """A mesh's lowest and highest point (world z) from its contact shape's convex hull; None for other shapes."""
+    if spec.mesh is None:
+        return None
+    from adaptpnp.assets import contact_vertices
+
+    z = contact_vertices(spec.mesh) @ quat_to_matrix(pose.orientation)[2, :] + float(pose.position[2])
+    return float(z.min()), float(z.max())
+
+
 def _object_top(spec: ObjectSpec, pose: Pose) -> float:
-    return 2 * float(pose.position[2]) - lowest_point_z(spec, pose)
+    hull = _hull_z(spec, pose)
+    return hull[1] if hull is not None else 2 * float(pose.position[2]) - lowest_point_z(spec, pose)
+
+
+def _object_low(spec: ObjectSpec, pose: Pose) -> float:
+    hull = _hull_z(spec, pose)
+    return hull[0] if hull is not None else lowest_point_z(spec, pose)
 
 
 def _fell_off(world: World, spec: ObjectSpec, name: str) -> str | None:
     pose = world.get_pose(name)
     top = world.spec.table.height
-    low = lowest_point_z(spec, pose)
+    low = _object_low(spec, pose)
     if low < top - 0.02:
         x, y, z = pose.position
         return f"{name!r} fell off the table while being rotated: it is at ({x:.3f}, {y:.3f}, {z:.3f})"
@@ -174,7 +198,11 @@ def _stroke(
         travelled += cfg.speed * dt * max(scale, 0.0)
         wp = start + direction * travelled
         # the far top corner rises as the object tips: raise the pusher with it so the hand stays above it
-        top_now = float(box_corners(pose.position, pose.orientation, spec.size)[:, 2].max())
+        top_now = (
+            _object_top(spec, pose)
+            if spec.mesh is not None
+            else float(box_corners(pose.position, pose.orientation, spec.size)[:, 2].max())
+        )
         z = max(z, min(z + 0.003, top_now - below_top + FINGERTIP_BELOW_TCP_M))
         q = arm.refine_ik((wp[0], wp[1], z), orn, q_prev)
         if q is None:
@@ -268,6 +296,10 @@ def with_support(scene: SceneSpec, spec: ObjectSpec, pose: Pose, plan: TipPlan, 
     """A stand-up plan with the stop that holds its support edge (or the free-pivot flag); tipping down as it is."""
     if not plan.stands_up:
         return plan
+    if spec.mesh is not None:
+        # no stop search for a mesh (the stop geometry is a box's), and friction alone did not hold a mesh's pivot:
+        # 4 of 4 stand-ups tried with friction x push height above the lever slid the mesh 2.4-6 cm (docs/scenes.md)
+        return replace(plan, free_pivot=False)
     stop = find_stop(scene, spec, pose, plan.direction, max_height=plan.height * cfg.stop_max_height_ratio)
     free = stop is None and tips_without_stop(spec.friction * scene.table.friction, plan.height, plan.width)
     return replace(plan, stop=stop, free_pivot=free)
@@ -426,6 +458,13 @@ def _stroke_up(
     return "blocked" if touched else "missed"
 
 
+def _plans(world: World, spec: ObjectSpec, pose: Pose, subgoal: Pose, tol: float) -> list[TipPlan]:
+    """The tipping moves onto the sub-goal's face: a box's about its edges, a mesh's about its hull's support."""
+    if spec.mesh is not None:
+        return mesh_tip_plans(spec, pose, subgoal)
+    return tip_plans(spec, pose, subgoal, tol)
+
+
 def rotate(
     world: World,
     arm: Arm,
@@ -443,10 +482,11 @@ def rotate(
     tol = math.radians(cfg.face_tolerance_deg)
     start_time = world.sim_time
     log: list[str] = []
-    if spec.shape is not Shape.box:
+    if spec.shape is not Shape.box and spec.mesh is None:
         return SkillResult.fail(
             ErrorCode.invalid_plan,
-            f"rotate tips boxes about a support edge; {name!r} is a {spec.shape.value}: push or grasp it instead",
+            f"rotate tips boxes and meshes about a support edge; {name!r} is a {spec.shape.value}: push or grasp it "
+            "instead",
         )
     if arm.holding is not None:
         return SkillResult.fail(
@@ -459,7 +499,7 @@ def rotate(
             f"{name!r} already rests on the sub-goal's face; nothing to rotate "
             f"({position_error(pose, subgoal, planar=True) * 100:.1f} cm from the sub-goal)"
         )
-    plans = tip_plans(spec, pose, subgoal, tol)
+    plans = _plans(world, spec, pose, subgoal, tol)
     if not plans:
         return SkillResult.fail(
             ErrorCode.invalid_plan,
@@ -469,6 +509,15 @@ def rotate(
         )
     plans = [with_support(world.spec, spec, pose, p, cfg) for p in plans]
     usable = sorted((p for p in plans if p.supported), key=lambda p: (p.stop is None, p.edge_distance))
+    if not usable and spec.mesh is not None:
+        return SkillResult.fail(
+            ErrorCode.push_stalled,
+            f"turning {name!r} onto the sub-goal's resting pose stands it up (its centre rises from "
+            f"{plans[0].height / 2 * 100:.1f} to {plans[0].new_height / 2 * 100:.1f} cm): a push slides a mesh instead "
+            "and the skill finds no stop for a mesh; nothing was moved. Choose a resting pose it tips down onto, or "
+            "grasp it",
+            log=log,
+        )
     if not usable:
         p = plans[0]
         mu = spec.friction * world.spec.table.friction
@@ -508,7 +557,7 @@ def rotate(
     for attempt in range(cfg.attempts):
         pose = world.get_pose(name)
         if attempt > 0:
-            plans = [with_support(world.spec, spec, pose, p, cfg) for p in tip_plans(spec, pose, subgoal, tol)]
+            plans = [with_support(world.spec, spec, pose, p, cfg) for p in _plans(world, spec, pose, subgoal, tol)]
             plans = sorted((p for p in plans if p.supported), key=lambda p: (p.stop is None, p.edge_distance))
             if not plans:
                 break
@@ -561,7 +610,7 @@ def rotate(
                 log.append(f"attempt {attempt}: the descent met {name!r}; the approach point is not clear")
                 actions += 1
                 continue
-            elif plan.stands_up:
+            elif plan.stands_up and spec.mesh is None:
                 outcome = _stroke_up(arm, name, start, u, z_push, orn, plan, q_start, cfg)
             else:
                 outcome = _stroke(arm, name, start, u, z_push, orn, plan, q_start, cfg)

@@ -4,6 +4,12 @@ Tipping 90 degrees toward a horizontal direction ``u`` puts the face that now lo
 each resting face adjacent to the current one has one (or, for a symmetric box, two opposite) tipping
 directions; :func:`tip_plans` lists those that land on the sub-goal's face (symmetry-aware), the support
 edge closest to the sub-goal first.
+
+A mesh has no box faces: :func:`mesh_tip_plans` takes its real geometry, the convex hull of its contact shape
+(:func:`adaptpnp.assets.contact_vertices`). The sub-goal (one of its resting poses) names the body direction
+that must end pointing down; it points down and sideways now, toward ``u``: tipping toward ``u`` by the angle
+between it and straight down puts it down. The pivot is the hull's support on the table farthest along ``u``
+(an edge or a point of its support polygon), the push point the hull's back along ``-u``.
 """
 
 from __future__ import annotations
@@ -35,6 +41,8 @@ class TipPlan:
     edge_distance: float  # support edge to the sub-goal position, metres
     stop: Stop | None = None  # standing up: the fixture that holds the support edge (see adaptpnp.pivot)
     free_pivot: bool = False  # standing up: friction alone holds the support edge (no stop needed)
+
+    angle: float = math.pi / 2  # the tipping rotation, radians (a box: 90 degrees; a mesh: between its poses)
 
     @property
     def balance_angle(self) -> float:
@@ -111,3 +119,50 @@ def tip_plans(spec: ObjectSpec, pose: Pose, subgoal: Pose, tolerance: float) -> 
             )
     out.sort(key=lambda t: t.edge_distance)
     return out
+
+
+def mesh_tip_plans(spec: ObjectSpec, pose: Pose, subgoal: Pose) -> list[TipPlan]:
+    """The tipping move of a mesh onto the sub-goal's resting pose, from its contact shape's convex hull.
+
+    ``width`` and ``height`` are twice the centre of mass's horizontal distance to the pivot and its height
+    above the table, so :attr:`TipPlan.balance_angle` is where it passes over the pivot; ``new_height`` is
+    twice its height in the sub-goal's pose (above ``height``: it stands up). Empty when the sub-goal's down
+    direction points straight down or up now (no tipping direction) or the object has no mesh.
+    """
+    from adaptpnp.assets import contact_vertices, resting_height
+
+    if spec.mesh is None:
+        return []
+    m = quat_to_matrix(pose.orientation)
+    centre = np.asarray(pose.position, dtype=float)
+    points = contact_vertices(spec.mesh) @ m.T + centre
+    down_now = m @ -up_in_body(subgoal.orientation)  # the body direction that must point down, in the world now
+    flat = np.array([down_now[0], down_now[1]])
+    if np.linalg.norm(flat) < 0.05:
+        return []
+    u = flat / np.linalg.norm(flat)
+    angle = math.acos(float(np.clip(-down_now[2], -1.0, 1.0)))
+    tip_axis = np.array([-u[1], u[0], 0.0])  # z x u: tipping toward u
+    predicted = quat_multiply(quat_from_axis_angle(tip_axis, angle), pose.orientation)
+    low = points[points[:, 2] < points[:, 2].min() + 0.003]
+    reach = low[:, :2] @ u
+    edge = low[reach > reach.max() - 0.005, :2].mean(axis=0)
+    along = (points[:, :2] - centre[:2]) @ u
+    across = points[:, :2] @ np.array([-u[1], u[0]])
+    lever = max(float((edge - centre[:2]) @ u), 1e-3)
+    above = float(centre[2] - points[:, 2].min())
+    return [
+        TipPlan(
+            direction=u,
+            axis=-1,
+            edge_point=edge,
+            push_point=centre[:2] + u * float(along.min()),
+            face_width=float(across.max() - across.min()),
+            width=2 * lever,
+            height=2 * above,
+            new_height=2 * resting_height(spec.mesh, subgoal.orientation),
+            predicted=predicted,
+            edge_distance=float(np.linalg.norm(edge - np.asarray(subgoal.position[:2], dtype=float))),
+            angle=angle,
+        )
+    ]
