@@ -212,3 +212,18 @@ def test_a_card_set_down_off_its_target_on_a_pad_is_pushed_onto_it(seed: int) ->
     finally:
         arm.close()
         world.close()
+
+
+def test_the_jam_window_is_a_pusher_advance_not_a_count() -> None:
+    """Three control periods at the default 0.12 m/s and 240 Hz (5 mm of advance); fewer when faster, more when
+    slower: the same travel against the limit, whatever the speed or the physics rate."""
+    from adaptpnp.sim.world import World
+    from services.executor.skills.push import jam_waypoints
+
+    world = World(box_scene(0))
+    try:
+        assert jam_waypoints(world, PushConfig()) == 3
+        assert jam_waypoints(world, PushConfig(speed=0.15)) == 2
+        assert jam_waypoints(world, PushConfig(speed=0.06)) == 5
+    finally:
+        world.close()

@@ -39,6 +39,7 @@ from services.executor.arm import (
     FINGERTIP_CONTACT_BELOW_TCP_M,
     FINGERTIP_HALF_EXTENTS_M,
     HAND_ABOVE_FINGERTIP_M,
+    STEPS_PER_WAYPOINT,
     TABLE_CLEARANCE_M,
     VERTICAL_SPEED,
     Arm,
@@ -102,7 +103,15 @@ CLIMB_BLOCKING_FORCE_N = 45.0
 
 @dataclass(frozen=True)
 class PushConfig:
-    """Tuning of the push skill (defaults tuned on the Box task)."""
+    """Tuning of the push skill (defaults tuned on the Box task).
+
+    What is the object's and what is not: the blocked-force limit scales with mass x friction
+    (:func:`blocking_force`); the jam window is a pusher advance turned into control periods by the speed and the
+    physics rate (:func:`jam_waypoints`); the stall test compares the error normalised by the request's own
+    tolerances (``d / tol + yaw / tol_yaw``), so its count and relative progress are dimensionless. The yaw law's
+    ``yaw_lever_offset_m`` is a constant (Lynch's limit surface would make it c^2 / lever, c the footprint's mean
+    radius: 0.035 m for the cards at their 4.4 cm levers, 0.04-0.05 m for the Box; see docs/executor.md).
+    """
 
     speed: float = 0.12  # m/s while in contact, at most MAX_PUSH_SPEED
     approach_m: float = 0.04  # pre-contact gap between pusher and face
@@ -127,6 +136,8 @@ class PushConfig:
     blocking_force_factor: float = 8.0  # x the sliding friction force: the object is jammed
     min_blocking_force_n: float = 20.0
     blocked_pushes: int = 2  # consecutive jammed strokes before reporting push_stalled
+    # a stroke is jammed once the pusher has advanced this far with the force above the limit (jam_waypoints)
+    jam_travel_m: float = 0.005
 
     def __post_init__(self) -> None:
         if not 0 < self.speed <= MAX_PUSH_SPEED:
@@ -290,6 +301,14 @@ def blocking_force(world: World, name: str, cfg: PushConfig) -> float:
     return max(cfg.min_blocking_force_n, cfg.blocking_force_factor * mu * spec.mass * 9.81)
 
 
+def jam_waypoints(world: World, cfg: PushConfig) -> int:
+    """Consecutive control periods (waypoints of ``STEPS_PER_WAYPOINT`` physics steps) with the force above the
+    limit that make a stroke jammed: as many as the pusher takes to advance ``cfg.jam_travel_m`` at the push speed
+    (3 at 0.12 m/s and 240 Hz: one impact on a face lasts a period or two, a jam lasts)."""
+    period = STEPS_PER_WAYPOINT * world.time_step
+    return max(1, math.ceil(cfg.jam_travel_m / (cfg.speed * period) - 1e-9))
+
+
 def execute_push(
     arm: Arm,
     plan: PushPlan,
@@ -311,12 +330,12 @@ def execute_push(
     """
     z_end = z_push if z_end is None else z_end
     limit = blocking_force(arm.world, name, cfg)
-    over = 0
+    over, jam = 0, jam_waypoints(arm.world, cfg)
 
     def jammed() -> bool:
         nonlocal over
         over = over + 1 if arm.contact_force(name) > limit else 0
-        return over >= 3
+        return over >= jam
 
     heading = math.atan2(plan.direction[1], plan.direction[0]) + (math.pi / 2 if plan.edge_on else 0.0)
     yaw = arm.hand_yaw_for(heading, (*plan.start, z_push))
