@@ -264,6 +264,22 @@ components:
         pose:
           $ref: '#/components/schemas/Pose'
           description: Pose of the body's centre in the world frame.
+        restitution:
+          default: 0.0
+          description: 'Bounciness in [0, 1]; a contact bounces with the product of the two bodies'' values (set the table''s
+            too for an object to bounce on it). 0: impacts are plastic, as in every benchmark scene.'
+          maximum: 1.0
+          minimum: 0.0
+          title: Restitution
+          type: number
+        rolling_friction:
+          default: 0.0
+          description: 'Rolling resistance, metres (pybullet''s rollingFriction, combined like spinning friction): what stops
+            a cylinder or a rounded mesh rolling on; 0 rolls freely.'
+          maximum: 0.1
+          minimum: 0.0
+          title: Rolling Friction
+          type: number
         shape:
           $ref: '#/components/schemas/Shape'
           default: box
@@ -284,6 +300,14 @@ components:
             type: number
           title: Size
           type: array
+        spinning_friction:
+          default: 0.0
+          description: Torsional friction about the contact normal, metres (pybullet's spinningFriction; a contact takes this
+            body's value times the other's lateral friction, plus the other way round).
+          maximum: 0.1
+          minimum: 0.0
+          title: Spinning Friction
+          type: number
       required:
       - name
       - size
@@ -465,6 +489,22 @@ components:
         pose:
           $ref: '#/components/schemas/Pose'
           description: Pose of the body's centre in the world frame.
+        restitution:
+          default: 0.0
+          description: 'Bounciness in [0, 1]; a contact bounces with the product of the two bodies'' values (set the table''s
+            too for an object to bounce on it). 0: impacts are plastic, as in every benchmark scene.'
+          maximum: 1.0
+          minimum: 0.0
+          title: Restitution
+          type: number
+        rolling_friction:
+          default: 0.0
+          description: 'Rolling resistance, metres (pybullet''s rollingFriction, combined like spinning friction): what stops
+            a cylinder or a rounded mesh rolling on; 0 rolls freely.'
+          maximum: 0.1
+          minimum: 0.0
+          title: Rolling Friction
+          type: number
         shape:
           $ref: '#/components/schemas/Shape'
           default: box
@@ -485,6 +525,14 @@ components:
             type: number
           title: Size
           type: array
+        spinning_friction:
+          default: 0.0
+          description: Torsional friction about the contact normal, metres (pybullet's spinningFriction; a contact takes this
+            body's value times the other's lateral friction, plus the other way round).
+          maximum: 0.1
+          minimum: 0.0
+          title: Spinning Friction
+          type: number
       required:
       - name
       - size
@@ -1122,6 +1170,20 @@ components:
           minimum: 0.0
           title: Height
           type: number
+        restitution:
+          default: 0.0
+          description: Bounciness in [0, 1] (a contact bounces with the product of both bodies' values).
+          maximum: 1.0
+          minimum: 0.0
+          title: Restitution
+          type: number
+        rolling_friction:
+          default: 0.0
+          description: 'Rolling resistance, metres (pybullet''s rollingFriction; 0: a ball rolls freely).'
+          maximum: 0.1
+          minimum: 0.0
+          title: Rolling Friction
+          type: number
         size:
           default:
           - 1.0
@@ -1138,6 +1200,13 @@ components:
             type: number
           title: Size
           type: array
+        spinning_friction:
+          default: 0.0
+          description: Torsional friction about the contact normal, metres (pybullet's spinningFriction).
+          maximum: 0.1
+          minimum: 0.0
+          title: Spinning Friction
+          type: number
         thickness:
           default: 0.05
           description: Thickness of the table slab, metres.

@@ -133,6 +133,13 @@ class RobotSpec(Contract):
     )
 
 
+#: Torsional and rolling friction are lengths in pybullet (a contact patch's radius, a lever): a few millimetres
+#: model a rubber foot or a soft roller; values above 0.1 m are no physical contact.
+SpinningFriction = Annotated[float, Field(ge=0.0, le=0.1, allow_inf_nan=False)]
+RollingFriction = Annotated[float, Field(ge=0.0, le=0.1, allow_inf_nan=False)]
+Restitution = Annotated[float, Field(ge=0.0, le=1.0, allow_inf_nan=False)]
+
+
 class TableSpec(Contract):
     """A rectangular table whose top surface is the support plane of the scene."""
 
@@ -148,6 +155,15 @@ class TableSpec(Contract):
     thickness: PositiveLength = Field(default=0.05, description="Thickness of the table slab, metres.")
     friction: Annotated[float, Field(ge=0.0, le=5.0)] = Field(
         default=0.5, description="Lateral friction coefficient (pybullet multiplies the two bodies' values)."
+    )
+    spinning_friction: SpinningFriction = Field(
+        default=0.0, description="Torsional friction about the contact normal, metres (pybullet's spinningFriction)."
+    )
+    rolling_friction: RollingFriction = Field(
+        default=0.0, description="Rolling resistance, metres (pybullet's rollingFriction; 0: a ball rolls freely)."
+    )
+    restitution: Restitution = Field(
+        default=0.0, description="Bounciness in [0, 1] (a contact bounces with the product of both bodies' values)."
     )
 
 
@@ -177,6 +193,21 @@ class BodySpec(Contract):
     )
     pose: Pose = Field(description="Pose of the body's centre in the world frame.")
     friction: Annotated[float, Field(ge=0.0, le=5.0)] = Field(default=0.5, description="Lateral friction coefficient.")
+    spinning_friction: SpinningFriction = Field(
+        default=0.0,
+        description="Torsional friction about the contact normal, metres (pybullet's spinningFriction; a contact "
+        "takes this body's value times the other's lateral friction, plus the other way round).",
+    )
+    rolling_friction: RollingFriction = Field(
+        default=0.0,
+        description="Rolling resistance, metres (pybullet's rollingFriction, combined like spinning friction): "
+        "what stops a cylinder or a rounded mesh rolling on; 0 rolls freely.",
+    )
+    restitution: Restitution = Field(
+        default=0.0,
+        description="Bounciness in [0, 1]; a contact bounces with the product of the two bodies' values (set the "
+        "table's too for an object to bounce on it). 0: impacts are plastic, as in every benchmark scene.",
+    )
     color: RGBA = Field(default=(0.6, 0.6, 0.6, 1.0), description="RGBA colour in [0, 1].")
     mesh: MeshSpec | None = Field(
         default=None,

@@ -75,7 +75,15 @@ class World:
             basePosition=(t.center[0], t.center[1], t.height - t.thickness / 2),
             physicsClientId=self.client,
         )
-        p.changeDynamics(bid, -1, lateralFriction=t.friction, restitution=0.0, physicsClientId=self.client)
+        p.changeDynamics(
+            bid,
+            -1,
+            lateralFriction=t.friction,
+            spinningFriction=t.spinning_friction,
+            rollingFriction=t.rolling_friction,
+            restitution=t.restitution,
+            physicsClientId=self.client,
+        )
         return bid
 
     def _build_body(self, body: BodySpec, *, mass: float) -> int:
@@ -112,9 +120,9 @@ class World:
             bid,
             -1,
             lateralFriction=body.friction,
-            spinningFriction=0.0,
-            rollingFriction=0.0,
-            restitution=0.0,
+            spinningFriction=body.spinning_friction,
+            rollingFriction=body.rolling_friction,
+            restitution=body.restitution,
             physicsClientId=cid,
         )
         return bid
