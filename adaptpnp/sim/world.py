@@ -15,7 +15,7 @@ import numpy as np
 import pybullet as p
 
 from adaptpnp.contracts.common import Pose
-from adaptpnp.contracts.scene import BodySpec, ObjectSpec, SceneSpec, Shape
+from adaptpnp.contracts.scene import BodySpec, ObjectSpec, SceneSpec, Shape, TableSpec
 
 #: Physics settings the feasibility study found reliable (1/240 s, 50 solver iterations).
 TIME_STEP_S = 1.0 / 240.0
@@ -75,15 +75,7 @@ class World:
             basePosition=(t.center[0], t.center[1], t.height - t.thickness / 2),
             physicsClientId=self.client,
         )
-        p.changeDynamics(
-            bid,
-            -1,
-            lateralFriction=t.friction,
-            spinningFriction=t.spinning_friction,
-            rollingFriction=t.rolling_friction,
-            restitution=t.restitution,
-            physicsClientId=self.client,
-        )
+        self._contact_dynamics(bid, t)
         return bid
 
     def _build_body(self, body: BodySpec, *, mass: float) -> int:
@@ -116,16 +108,20 @@ class World:
             baseOrientation=body.pose.orientation,
             physicsClientId=cid,
         )
+        self._contact_dynamics(bid, body)
+        return bid
+
+    def _contact_dynamics(self, bid: int, spec: TableSpec | BodySpec) -> None:
+        """The spec's lateral, spinning and rolling friction and restitution on body ``bid``."""
         p.changeDynamics(
             bid,
             -1,
-            lateralFriction=body.friction,
-            spinningFriction=body.spinning_friction,
-            rollingFriction=body.rolling_friction,
-            restitution=body.restitution,
-            physicsClientId=cid,
+            lateralFriction=spec.friction,
+            spinningFriction=spec.spinning_friction,
+            rollingFriction=spec.rolling_friction,
+            restitution=spec.restitution,
+            physicsClientId=self.client,
         )
-        return bid
 
     def _compound_shapes(self, body: BodySpec) -> tuple[int, int]:
         """Collision and visual shape arrays of a compound body.
