@@ -12,8 +12,16 @@ import numpy as np
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import ObjectSpec, SceneSpec, Shape
 from adaptpnp.contracts.twin import SampleRequest
-from adaptpnp.geometry import heading_of, quat_from_axis_angle, quat_multiply, quat_to_matrix, with_heading
-from adaptpnp.pivot import find_stop, stood_up_center, top_at
+from adaptpnp.geometry import (
+    box_corners,
+    heading_of,
+    quat_from_axis_angle,
+    quat_multiply,
+    quat_to_matrix,
+    up_in_body,
+    with_heading,
+)
+from adaptpnp.pivot import find_stop, stood_up_center, tips_without_stop, top_at
 from services.twin.candidates import candidate_rng, resting_offset
 from services.twin.scene import current_poses
 from services.twin.se2_sampler import placements_on_faces
@@ -63,13 +71,17 @@ def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     candidates ``0..F-1`` stand exactly at the anchor, the heading kept (or ``anchor_yaw``); later ones
     are drawn like push candidates. A face that stands the object up (its centre rises) over a low fixed
     stop at its leading bottom edge (:func:`adaptpnp.pivot.find_stop`, the support the rotate skill
-    pivots against) lands where that pivot puts it instead (:func:`stand_up_landings`). A mesh's faces are its
-    other stable resting poses (:func:`mesh_rotations`).
+    pivots against) lands where that pivot puts it instead (:func:`stand_up_landings`). The faces are ordered
+    by :func:`order_faces` (candidate 0 on the first). A mesh's faces are its other stable resting poses
+    (:func:`mesh_rotations`).
     """
     assert request.step.object is not None
     obj = request.scene.object(request.step.object)
     current = current_poses(request)[obj.name]
-    faces = mesh_rotations(obj, current.orientation) if obj.mesh is not None else edge_rotations(current.orientation)
+    if obj.mesh is not None:
+        faces = mesh_rotations(obj, current.orientation)
+    else:
+        faces = order_faces(request.scene, obj, current, edge_rotations(current.orientation))
     if not faces:
         raise TwinError(
             ErrorCode.invalid_request, f"{obj.name!r} rests on no face with a horizontal edge; it cannot be rotated"
@@ -100,6 +112,48 @@ def generate_rotate(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
             q = with_heading(q, heading_of(q) + STAND_UP_SCATTER_RAD * (2.0 * u[2] - 1.0))
         out.append(Placement(pl.sample_id, (x, y, base + resting_offset(obj, q)), q))  # type: ignore[arg-type]
     return out
+
+
+def order_faces(
+    scene: SceneSpec, obj: ObjectSpec, current: Pose, faces: Sequence[tuple[float, float, float, float]]
+) -> list[tuple[float, float, float, float]]:
+    """The faces of ``faces`` the rotate skill can reach (tipping down, or standing up over a stop,
+    :func:`adaptpnp.pivot.find_stop`, or where friction holds the pivot, :func:`adaptpnp.pivot.tips_without_stop`),
+    the one the scene's target rests the object on first; all of them, those first, when it reaches none. The
+    twin's best-ranked rotate toward a target on a pad stood a box on its 14-17 cm end (the most grasps after it),
+    which the skill refuses with no stop there, when its long side on the pad was the target's face (tip-pad
+    scenes seeds 5, 7, 8)."""
+    m = quat_to_matrix(current.orientation)
+    up_axis = int(np.argmax(np.abs(m[2, :])))
+    up_sign = float(np.sign(m[2, up_axis]))
+    height_now = resting_offset(obj, current.orientation)
+    corners = box_corners(current.position, current.orientation, obj.size)
+    target = scene.target.pose if scene.target is not None and scene.target.object == obj.name else None
+    mu = obj.friction * scene.table.friction
+
+    def key(face: tuple[float, float, float, float]) -> tuple[bool, bool]:
+        reachable = True
+        if resting_offset(obj, face) > height_now + 1e-3:  # standing up: a stop, or friction, must hold the pivot
+            u = quat_to_matrix(face)[:2, up_axis] * up_sign
+            if np.linalg.norm(u) >= 0.5:
+                u = u / np.linalg.norm(u)
+                width = float(np.ptp(corners[:, :2] @ u))
+                reachable = find_stop(scene, obj, current, u, max_height=2 * height_now / 3) is not None or (
+                    tips_without_stop(mu, 2 * height_now, width)
+                )
+        on_target = target is not None and _same_face(obj, face, target.orientation)
+        return (not reachable, not on_target)
+
+    keys = [key(f) for f in faces]
+    ordered = [f for _, f in sorted(zip(keys, faces, strict=True), key=lambda kf: kf[0])]
+    reachable = [f for f, k in zip(faces, keys, strict=True) if not k[0]]
+    return ordered[: len(reachable)] if reachable else ordered
+
+
+def _same_face(obj: ObjectSpec, q: Sequence[float], goal: Sequence[float]) -> bool:
+    """Whether two orientations rest the object on the same face (or a symmetric equivalent), within 15 degrees."""
+    goal_up, within = up_in_body(goal), math.cos(math.radians(15.0))
+    return any(float(up_in_body(quat_multiply(q, g)) @ goal_up) > within for g in obj.symmetries())
 
 
 #: Scatter of stand-up candidates about the pivot's landing place.

@@ -16,7 +16,7 @@ from adaptpnp.pivot import find_stop, stood_up_center
 from services.twin.candidates import resting_offset
 from services.twin.generators import generate
 from services.twin.pipeline import evaluate_all
-from services.twin.rotate_sampler import edge_rotations, stand_up_landings
+from services.twin.rotate_sampler import edge_rotations, order_faces, stand_up_landings
 
 
 def _scene(seed: int, with_step: bool = True) -> tuple[SceneSpec, np.ndarray]:
@@ -47,7 +47,7 @@ def _request(spec: SceneSpec, n: int = 16) -> SampleRequest:
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_the_face_toward_an_adjacent_stop_lands_beyond_it_and_the_others_are_unchanged(seed: int) -> None:
+def test_the_face_toward_an_adjacent_stop_lands_beyond_it_and_is_the_only_one_sampled(seed: int) -> None:
     spec, u = _scene(seed)
     box = spec.objects[0]
     faces = edge_rotations(box.pose.orientation)
@@ -59,14 +59,16 @@ def test_the_face_toward_an_adjacent_stop_lands_beyond_it_and_the_others_are_unc
     stop = find_stop(spec, box, box.pose, u, max_height=box.size[2] / 3)
     assert stop is not None and stop.gap == pytest.approx(0.02, abs=1e-9)
     with_step = generate(_request(spec), range(16))
-    without = generate(_request(_scene(seed, with_step=False)[0]), range(16))
-    for a, b in zip(with_step, without, strict=True):
-        if a.sample_id % len(faces) != i:
-            assert a == b, "faces without a support are sampled as before"
-            continue
+    bare = _scene(seed, with_step=False)[0]
+    without = generate(_request(bare), range(16))
+    ordered = order_faces(spec, box, box.pose, faces)
+    assert ordered == [faces[i]], "only the face the stop lets the skill stand it up onto"
+    assert order_faces(bare, box, box.pose, faces) == faces, "none reachable without the step: all, as before"
+    assert [b.orientation for b in without[:4]] == pytest.approx(faces, abs=1e-12)
+    for a in with_step:
         x, y = stood_up_center(box, box.pose, u, stop)
         assert a.position[2] == pytest.approx(0.01 + resting_offset(box, a.orientation), abs=1e-9), "on the step"
-        if a.sample_id < len(faces):
+        if a.sample_id < len(ordered):
             assert a.position[:2] == pytest.approx((x, y), abs=1e-9)
             assert a.orientation == pytest.approx(faces[i], abs=1e-12)
         else:
@@ -81,3 +83,29 @@ def test_stand_up_candidates_on_the_step_settle_feasibly() -> None:
     evaluation = evaluate_all(req)
     landed = [o for o in evaluation.outcomes if o.sample_id % len(faces) == i]
     assert landed and all(o.feasible for o in landed), [o.reason for o in landed if not o.feasible]
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_a_rotate_toward_a_target_on_a_pad_samples_the_targets_face_first(seed: int) -> None:
+    """Tip-pad scenes: a box lying too wide to grasp beside a low pad, its target standing it on its long side on the
+    pad. Of the four faces it could be tipped onto, candidate 0 is the target's, the one the pad lets it stand up
+    onto (before, some seeds' candidate 0 stood it on its 14-17 cm end, which the skill refuses)."""
+    from adaptpnp_cli.pad_scenes import pad_scene
+
+    spec = SceneSpec.model_validate(pad_scene(seed)["scene"]["spec"])
+    box = spec.objects[0]
+    assert spec.target.pose is not None
+    req = SampleRequest(
+        scene=spec,
+        step=PlanStep(primitive="rotate", object="box", params={"place": "toward target"}),
+        anchor=spec.target.pose.position,
+        n_candidates=8,
+        chunk_size=8,
+        render=False,
+        seed=seed,
+    )
+    first = generate(req, range(8))[0]
+    down_target = -quat_to_matrix(spec.target.pose.orientation)[2, :]  # world down in the body frame
+    down_first = -quat_to_matrix(first.orientation)[2, :]
+    assert abs(float(down_first @ down_target)) > math.cos(math.radians(15.0))  # the same face (or its opposite twin)
+    assert first.position[2] == pytest.approx(spec.fixtures[0].size[2] + box.size[1] / 2, abs=1e-6)  # on the pad
