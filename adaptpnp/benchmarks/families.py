@@ -206,3 +206,43 @@ def turn_fixtures(spec: SceneSpec, yaw_deg: float) -> SceneSpec:
         raise ValueError(f"{spec.name} with its fixtures turned {yaw_deg:+.0f} deg is not a valid scene: {exc}") from (
             exc
         )
+
+
+def detour_scene(kind: str, seed: int) -> SceneSpec:
+    """A push-around scene (seeded): the Box task's table, a box too wide to grasp and something across its way.
+
+    The box (12-15 x 10-12 x 6 cm, both horizontal extents beyond the 8 cm opening) lies at x 0.50-0.58, y -0.24 to
+    -0.20 m, heading +-0.5 rad; its target 38-44 cm away toward +y (+-0.3 rad), heading within 0.3 rad of the box's;
+    across the straight way, 45-55 % of the way, turned within 25 degrees of square to it: a wall (``kind="wall"``,
+    a fixture 10-16 x 2-4 x 5-8 cm) or a heavy block (``"block"``, a 50 kg movable box 8-11 x 6-9 x 8 cm that a push
+    does not move). Named ``box_<kind>-<seed>``.
+    """
+    if kind not in ("wall", "block"):
+        raise KeyError(f"no detour scene kind {kind!r}; kinds: wall, block")
+    rng = np.random.default_rng([seed, 77])
+    data = get("box").make_scene(seed).model_dump(mode="json")
+    obj = data["objects"][0]
+    obj["size"] = [float(rng.uniform(0.12, 0.15)), float(rng.uniform(0.1, 0.12)), 0.06]
+    byaw = float(rng.uniform(-0.5, 0.5))
+    ox, oy = float(rng.uniform(0.5, 0.58)), float(rng.uniform(-0.24, -0.2))
+    obj["pose"] = Pose(position=(ox, oy, 0.03), orientation=quat_from_yaw(byaw)).model_dump(mode="json")
+    dist = float(rng.uniform(0.38, 0.44))
+    ang = math.pi / 2 + float(rng.uniform(-0.3, 0.3))
+    tx, ty = ox + dist * math.cos(ang), oy + dist * math.sin(ang)
+    tyaw = byaw + float(rng.uniform(-0.3, 0.3))
+    data["target"]["pose"] = Pose(position=(tx, ty, 0.03), orientation=quat_from_yaw(tyaw)).model_dump(mode="json")
+    t = float(rng.uniform(0.45, 0.55))
+    cx, cy = ox + t * (tx - ox), oy + t * (ty - oy)
+    q = quat_from_yaw(ang + math.pi / 2 + math.radians(float(rng.uniform(-25, 25))))
+    if kind == "wall":
+        size = [float(rng.uniform(0.1, 0.16)), float(rng.uniform(0.02, 0.04)), float(rng.uniform(0.05, 0.08))]
+        pose = Pose(position=(cx, cy, size[2] / 2), orientation=q).model_dump(mode="json")
+        data["fixtures"].append({"name": "wall", "shape": "box", "size": size, "pose": pose, "friction": 0.5})
+    else:
+        size = [float(rng.uniform(0.08, 0.11)), float(rng.uniform(0.06, 0.09)), 0.08]
+        pose = Pose(position=(cx, cy, size[2] / 2), orientation=q).model_dump(mode="json")
+        data["objects"].append(
+            {"name": "block", "shape": "box", "size": size, "pose": pose, "mass": 50.0, "friction": 1.0}
+        )
+    data["name"] = f"box_{kind}-{seed}"
+    return SceneSpec.model_validate(data)

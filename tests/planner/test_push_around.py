@@ -196,3 +196,28 @@ def test_no_path_when_the_target_is_walled_in() -> None:
     assert s.push_blocked() and s.push_detour() is None
     assert find_detour(s.d, s.obj, (tp[0], tp[1]), []) is None  # nothing in the way: no detour either
     assert point_polygon_distance(outline(ring[0]), (tp[0], tp[1])) > 0.1
+
+
+@pytest.mark.parametrize("kind", ["wall", "block"])
+def test_the_generated_detour_scenes_block_the_straight_push_and_have_a_way_round(kind: str) -> None:
+    from types import SimpleNamespace
+
+    from adaptpnp.benchmarks.families import detour_scene
+    from adaptpnp.sim.render import describe
+
+    with_path = 0
+    for seed in range(2000, 2008):
+        spec = detour_scene(kind, seed)
+        assert spec == detour_scene(kind, seed) and spec.name == f"box_{kind}-{seed}"
+        poses = {b.name: b.pose for b in [*spec.objects, *spec.fixtures]}
+        s = Scene.of(describe(SimpleNamespace(spec=spec, get_pose=poses.__getitem__)))  # type: ignore[arg-type]
+        assert s.planar_target() and min(s.horizontal_extents()) > s.d.gripper_max_aperture_m
+        if kind == "block":
+            assert s.obstacle() is not None and s.obstacle()[0].name == "block"  # type: ignore[index]
+            s = Scene(d=s.d, obj=s.obj, fixtures=s.fixtures, others=s.others, immovable=frozenset({"block"}))
+        assert s.push_blocked() == (kind,)
+        detour = s.push_detour()
+        if detour is not None:
+            with_path += 1
+            check_path(s, detour.waypoints)
+    assert with_path >= 3, with_path
