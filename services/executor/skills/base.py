@@ -119,7 +119,13 @@ def axis_tilt(pose: Pose) -> float:
 
 
 def lowest_point_z(spec: ObjectSpec, pose: Pose) -> float:
-    """World z of the object's lowest corner."""
+    """World z of the object's lowest point: its box's lowest corner; a mesh's from its contact shape's convex hull
+    (the bounding box's corner stands 1.2-3.1 cm under it for the bunny, duck and teddy on their likeliest poses:
+    a mesh was set down from that high, and a teddy resting on the table counted as fallen off it)."""
+    if spec.mesh is not None:
+        from adaptpnp.assets import resting_height
+
+        return float(pose.position[2]) - resting_height(spec.mesh, pose.orientation)
     return float(box_corners(pose.position, pose.orientation, spec.size)[:, 2].min())
 
 

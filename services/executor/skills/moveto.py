@@ -79,17 +79,6 @@ NO_DESCENT_COST = 50.0
 IK_RETRY_RESTARTS = 20
 
 
-def lowest_z(spec: ObjectSpec, pose: Pose) -> float:
-    """World z of the object's lowest point: a mesh's from its contact shape (its convex hull; the bounding box's
-    corner stands 1.2-3.1 cm lower for the bunny, duck and teddy on their likeliest resting poses, and a mesh set
-    down by it was dropped from that high), any other shape's from its box."""
-    if spec.mesh is not None:
-        from adaptpnp.assets import resting_height
-
-        return float(pose.position[2]) - resting_height(spec.mesh, pose.orientation)
-    return lowest_point_z(spec, pose)
-
-
 def _held(arm: Arm, name: str) -> bool:
     left, right = arm.finger_contacts(name)
     return left and right
@@ -175,7 +164,7 @@ def pivot_places(
 def support_friction(world: World, spec: ObjectSpec, subgoal: Pose) -> float:
     """Friction of what the object rests on at the sub-goal: the fixture whose top face is level with the
     object's lowest point there and under its centre, else the table."""
-    low = lowest_z(spec, subgoal)
+    low = lowest_point_z(spec, subgoal)
     x, y = subgoal.position[0], subgoal.position[1]
     for fixture in world.spec.fixtures:
         corners = box_corners(fixture.pose.position, fixture.pose.orientation, fixture.size)
@@ -206,7 +195,7 @@ def hand_goals(
     top = world.spec.table.height
     for g in spec.symmetries():
         obj_orn = quat_multiply(subgoal.orientation, g)
-        lowest = lowest_z(spec, Pose(position=subgoal.position, orientation=obj_orn))
+        lowest = lowest_point_z(spec, Pose(position=subgoal.position, orientation=obj_orn))
         lift = max(0.0, top - lowest) + PLACE_CLEARANCE_M
         obj_pos = (subgoal.position[0], subgoal.position[1], subgoal.position[2] + lift)
         pos, orn = pose_multiply((obj_pos, obj_orn), inv)
@@ -306,7 +295,7 @@ def moveto(
         )
     try:
         pose = world.get_pose(name)
-        rise = max(0.0, top + LIFT_CLEARANCE_M - lowest_z(spec, pose))
+        rise = max(0.0, top + LIFT_CLEARANCE_M - lowest_point_z(spec, pose))
         here, orn = arm.fk(arm._q_cmd)
         if rise > 0:
             arm.move_linear((here[0], here[1], here[2] + rise), orn, speed=VERTICAL_SPEED / 2)

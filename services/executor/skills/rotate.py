@@ -136,15 +136,10 @@ def _object_top(spec: ObjectSpec, pose: Pose) -> float:
     return hull[1] if hull is not None else 2 * float(pose.position[2]) - lowest_point_z(spec, pose)
 
 
-def _object_low(spec: ObjectSpec, pose: Pose) -> float:
-    hull = _hull_z(spec, pose)
-    return hull[0] if hull is not None else lowest_point_z(spec, pose)
-
-
 def _fell_off(world: World, spec: ObjectSpec, name: str) -> str | None:
     pose = world.get_pose(name)
     top = world.spec.table.height
-    low = _object_low(spec, pose)
+    low = lowest_point_z(spec, pose)
     if low < top - 0.02:
         x, y, z = pose.position
         return f"{name!r} fell off the table while being rotated: it is at ({x:.3f}, {y:.3f}, {z:.3f})"
