@@ -9,87 +9,38 @@ from __future__ import annotations
 import json
 import os
 import signal
-import subprocess
-import sys
 import threading
 import time
-import uuid
 from collections.abc import Iterator
-from pathlib import Path
 
 import httpx
 import psutil
 import pytest
-import redis
 
-from tests.helpers import free_port, private_redis
+from tests.helpers import UpStack, private_redis
 
 pytestmark = pytest.mark.slow
 
 TERMINAL = {"succeeded", "failed", "cancelled"}
 
 
-class RunningStack:
-    def __init__(self, proc: subprocess.Popen[bytes], gateway: str, redis_url: str, prefix: str, log_dir: Path) -> None:
-        self.proc = proc
-        self.gateway = gateway
-        self.redis = redis.Redis.from_url(redis_url)
-        self.prefix = prefix
-        self.log_dir = log_dir
-
-    def logs(self) -> str:
-        return "\n".join(
-            f"--- {p.name}\n{p.read_text(errors='replace')[-3000:]}" for p in sorted(self.log_dir.glob("*.log"))
-        )
+RunningStack = UpStack
 
 
 @pytest.fixture(scope="module")
-def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[RunningStack]:
+def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[UpStack]:
     log_dir = tmp_path_factory.mktemp("stack-logs")
     artifacts = tmp_path_factory.mktemp("artifacts")
-    prefix = f"test-{uuid.uuid4().hex[:8]}"
     with private_redis() as redis_url:
-        ports = {name: free_port() for name in ("gateway", "planner", "twin", "executor")}
-        env = {
-            **os.environ,
-            "REDIS_URL": redis_url,
-            "GATEWAY_KEY_PREFIX": prefix,
-            "TWIN_KEY_PREFIX": prefix,
-            "GATEWAY_ARTIFACT_DIR": str(artifacts),
-        }
-        cmd = [sys.executable, "-m", "adaptpnp_cli.cli", "up", "--twin-workers", "2", "--log-dir", str(log_dir)]
-        for name, port in ports.items():
-            cmd += [f"--{name}-port", str(port)]
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
-        lines: list[str] = []
-
-        def pump() -> None:
-            assert proc.stdout is not None
-            for raw in proc.stdout:
-                lines.append(raw.decode(errors="replace"))
-
-        threading.Thread(target=pump, daemon=True).start()
-        deadline = time.monotonic() + 120
-        while not any("[up] ready" in line for line in lines):
-            if proc.poll() is not None or time.monotonic() > deadline:
-                proc.kill()
-                logs = "\n".join(p.read_text(errors="replace")[-2000:] for p in log_dir.glob("*.log"))
-                pytest.fail(f"adaptpnp up did not become ready:\n{''.join(lines)}\n{logs}")
-            time.sleep(0.2)
-        running = RunningStack(proc, f"http://127.0.0.1:{ports['gateway']}", redis_url, prefix, log_dir)
-        children = psutil.Process(proc.pid).children(recursive=True)
+        running = UpStack(redis_url, log_dir, artifacts, label="test", twin_workers=2)
+        try:
+            running.start(timeout_s=120)
+        except AssertionError as exc:
+            pytest.fail(str(exc))
         try:
             yield running
         finally:
-            if proc.poll() is None:
-                proc.send_signal(signal.SIGTERM)
-                try:
-                    proc.wait(timeout=40)
-                except subprocess.TimeoutExpired:
-                    os.killpg(proc.pid, signal.SIGKILL)
-            _, alive = psutil.wait_procs(children, timeout=10)
-            for p in alive:
-                p.kill()
+            running.stop()
 
 
 def _wait_terminal(client: httpx.Client, task_id: str, timeout_s: float = 300) -> dict:

@@ -7,22 +7,15 @@ directory, so it comes back with its data) or without (it comes back empty).
 
 from __future__ import annotations
 
-import contextlib
-import os
 import shutil
-import signal
 import subprocess
-import sys
-import threading
 import time
-import uuid
 from pathlib import Path
 
 import httpx
-import psutil
 import redis
 
-from tests.helpers import free_port
+from tests.helpers import UpStack, free_port
 
 TERMINAL = {"succeeded", "failed", "cancelled"}
 BOX = {"instruction": "Move the box to the target pose.", "scene": {"benchmark": "box", "seed": 0}}
@@ -65,100 +58,8 @@ class RedisServer:
         self.kill()
 
 
-class Stack:
-    """``adaptpnp up`` as a subprocess against ``redis_url``; ``start()`` waits for ``[up] ready``."""
-
-    def __init__(self, redis_url: str, log_dir: Path, artifacts: Path, *, env: dict[str, str] | None = None) -> None:
-        self.redis_url = redis_url
-        self.log_dir = log_dir
-        self.prefix = f"rel-{uuid.uuid4().hex[:8]}"
-        self.ports = {name: free_port() for name in ("gateway", "planner", "twin", "executor")}
-        self.gateway = f"http://127.0.0.1:{self.ports['gateway']}"
-        self.executor = f"http://127.0.0.1:{self.ports['executor']}"
-        self.env = {
-            **os.environ,
-            "REDIS_URL": redis_url,
-            "GATEWAY_KEY_PREFIX": self.prefix,
-            "TWIN_KEY_PREFIX": self.prefix,
-            "GATEWAY_ARTIFACT_DIR": str(artifacts),
-            "ADAPTPNP_INTERNAL_TOKEN": uuid.uuid4().hex,  # so the test can ask the executor for its episodes
-            **(env or {}),
-        }
-        self.proc: subprocess.Popen[bytes] | None = None
-        self.lines: list[str] = []
-        self.ready_s = 0.0
-
-    def start(self, timeout_s: float = 150.0) -> None:
-        cmd = [sys.executable, "-m", "adaptpnp_cli.cli", "up", "--twin-workers", "2", "--log-dir", str(self.log_dir)]
-        for name, port in self.ports.items():
-            cmd += [f"--{name}-port", str(port)]
-        t0 = time.monotonic()
-        self.lines = []
-        proc = subprocess.Popen(
-            cmd, env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True
-        )
-        self.proc = proc
-
-        def pump() -> None:
-            assert proc.stdout is not None
-            for raw in proc.stdout:
-                self.lines.append(raw.decode(errors="replace"))
-
-        threading.Thread(target=pump, daemon=True).start()
-        deadline = time.monotonic() + timeout_s
-        while not any("[up] ready" in line for line in self.lines):
-            if proc.poll() is not None or time.monotonic() > deadline:
-                self.stop()
-                raise AssertionError(f"adaptpnp up did not become ready:\n{''.join(self.lines)}\n{self.logs()}")
-            time.sleep(0.2)
-        self.ready_s = time.monotonic() - t0
-
-    def children(self) -> list[psutil.Process]:
-        assert self.proc is not None
-        return psutil.Process(self.proc.pid).children(recursive=True)
-
-    def find(self, needle: str) -> list[psutil.Process]:
-        """Child processes whose command line contains ``needle``."""
-        found = []
-        for p in self.children():
-            try:
-                if needle in " ".join(p.cmdline()):
-                    found.append(p)
-            except psutil.Error:
-                continue
-        return found
-
-    def executor_process(self) -> psutil.Process:
-        procs = self.find("serve executor") or self.find("services.executor")  # `adaptpnp serve executor`
-        assert procs, "no executor process"
-        return procs[0]
-
-    def stop(self) -> None:
-        if self.proc is None:
-            return
-        children = []
-        with contextlib.suppress(psutil.Error):
-            children = self.children()
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            try:
-                self.proc.wait(timeout=40)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-        _, alive = psutil.wait_procs(children, timeout=10)
-        for p in alive:
-            p.kill()
-
-    def wait_exit(self, timeout_s: float = 60.0) -> None:
-        """Wait for ``adaptpnp up`` to stop by itself (it stops the stack when a process dies)."""
-        assert self.proc is not None
-        self.proc.wait(timeout=timeout_s)
-        self.stop()
-
-    def logs(self) -> str:
-        return "\n".join(
-            f"--- {p.name}\n{p.read_text(errors='replace')[-3000:]}" for p in sorted(self.log_dir.glob("*.log"))
-        )
+#: ``adaptpnp up`` on the test's own Redis (:class:`tests.helpers.UpStack`).
+Stack = UpStack
 
 
 def wait_terminal(client: httpx.Client, task_ids: list[str], timeout_s: float) -> dict[str, dict]:

@@ -9,24 +9,17 @@ during the run contains a key or the token.
 from __future__ import annotations
 
 import json
-import os
 import secrets
-import signal
-import subprocess
-import sys
 import threading
 import time
-import uuid
 from collections.abc import Iterator
-from pathlib import Path
 
 import httpx
-import psutil
 import pytest
 import redis
 
 from services.gateway.auth import key_digest, key_id
-from tests.helpers import free_port, private_redis
+from tests.helpers import UpStack, private_redis
 
 pytestmark = pytest.mark.slow
 
@@ -37,69 +30,21 @@ TERMINAL = {"succeeded", "failed", "cancelled"}
 BOX = {"instruction": "Move the box to the target pose.", "scene": {"benchmark": "box", "seed": 0}}
 
 
-class Secured:
-    def __init__(self, gateway: str, ports: dict[str, int], redis_url: str, log_dir: Path, out: list[str]) -> None:
-        self.out = out  # the supervisor's own output
-        self.gateway = gateway
-        self.ports = ports
-        self.redis = redis.Redis.from_url(redis_url)
-        self.log_dir = log_dir
-
-    def url(self, service: str) -> str:
-        return f"http://127.0.0.1:{self.ports[service]}"
-
-    def logs(self) -> str:
-        files = "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')}" for p in sorted(self.log_dir.glob("*.log")))
-        return files + "\n--- adaptpnp up\n" + "".join(self.out)
-
-
 @pytest.fixture(scope="module")
-def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Secured]:
+def stack(tmp_path_factory: pytest.TempPathFactory) -> Iterator[UpStack]:
     log_dir = tmp_path_factory.mktemp("secured-logs")
-    artifacts = tmp_path_factory.mktemp("secured-artifacts")
-    prefix = f"sec-{uuid.uuid4().hex[:8]}"
+    artifacts = tmp_path_factory.mktemp("artifacts")
     with private_redis() as redis_url:
-        ports = {name: free_port() for name in ("gateway", "planner", "twin", "executor")}
-        env = {
-            **os.environ,
-            "REDIS_URL": redis_url,
-            "GATEWAY_KEY_PREFIX": prefix,
-            "TWIN_KEY_PREFIX": prefix,
-            "GATEWAY_ARTIFACT_DIR": str(artifacts),
-            "GATEWAY_API_KEYS": f"{K1},{K2}",
-            "ADAPTPNP_INTERNAL_TOKEN": TOKEN,
-        }
-        cmd = [sys.executable, "-m", "adaptpnp_cli.cli", "up", "--twin-workers", "1", "--log-dir", str(log_dir)]
-        for name, port in ports.items():
-            cmd += [f"--{name}-port", str(port)]
-        proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, start_new_session=True)
-        lines: list[str] = []
-
-        def pump() -> None:
-            assert proc.stdout is not None
-            for raw in proc.stdout:
-                lines.append(raw.decode(errors="replace"))
-
-        threading.Thread(target=pump, daemon=True).start()
-        deadline = time.monotonic() + 120
-        while not any("[up] ready" in line for line in lines):
-            if proc.poll() is not None or time.monotonic() > deadline:
-                proc.kill()
-                logs = "\n".join(p.read_text(errors="replace")[-2000:] for p in log_dir.glob("*.log"))
-                pytest.fail(f"adaptpnp up did not become ready:\n{''.join(lines)}\n{logs}")
-            time.sleep(0.2)
-        children = psutil.Process(proc.pid).children(recursive=True)
+        env = {"GATEWAY_API_KEYS": f"{K1},{K2}", "ADAPTPNP_INTERNAL_TOKEN": TOKEN}
+        secured = UpStack(redis_url, log_dir, artifacts, label="sec", twin_workers=1, env=env)
         try:
-            yield Secured(f"http://127.0.0.1:{ports['gateway']}", ports, redis_url, log_dir, lines)
+            secured.start(timeout_s=120)
+        except AssertionError as exc:
+            pytest.fail(str(exc))
+        try:
+            yield secured
         finally:
-            proc.send_signal(signal.SIGTERM)
-            try:
-                proc.wait(timeout=40)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-            _, alive = psutil.wait_procs(children, timeout=10)
-            for p in alive:
-                p.kill()
+            secured.stop()
 
 
 def _auth(key: str) -> dict[str, str]:
@@ -115,7 +60,7 @@ def _events(url: str, key: str, out: list[str], done: threading.Event) -> None:
     done.set()
 
 
-def test_keys_owners_and_internal_tokens_on_the_real_stack(stack: Secured) -> None:
+def test_keys_owners_and_internal_tokens_on_the_real_stack(stack: UpStack) -> None:
     with httpx.Client(base_url=stack.gateway, timeout=30) as gw:
         r = gw.post("/v1/tasks", json=BOX)
         assert r.status_code == 401 and r.headers["WWW-Authenticate"].startswith("Bearer")
@@ -181,10 +126,10 @@ def _redis_dump(client: redis.Redis) -> bytes:
     return b"\n".join(out)
 
 
-def test_no_key_or_token_in_any_log_or_record(stack: Secured) -> None:
+def test_no_key_or_token_in_any_log_or_record(stack: UpStack) -> None:
     dump = _redis_dump(stack.redis)
     assert key_id(key_digest(K1)).encode() in dump, "no record of k1's task: nothing was checked"
-    logs = stack.logs()
+    logs = stack.logs(tail=None)  # every line of every log, and what `adaptpnp up` printed
     assert "POST /v1/tasks" in logs or "/v1/tasks" in logs, "the gateway's request log is missing"
     assert len(list(stack.log_dir.glob("*.log"))) >= 6
     for secret in (K1, K2, TOKEN):
