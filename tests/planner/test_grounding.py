@@ -9,7 +9,7 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from fake_openai import FakeOpenAI, completion, serve
+from fake_openai import FakeOpenAI, completion
 from fastapi.testclient import TestClient
 from PIL import Image
 
@@ -312,19 +312,6 @@ def test_ground_route_rejects_a_backend_pixel_outside_the_image() -> None:
 
 
 # ------------------------------------------------------------------------ OpenAI-compatible backend
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[tuple[FakeOpenAI, str]]:
-    fake = FakeOpenAI()
-    with serve(fake) as url:
-        yield fake, url
-
-
-@pytest.fixture
-def fake(server: tuple[FakeOpenAI, str]) -> FakeOpenAI:
-    server[0].reset()
-    return server[0]
 
 
 def vlm(url: str) -> OpenAIBackend:

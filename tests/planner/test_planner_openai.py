@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import pytest
-from fake_openai import FakeOpenAI, Reply, completion, error, free_port, serve
+from fake_openai import FakeOpenAI, Reply, completion, error, free_port
 from fastapi.testclient import TestClient
 from planner_factories import box_description, failed, observation, plan_request, png_image
 
@@ -30,19 +28,6 @@ GOOD_PLAN = {
     "reasoning": "The box is 0.12 m wide, wider than the 0.08 m gripper; the target is on the table. Push it.",
     "steps": [{"primitive": "push", "object": "box", "params": {"place": "target"}}],
 }
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[tuple[FakeOpenAI, str]]:
-    fake = FakeOpenAI()
-    with serve(fake) as url:
-        yield fake, url
-
-
-@pytest.fixture
-def fake(server: tuple[FakeOpenAI, str]) -> FakeOpenAI:
-    server[0].reset()
-    return server[0]
 
 
 class Sleeps(list[float]):

@@ -7,10 +7,9 @@ response-format fallback, upstream errors) go through the stand-in server over l
 from __future__ import annotations
 
 import json
-from collections.abc import Iterator
 
 import pytest
-from fake_openai import FakeOpenAI, Reply, completion, error, serve
+from fake_openai import FakeOpenAI, Reply, completion, error
 from planner_factories import box_description, plan_request
 
 from adaptpnp.contracts import ErrorCode
@@ -98,19 +97,6 @@ def test_the_instruction_is_fenced_as_data_and_cannot_close_its_fence() -> None:
 
 
 # ---------------------------------------------------------------------------------------------- on the wire
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[tuple[FakeOpenAI, str]]:
-    fake = FakeOpenAI()
-    with serve(fake) as url:
-        yield fake, url
-
-
-@pytest.fixture
-def fake(server: tuple[FakeOpenAI, str]) -> FakeOpenAI:
-    server[0].reset()
-    return server[0]
 
 
 def make(url: str, **kw: object) -> OpenAIBackend:

@@ -6,20 +6,12 @@ local stand-in server answering as a real server would to a bad key (401) or an 
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from fake_openai import FakeOpenAI, error, serve
+from fake_openai import FakeOpenAI, error
 
 from adaptpnp_cli.embedded import run_demo
-
-
-@pytest.fixture(scope="module")
-def server() -> Iterator[tuple[FakeOpenAI, str]]:
-    fake = FakeOpenAI()
-    with serve(fake) as url:
-        yield fake, url
 
 
 @pytest.mark.parametrize(
