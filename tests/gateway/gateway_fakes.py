@@ -47,19 +47,40 @@ from adaptpnp.contracts import (
     SceneSpec,
     SelectRequest,
     SelectResponse,
+    Status,
     StepRequest,
+    Task,
+    TaskOptions,
 )
 from adaptpnp.geometry import quat_from_yaw, yaw_of
 from services.common.clients import Clients, ServiceCallError
 from services.gateway.app import create_app
 from services.gateway.queue import InlineQueue
 from services.gateway.settings import GatewaySettings
+from services.gateway.store import utcnow
 
 
 def png(color: tuple[int, int, int] = (200, 30, 30)) -> EncodedImage:
     buf = io.BytesIO()
     Image.new("RGB", (8, 6), color).save(buf, format="PNG")
     return EncodedImage(width=8, height=6, data=base64.b64encode(buf.getvalue()).decode())
+
+
+def queued_task(task_id: str = "task-1", **overrides: Any) -> Task:
+    """A queued task record (a custom scene, seed 0, default options) as the store keeps one; ``overrides``
+    replace its fields."""
+    now = utcnow()
+    fields: dict[str, Any] = {
+        "id": task_id,
+        "instruction": "align the box",
+        "scene_source": "custom",
+        "seed": 0,
+        "options": TaskOptions(),
+        "status": Status.queued,
+        "created_at": now,
+        "updated_at": now,
+    }
+    return Task(**{**fields, **overrides})
 
 
 def scene_dict(**overrides: Any) -> dict[str, Any]:

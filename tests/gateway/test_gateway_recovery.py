@@ -8,9 +8,10 @@ import fakeredis
 import pytest
 import redis as redis_lib
 from fastapi.testclient import TestClient
+from gateway_fakes import queued_task
 
 from adaptpnp.benchmarks import get as get_benchmark
-from adaptpnp.contracts import ErrorCode, ErrorInfo, JobKind, Status, Task, TaskOptions
+from adaptpnp.contracts import ErrorCode, ErrorInfo, JobKind, Status, Task
 from services.common.clients import ServiceCallError
 from services.gateway.app import create_app
 from services.gateway.jobs.chain import first_job
@@ -18,22 +19,11 @@ from services.gateway.jobs.recovery import DeferPolicy, recorded_scene, retry_re
 from services.gateway.queue import InlineQueue
 from services.gateway.reaper import Reaper
 from services.gateway.settings import GatewaySettings
-from services.gateway.store import Store, utcnow
+from services.gateway.store import Store
 
 
 def _task(task_id: str = "t1") -> Task:
-    now = utcnow()
-    return Task(
-        id=task_id,
-        instruction="push the box",
-        scene_source="benchmark",
-        benchmark="box",
-        seed=0,
-        options=TaskOptions(),
-        status=Status.queued,
-        created_at=now,
-        updated_at=now,
-    )
+    return queued_task(task_id, instruction="push the box", scene_source="benchmark", benchmark="box")
 
 
 @pytest.fixture

@@ -7,9 +7,9 @@ import time
 
 import fakeredis
 import pytest
-from gateway_fakes import make_scene
+from gateway_fakes import make_scene, queued_task
 
-from adaptpnp.contracts import ErrorCode, ErrorInfo, JobKind, Status, Task, TaskOptions
+from adaptpnp.contracts import ErrorCode, ErrorInfo, JobKind, Status
 from services.gateway.jobs.chain import first_job, new_job
 from services.gateway.store import (
     IdempotencyConflictError,
@@ -17,22 +17,7 @@ from services.gateway.store import (
     TaskFinishedError,
     TaskNotFoundError,
     TaskUpdate,
-    utcnow,
 )
-
-
-def make_task(task_id: str = "task-1") -> Task:
-    now = utcnow()
-    return Task(
-        id=task_id,
-        instruction="align the box",
-        scene_source="custom",
-        seed=0,
-        options=TaskOptions(),
-        status=Status.queued,
-        created_at=now,
-        updated_at=now,
-    )
 
 
 @pytest.fixture
@@ -55,7 +40,7 @@ def keys(redis: fakeredis.FakeRedis) -> set[str]:
 
 
 def test_create_task_writes_task_scene_job_and_events_together(store: Store, redis: fakeredis.FakeRedis) -> None:
-    task, job = make_task(), first_job("task-1")
+    task, job = queued_task(), first_job("task-1")
     assert store.create_task(task, make_scene(), job) == ("task-1", True)
     assert keys(redis) == {
         "s:active",  # the unfinished tasks, the reaper's work list
@@ -72,23 +57,21 @@ def test_create_task_writes_task_scene_job_and_events_together(store: Store, red
 
 
 def test_idempotency_same_body_returns_the_task_and_writes_nothing(store: Store, redis: fakeredis.FakeRedis) -> None:
-    store.create_task(make_task("a"), make_scene(), first_job("a"), idempotency_key="k1", request_hash="h1")
+    store.create_task(queued_task("a"), make_scene(), first_job("a"), idempotency_key="k1", request_hash="h1")
     before = keys(redis)
     snapshot = {k: redis.type(k) for k in before}
-    assert store.create_task(make_task("b"), make_scene(), first_job("b"), idempotency_key="k1", request_hash="h1") == (
-        "a",
-        False,
-    )
+    again = store.create_task(queued_task("b"), make_scene(), first_job("b"), idempotency_key="k1", request_hash="h1")
+    assert again == ("a", False)
     assert keys(redis) == before
     assert {k: redis.type(k) for k in before} == snapshot
     assert store.get_task("b") is None
 
 
 def test_idempotency_different_body_is_a_conflict_and_writes_nothing(store: Store, redis: fakeredis.FakeRedis) -> None:
-    store.create_task(make_task("a"), make_scene(), first_job("a"), idempotency_key="k1", request_hash="h1")
+    store.create_task(queued_task("a"), make_scene(), first_job("a"), idempotency_key="k1", request_hash="h1")
     before = keys(redis)
     with pytest.raises(IdempotencyConflictError, match="task a"):
-        store.create_task(make_task("b"), make_scene(), first_job("b"), idempotency_key="k1", request_hash="h2")
+        store.create_task(queued_task("b"), make_scene(), first_job("b"), idempotency_key="k1", request_hash="h2")
     assert keys(redis) == before
 
 
@@ -103,12 +86,12 @@ def test_concurrent_creates_with_one_key_make_one_task(
     def racing_xadd(self, pipe, *args, **kwargs):
         if not raced:
             raced.append(True)
-            winner = make_task("winner")
+            winner = queued_task("winner")
             other.create_task(winner, make_scene(), first_job("winner"), idempotency_key="k", request_hash="h")
         return original(self, pipe, *args, **kwargs)
 
     monkeypatch.setattr(Store, "_xadd", racing_xadd)
-    loser = make_task("loser")
+    loser = queued_task("loser")
     result = store.create_task(loser, make_scene(), first_job("loser"), idempotency_key="k", request_hash="h")
     assert result == ("winner", False)
     assert raced == [True]
@@ -118,7 +101,7 @@ def test_concurrent_creates_with_one_key_make_one_task(
 
 def test_start_job_marks_job_and_task_running_and_counts_runs(store: Store) -> None:
     job = first_job("task-1")
-    store.create_task(make_task(), make_scene(), job)
+    store.create_task(queued_task(), make_scene(), job)
     started = store.start_job(job.id)
     assert started is not None and started.status is Status.running and started.runs == 1
     assert store.require_task("task-1").status is Status.running
@@ -130,7 +113,7 @@ def test_start_job_marks_job_and_task_running_and_counts_runs(store: Store) -> N
 
 def test_finish_job_creates_successors_once(store: Store) -> None:
     job = first_job("task-1")
-    store.create_task(make_task(), make_scene(), job)
+    store.create_task(queued_task(), make_scene(), job)
     store.start_job(job.id)
     succ = new_job("task-1", JobKind.sample, 0, step_index=0, parent_id=job.id)
     first = store.finish_job(job.id, status=Status.succeeded, summary={"plan": ["push(box)"]}, successors=[succ])
@@ -145,7 +128,7 @@ def test_finish_job_creates_successors_once(store: Store) -> None:
 
 def test_finish_job_terminal_task_update_emits_one_terminal_event(store: Store) -> None:
     job = first_job("task-1")
-    store.create_task(make_task(), make_scene(), job)
+    store.create_task(queued_task(), make_scene(), job)
     store.start_job(job.id)
     error = ErrorInfo(code=ErrorCode.planner_error, message="boom")
     update = TaskUpdate(status=Status.failed, error=error)
@@ -158,7 +141,7 @@ def test_finish_job_terminal_task_update_emits_one_terminal_event(store: Store) 
 
 def test_cancelled_task_cancels_its_next_job_and_creates_no_successor(store: Store) -> None:
     job = first_job("task-1")
-    store.create_task(make_task(), make_scene(), job)
+    store.create_task(queued_task(), make_scene(), job)
     assert store.cancel_task("task-1").status is Status.cancelled
     assert store.cancel_task("task-1").status is Status.cancelled  # idempotent
     assert store.start_job(job.id) is None
@@ -168,14 +151,14 @@ def test_cancelled_task_cancels_its_next_job_and_creates_no_successor(store: Sto
 
 
 def test_cancel_of_a_finished_task_is_refused(store: Store) -> None:
-    store.create_task(make_task(), make_scene(), first_job("task-1"))
+    store.create_task(queued_task(), make_scene(), first_job("task-1"))
     store.fail_task("task-1", ErrorInfo(code=ErrorCode.internal_error, message="x"))
     with pytest.raises(TaskFinishedError, match="already finished"):
         store.cancel_task("task-1")
 
 
 def test_read_events_resumes_after_an_id_and_blocks_for_new_ones(store: Store) -> None:
-    store.create_task(make_task(), make_scene(), first_job("task-1"))
+    store.create_task(queued_task(), make_scene(), first_job("task-1"))
     events = store.read_events("task-1")
     assert [e.type for e in store.read_events("task-1", events[0].id)] == ["job.queued"]
     assert store.read_events("task-1", events[-1].id) == []
