@@ -90,9 +90,9 @@ def generate_moveto(request: SampleRequest, sample_ids: Sequence[int]) -> list[P
     yaw0 = anchor_heading(request, current)
     yaw_range = request.yaw_range_rad
     if request.anchor_pose is not None:
-        # the target's heading is known: sample close to it, in this sampler's own convention (heading_of). The
-        # anchor_yaw sent with it is yaw_of, the x axis's heading, which is arbitrary when that axis stands near
-        # vertical (a bunny on its side: candidates 114 degrees from its target at 0.1 deg moveto error)
+        # the target's heading is known: sample close to it, in this sampler's own convention (heading_of; the
+        # gateway's anchor_yaw is that heading too, but a caller's may be yaw_of, the x axis's heading, arbitrary
+        # when that axis stands near vertical: a bunny on its side was placed 114 degrees from its target)
         yaw0 = heading_of(request.anchor_pose.orientation)
         yaw_range = min(yaw_range, TARGET_YAW_RANGE_RAD)
     return placements_on_faces(request, obj, stable, sample_ids, lambda _face: yaw0, yaw_range)

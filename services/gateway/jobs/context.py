@@ -38,7 +38,7 @@ from adaptpnp.contracts import (
     Pose,
     Status,
 )
-from adaptpnp.geometry import yaw_of
+from adaptpnp.geometry import heading_of
 from services.common.clients import Clients
 from services.gateway.store import Store, TaskUpdate
 
@@ -93,7 +93,7 @@ def pose_brief(pose: Pose) -> dict[str, Any]:
     """A pose as a job summary shows it: position (4 decimals) and heading in degrees."""
     return {
         "position": [round(v, 4) for v in pose.position],
-        "yaw_deg": round(math.degrees(yaw_of(pose.orientation)), 2),
+        "yaw_deg": round(math.degrees(heading_of(pose.orientation)), 2),
     }
 
 

@@ -28,7 +28,7 @@ from adaptpnp.contracts import (
     Status,
     Task,
 )
-from adaptpnp.geometry import yaw_of
+from adaptpnp.geometry import heading_of
 from services.gateway.jobs.chain import derive_seed, new_job
 from services.gateway.jobs.context import JobContext, JobOutcome, failed, pose_brief
 from services.gateway.jobs.grounding import TARGET_PLACE, GroundingError, ground, needs_grounding
@@ -72,7 +72,7 @@ def anchor_of(
     target = scene.target
     if step.params.get("place") == TARGET_PLACE:
         if target.pose is not None:
-            return tuple(target.pose.position), yaw_of(target.pose.orientation), None  # type: ignore[return-value]
+            return tuple(target.pose.position), heading_of(target.pose.orientation), None  # type: ignore[return-value]
         assert target.region is not None
         return tuple(target.region.center), None, None  # type: ignore[return-value]
     if needs_grounding(step):
