@@ -11,6 +11,8 @@ changes it within the ranges in :data:`RANGES`, drawn uniformly from ``numpy.ran
   except that fixtures belonging to the table's edge (with ``FamilyRanges.edge_fixtures``, those whose centre
   lies past it: the Slot's floor and backstop) move only along world y and do not turn;
 - the target moved on its own, for tasks whose target is free on the table (box; the tool tasks' regions);
+- the fixtures turned on their own about the target object (:func:`turn_fixtures`), for the Wall (its wall and
+  chamfer up to 60 degrees: the card keeps its distance to the face, the face points another way);
 - mirrored across the arm's x-z plane (world y -> -y) with probability 1/2.
 
 A draw whose scene does not validate (bodies overlapping, an object off the table) is drawn again, up to
@@ -48,6 +50,7 @@ class FamilyRanges:
     target_shift_m: float = 0.0  # free targets moved up to this far along world x and y on their own
     mirror: bool = True
     edge_fixtures: bool = False  # fixtures past the table's x edge (a slot) move only along it (world y)
+    fixture_yaw_deg: float = 0.0  # the fixtures (not the target's pad) turned up to this much about the object
 
 
 #: Per task: the ranges of its family. Boxes keep every horizontal extent above the 8 cm gripper aperture;
@@ -57,7 +60,7 @@ RANGES: dict[str, FamilyRanges] = {
     "box": FamilyRanges(size_scale=(0.9, 1.12, 0.9, 1.1, 0.92, 1.1), target_shift_m=0.03),
     "book": FamilyRanges(size_scale=(0.95, 1.05, 1.0, 1.0, 0.95, 1.05), shift_m=0.03, yaw_deg=8.0),
     "edge": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.66, 1.05)),
-    "wall": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.95, 1.15)),
+    "wall": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.95, 1.15), fixture_yaw_deg=60.0),
     "slope": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.95, 1.15)),
     "slot": FamilyRanges(size_scale=(0.95, 1.05, 0.95, 1.05, 0.95, 1.1), edge_fixtures=True),
     "tool_hook": FamilyRanges(size_scale=(0.9, 1.1, 0.9, 1.1, 0.9, 1.1), target_shift_m=0.03),
@@ -104,6 +107,8 @@ def _draw(task: str, seed: int, draw: int) -> dict:
     shift = rng.uniform(-ranges.shift_m, ranges.shift_m, size=2)
     tshift = rng.uniform(-ranges.target_shift_m, ranges.target_shift_m, size=2) if ranges.target_shift_m else None
     mirror = bool(ranges.mirror and rng.random() < 0.5)
+    # drawn last, so the other draws of a family without it stay what they were
+    fixture_yaw = float(rng.uniform(-ranges.fixture_yaw_deg, ranges.fixture_yaw_deg)) if ranges.fixture_yaw_deg else 0.0
 
     bodies = [*data["fixtures"], *data["objects"]]
     pivot = np.mean([b["pose"]["position"] for b in data["objects"]], axis=0)
@@ -145,6 +150,10 @@ def _draw(task: str, seed: int, draw: int) -> dict:
         moved = pivot + rotate(quat_from_yaw(yaw), c - pivot)
         moved[:2] += shift + (tshift if tshift is not None else 0.0)
         target["region"]["center"] = [float(v) for v in moved]
+    if fixture_yaw:
+        turned = turn_fixtures(SceneSpec.model_validate(data), fixture_yaw).model_dump(mode="json")
+        data["fixtures"] = turned["fixtures"]
+        bodies = [*data["fixtures"], *data["objects"]]
     if mirror:
         for b in bodies:
             b["pose"] = _mirror_pose(Pose.model_validate(b["pose"])).model_dump(mode="json")
@@ -169,7 +178,7 @@ def make_variant(task: str, seed: int) -> SceneSpec:
     for draw in range(MAX_DRAWS):
         try:
             return SceneSpec.model_validate(_draw(task, seed, draw))
-        except ValidationError as exc:
+        except ValueError as exc:  # a ValidationError, or fixtures turned into a body (turn_fixtures)
             last = exc
     raise ValueError(f"{task} family: no valid variant for seed {seed} in {MAX_DRAWS} draws; last: {last}")
 

@@ -79,3 +79,17 @@ def test_turned_fixtures_keep_their_distance_to_the_object_and_leave_the_pad(deg
         if f.name == "wall":
             assert (dyaw - deg + 180) % 360 - 180 == pytest.approx(0.0, abs=1e-6)
     assert turned.objects == base.objects and turned.target == base.target
+
+
+def test_the_wall_family_turns_the_wall_about_the_card_within_its_range() -> None:
+    """The task keeps the card's long axis within 30 degrees of square to the wall; the family turns the wall up to
+    60 degrees more about the card, so some variants have the card lying up to 90 degrees off square."""
+    from adaptpnp.geometry import yaw_of
+
+    off = []
+    for seed in range(7000, 7020):
+        v = make_variant("wall", seed)
+        wall = next(f for f in v.fixtures if f.name == "wall")
+        rel = math.degrees(yaw_of(wall.pose.orientation) - yaw_of(v.object("card").pose.orientation))
+        off.append(abs((rel % 180.0) - 90.0))  # 0: the card square to the wall
+    assert max(off) <= 90.0 + 1e-6 and max(off) > 40.0 and min(off) < 30.0, off
