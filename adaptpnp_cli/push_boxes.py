@@ -82,7 +82,7 @@ def run(seed: int) -> tuple[bool, str, dict[str, str]]:
         world.close()
     ok = result.success and d <= 0.015 + 1e-9 and e <= 5.0 + 1e-9
     size = "x".join(f"{s * 100:.0f}" for s in obj.size)
-    why = "" if ok else f" [{result.error.code.value if result.error else 'reported success'}]"
+    why = "" if ok else f" [{result.code.value if result.code else 'reported success'}]"
     line = (
         f"seed {seed}: {size} cm, {obj.mass:.2f} kg, mu {obj.friction:.2f}, {classes['up']}: "
         f"{'ok' if ok else 'FAIL'} {d * 100:.1f} cm {e:.1f} deg, {result.actions} pushes, "
