@@ -8,7 +8,7 @@ import pytest
 from planner_factories import TARGET_POSITION, TARGET_YAW, box_description, png_image
 
 from adaptpnp.contracts import CandidateView, ErrorCode, PlanStep, Pose, Primitive, SelectRequest
-from adaptpnp.geometry import quat_from_yaw
+from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply
 from services.planner.base import PlannerError
 from services.planner.offline.backend import OfflineBackend
 
@@ -94,3 +94,23 @@ def test_selection_for_a_rotate_step_prefers_the_target_face() -> None:
     assert "2 of 3 candidates rest on the target pose's face" in answer.reasoning
     # a push step compares headings only: the wrong-face candidate at the exact spot wins there
     assert select(PlanStep(primitive=Primitive.push, object="box", params={"place": "target"}), cands).index == 0
+
+
+def test_selection_reads_the_heading_of_an_object_standing_on_its_end() -> None:
+    """A target with the body x axis vertical (a mesh on its side, say): a candidate at the target, settled 2 degrees
+    tilted, is nearest; its x axis's projected heading swings 90 degrees with that tilt, and scored by it (yaw_of)
+    the selector took a candidate 1.9 cm off instead (the bunny on its side placed 1.4-1.9 cm off)."""
+    up_x = quat_from_axis_angle((0.0, 1.0, 0.0), -math.pi / 2)  # body x along world z
+    target = Pose(position=TARGET_POSITION, orientation=quat_multiply(quat_from_yaw(TARGET_YAW), up_x))
+    tilted = quat_multiply(quat_from_axis_angle((1.0, 0.0, 0.0), math.radians(2.0)), target.orientation)
+    d = box_description()
+    bodies = [b.model_copy(update={"shape": "mesh"}) if b.name == "box" else b for b in d.bodies]
+    d = d.model_copy(update={"bodies": bodies, "target_pose": target})
+    x, y, z = TARGET_POSITION
+    cands = [
+        CandidateView(index=0, pose=Pose(position=(x + 0.019, y, z), orientation=target.orientation)),
+        CandidateView(index=1, pose=Pose(position=TARGET_POSITION, orientation=tilted)),
+    ]
+    step = PlanStep(primitive=Primitive.moveto, object="box", params={"place": "target"})
+    answer = backend.select(SelectRequest(instruction="Place it.", step=step, candidates=cands, description=d))
+    assert answer.index == 1, answer.reasoning

@@ -35,6 +35,8 @@ def _yaw_sym_deg(obj: ObjectDescription, up: int = 2) -> float:
     about world z), degrees."""
     if obj.shape == "cylinder":
         return 0.0 if up == 2 else 180.0
+    if obj.shape == "mesh":
+        return 360.0  # a mesh is taken as asymmetric (as its spec's symmetries say)
     sx, sy = (v for i, v in enumerate(obj.size_m) if i != up)
     return 90.0 if abs(sx - sy) < 1e-4 else 180.0
 
