@@ -270,6 +270,19 @@ def push_tip_height(height: float) -> float:
     return max(tip, min(LOW_TIP_M, height / 2), MIN_PUSH_TIP_M)
 
 
+def top_z(spec: ObjectSpec, pose: Pose) -> float:
+    """World z of the object's highest point: its box's highest corner; a mesh's from its contact hull (its box is
+    centred on the body frame, but a rotated box's corners are not the body's: with the lowest point on the hull,
+    centre + (centre - lowest) put a duck on its side's top 2 cm off, and the fingertips pressed its curved side
+    into the table, "blocked" at 20 N)."""
+    if spec.shape is Shape.mesh and spec.mesh is not None:
+        from adaptpnp.assets import contact_vertices
+
+        z = np.asarray(contact_vertices(spec.mesh), dtype=float) @ quat_to_matrix(pose.orientation)[2, :]
+        return float(pose.position[2]) + float(z.max())
+    return 2 * float(pose.position[2]) - lowest_point_z(spec, pose)
+
+
 def push_heights(world: World, name: str, up: np.ndarray | None = None) -> tuple[float, float]:
     """Tool-centre-point heights for pushing (fingertips about half the object's height) and for transit.
 
@@ -280,7 +293,7 @@ def push_heights(world: World, name: str, up: np.ndarray | None = None) -> tuple
     pose = world.get_pose(name)
     up = resting_axis(spec, pose) if up is None else up
     low = lowest_point_z(spec, pose)
-    high = 2 * float(pose.position[2]) - low  # the object's top
+    high = top_z(spec, pose)
     # pushed at its own height above what it rests on (a card placed on a 2 cm pad: the fingertips used to stay
     # 8 mm above the table and push the pad, "no progress"); on the table the same as above the table
     base = max(low - top, 0.0)
