@@ -10,7 +10,7 @@ import pytest
 
 from adaptpnp.contracts.common import ErrorCode, Pose
 from adaptpnp.contracts.scene import FixtureSpec, ObjectSpec
-from adaptpnp.geometry import quat_from_yaw
+from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw
 from services.executor.arm import FINGERTIP_HALF_EXTENTS_M
 from services.executor.skills import push
 from services.executor.skills.base import orientation_error, position_error, signed_yaw_error
@@ -227,3 +227,14 @@ def test_the_jam_window_is_a_pusher_advance_not_a_count() -> None:
         assert jam_waypoints(world, PushConfig(speed=0.06)) == 5
     finally:
         world.close()
+
+
+def test_a_stall_short_of_a_tilted_goal_says_what_is_missing() -> None:
+    """A card 0.1 cm and 0 deg from a tilted sub-goal was reported stalled with nothing else said (Slot family
+    5006): the message names the tilt and the shortfall along the push that keep the goal unmet."""
+    up = np.array([0.0, 0.0, 1.0])
+    flat = Pose(position=(0.5, 0.0, 0.005))
+    leaning = Pose(position=(0.5, 0.0, 0.02), orientation=quat_from_axis_angle((1.0, 0.0, 0.0), math.radians(36)))
+    said = push._tilted_goal_shortfall(flat, leaning, up, short=0.02)
+    assert "tilted 0 deg against the sub-goal's 36" in said and "2.0 cm short" in said
+    assert push._tilted_goal_shortfall(leaning, leaning, up, short=0.0) == ""

@@ -491,6 +491,18 @@ def heading_pose(pose: Pose, up: np.ndarray = BODY_Z) -> Pose:
     return Pose(position=pose.position, orientation=quat_from_yaw(heading_yaw(pose, up)))
 
 
+def _tilted_goal_shortfall(pose: Pose, subgoal: Pose, up: np.ndarray, short: float) -> str:
+    """What else keeps a tilted goal (a card pushed up into a fixture) from being reached, for a stall message:
+    the tilt off the goal's by more than :data:`TILT_TOLERANCE_RAD`, or the object short of it along the push."""
+    parts = []
+    if abs(tilt(pose, up) - tilt(subgoal, up)) > TILT_TOLERANCE_RAD:
+        now, goal, tol = (math.degrees(a) for a in (tilt(pose, up), tilt(subgoal, up), TILT_TOLERANCE_RAD))
+        parts.append(f"tilted {now:.0f} deg against the sub-goal's {goal:.0f} (within {tol:.0f})")
+    if short > TILTED_GOAL_SHORT_M:
+        parts.append(f"{short * 100:.1f} cm short of it along the push into the fixture")
+    return f", {' and '.join(parts)}," if parts else ""
+
+
 def push(
     world: World,
     arm: Arm,
@@ -607,7 +619,8 @@ def push(
         if since_best >= cfg.stall_pushes or pushes >= cfg.max_pushes:
             return SkillResult.fail(
                 ErrorCode.push_stalled,
-                f"{pushes} pushes left {name!r} {d * 100:.1f} cm and {math.degrees(err_yaw):.1f} deg from the sub-goal "
+                f"{pushes} pushes left {name!r} {d * 100:.1f} cm and {math.degrees(err_yaw):.1f} deg from the sub-goal"
+                f"{_tilted_goal_shortfall(pose, subgoal, up, short) if heading_only else ''} "
                 f"and the last {since_best} made no progress; the object may be blocked or the sub-goal "
                 "unreachable by pushing",
                 actions=pushes,
