@@ -16,6 +16,7 @@ from services.executor.skills import push
 from services.executor.skills.base import orientation_error, position_error, signed_yaw_error
 from services.executor.skills.planar import contact_samples, first_contact, footprint, ray_exit
 from services.executor.skills.push import PushConfig, plan_translation, rotation_candidates
+from services.executor.skills.push import _tilted_goal_shortfall as tilted_goal_shortfall
 from tests.executor.executor_scenes import box_scene, world_and_arm
 
 BOX = ObjectSpec(name="box", size=(0.16, 0.12, 0.06), mass=0.5, pose=Pose(position=(0.5, 0.0, 0.03)))
@@ -235,6 +236,6 @@ def test_a_stall_short_of_a_tilted_goal_says_what_is_missing() -> None:
     up = np.array([0.0, 0.0, 1.0])
     flat = Pose(position=(0.5, 0.0, 0.005))
     leaning = Pose(position=(0.5, 0.0, 0.02), orientation=quat_from_axis_angle((1.0, 0.0, 0.0), math.radians(36)))
-    said = push._tilted_goal_shortfall(flat, leaning, up, short=0.02)
+    said = tilted_goal_shortfall(flat, leaning, up, short=0.02)
     assert "tilted 0 deg against the sub-goal's 36" in said and "2.0 cm short" in said
-    assert push._tilted_goal_shortfall(leaning, leaning, up, short=0.0) == ""
+    assert tilted_goal_shortfall(leaning, leaning, up, short=0.0) == ""
