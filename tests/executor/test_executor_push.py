@@ -239,3 +239,19 @@ def test_a_stall_short_of_a_tilted_goal_says_what_is_missing() -> None:
     said = tilted_goal_shortfall(flat, leaning, up, short=0.02)
     assert "tilted 0 deg against the sub-goal's 36" in said and "2.0 cm short" in said
     assert tilted_goal_shortfall(leaning, leaning, up, short=0.0) == ""
+
+
+def test_the_friction_radius_and_the_limit_surface_lever() -> None:
+    """c, the mean distance of a footprint from its centre (a square's is 0.3826 x its side), and the push length
+    per radian: r + 0.03 m by default, r + c^2 / r with the derived law (yaw_lever_offset_m=None)."""
+    from services.executor.skills.planar import friction_radius
+    from services.executor.skills.push import effective_lever
+
+    square = np.array([[-0.05, -0.05], [0.05, -0.05], [0.05, 0.05], [-0.05, 0.05]])
+    assert friction_radius(square, np.zeros(2)) == pytest.approx(0.38259 * 0.1, rel=1e-3)
+    card = np.array([[-0.06, -0.04], [0.06, -0.04], [0.06, 0.04], [-0.06, 0.04]])
+    c = friction_radius(card, np.zeros(2))
+    assert 0.035 < c < 0.042
+    assert effective_lever(0.044, c, PushConfig()) == pytest.approx(0.074)
+    derived = effective_lever(0.044, c, PushConfig(yaw_lever_offset_m=None))
+    assert derived == pytest.approx(0.044 + c * c / 0.044)

@@ -185,3 +185,22 @@ def polygon_distance(a: np.ndarray, b: np.ndarray) -> float:
             for i in range(len(other)):
                 best = min(best, _point_segment(pt, other[i], other[(i + 1) % len(other)]))
     return best
+
+
+def friction_radius(hull: np.ndarray, center: np.ndarray, n: int = 40) -> float:
+    """The mean distance (metres) from ``center`` of the area inside the convex outline ``hull`` ((N, 2), CCW):
+    the friction moment of a body on a uniformly pressed footprint is this times its sliding friction force (the
+    c of Lynch's limit surface). Sampled at the centres of an ``n`` x ``n`` grid over the outline's bounding box
+    (a square's 0.3826 x its side within 0.1%); 0 for an outline with no area."""
+    hull = np.asarray(hull, dtype=float)
+    lo, hi = hull.min(axis=0), hull.max(axis=0)
+    cells = (np.arange(n) + 0.5) / n  # cell centres: an unbiased sample of the area
+    xs, ys = np.meshgrid(lo[0] + cells * (hi[0] - lo[0]), lo[1] + cells * (hi[1] - lo[1]))
+    pts = np.stack([xs.ravel(), ys.ravel()], axis=1)
+    inside = np.ones(len(pts), dtype=bool)
+    for i in range(len(hull)):
+        a, b = hull[i], hull[(i + 1) % len(hull)]
+        inside &= (b[0] - a[0]) * (pts[:, 1] - a[1]) - (b[1] - a[1]) * (pts[:, 0] - a[0]) >= -1e-12
+    if not inside.any():
+        return 0.0
+    return float(np.linalg.norm(pts[inside] - np.asarray(center, dtype=float), axis=1).mean())

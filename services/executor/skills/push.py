@@ -59,6 +59,7 @@ from services.executor.skills.planar import (
     contact_samples,
     first_contact,
     footprint,
+    friction_radius,
     polygon_distance,
     ray_exit,
     rectangle,
@@ -107,9 +108,12 @@ class PushConfig:
     What is the object's and what is not: the blocked-force limit scales with mass x friction
     (:func:`blocking_force`); the jam window is a pusher advance turned into control periods by the speed and the
     physics rate (:func:`jam_waypoints`); the stall test compares the error normalised by the request's own
-    tolerances (``d / tol + yaw / tol_yaw``), so its count and relative progress are dimensionless. The yaw law's
-    ``yaw_lever_offset_m`` is a constant (Lynch's limit surface would make it c^2 / lever, c the footprint's mean
-    radius: 0.035 m for the cards at their 4.4 cm levers, 0.04-0.05 m for the Box; see docs/executor.md).
+    tolerances (``d / tol + yaw / tol_yaw``), so its count and relative progress are dimensionless. The yaw law turns
+    the object by the push length over an effective lever, the contact's moment arm r plus ``yaw_lever_offset_m``
+    (0.03 m, tuned on the Box); with ``yaw_lever_offset_m=None`` the offset is c^2 / r (:func:`effective_lever`:
+    quasi-static pushing under Lynch's limit surface, c the footprint's friction radius,
+    ``planar.friction_radius``). That derived law held the eight tasks (80/80) but not the families (73/80:
+    Wall 8, Slope 9, Slot 7 against 10, 10, 9 with the constant; docs/executor.md), so it is not the default.
     """
 
     speed: float = 0.12  # m/s while in contact, at most MAX_PUSH_SPEED
@@ -123,7 +127,9 @@ class PushConfig:
     # yaw: PI on the yaw error (rad -> m of push per m of effective lever)
     yaw_kp: float = 0.75
     yaw_ki: float = 0.15
-    yaw_lever_offset_m: float = 0.03  # added to the lever: the object turns about a point beyond its centre
+    # added to the lever: the object turns about a point beyond its centre; None: c^2 / lever from the footprint
+    # (effective_lever). 0.03 m stays the default: with None the families measured 73/80 against 77/80
+    yaw_lever_offset_m: float | None = 0.03
     fps_points: int = 12  # contact candidates kept by farthest point sampling
     sample_spacing_m: float = 0.008
     corner_margin_m: float = 0.016  # pusher centre at least this far from a face's ends
@@ -424,6 +430,19 @@ def push_fell_message(world: World, name: str, start: Pose, subgoal: Pose) -> st
     return None
 
 
+def effective_lever(lever: float, friction_radius_m: float, cfg: PushConfig) -> float:
+    """The push length per radian of turn at a contact ``lever`` metres from the centre, metres.
+
+    Quasi-static pushing with uniform support pressure (Lynch's ellipsoidal limit surface): a push through a point
+    at moment arm r turns the object about a centre of rotation c^2 / r beyond its centre, c its friction radius
+    (the mean distance of its footprint from the centre), so a push of length L turns it L / (r + c^2 / r). A
+    constant ``cfg.yaw_lever_offset_m`` replaces c^2 / r when set (the default: see :class:`PushConfig`).
+    """
+    if cfg.yaw_lever_offset_m is not None:
+        return lever + cfg.yaw_lever_offset_m
+    return lever + friction_radius_m**2 / max(lever, 1e-3)
+
+
 def _tilted_goal_shortfall(pose: Pose, subgoal: Pose, up: np.ndarray, short: float) -> str:
     """What else keeps a tilted goal (a card pushed up into a fixture) from being reached, for a stall message:
     the tilt off the goal's by more than :data:`TILT_TOLERANCE_RAD`, or the object short of it along the push."""
@@ -584,13 +603,14 @@ def push(
         else:
             trans_pid.reset()
             candidates = rotation_candidates(hull, center, dyaw, target_xy, cfg, seed + pushes)
-            lever_max = max((row[3] for row in candidates), default=0.0) + cfg.yaw_lever_offset_m
+            c = friction_radius(hull, center)
+            lever_max = effective_lever(max((row[3] for row in candidates), default=0.0), c, cfg)
             drive = yaw_pid(abs(dyaw), cfg.min_push_m / lever_max, cfg.max_push_m / lever_max)
             for _score, pt, n, lever in candidates:
                 key = (round(pt[0] * 200), round(pt[1] * 200))
                 if key in skip:
                     continue
-                length = float(np.clip((lever + cfg.yaw_lever_offset_m) * drive, cfg.min_push_m, cfg.max_push_m))
+                length = float(np.clip(effective_lever(lever, c, cfg) * drive, cfg.min_push_m, cfg.max_push_m))
                 plans.append(plan_rotation(pt, n, lever, length, hull, cfg))
             if not plans:
                 return SkillResult.fail(
