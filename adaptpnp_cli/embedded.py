@@ -153,6 +153,24 @@ def build_report(stack: EmbeddedStack, task: Task, benchmark: str, seed: int, wa
     }
 
 
+def episode_row(stack: EmbeddedStack, task: Task, started: float) -> dict[str, Any]:
+    """One finished task as a measurement row: success, final errors (cm, deg), replans, the plans tried, wall
+    seconds since ``started`` (``time.perf_counter()``) and the result's message."""
+    r = task.result
+    plans = [str(j.summary.get("plan", "?")) for j in stack.jobs(task.id) if j.kind.value == "plan"]
+    return {
+        "success": bool(r and r.success),
+        "position_error_cm": round(100 * r.position_error_m, 2) if r and r.position_error_m else None,
+        "orientation_error_deg": round(r.orientation_error_deg, 1)
+        if r and r.orientation_error_deg is not None
+        else None,
+        "replans": r.replans if r else None,
+        "plans": plans,
+        "wall_s": round(time.perf_counter() - started, 1),
+        "message": r.message if r else str(task.error),
+    }
+
+
 def _print_event(event: Event) -> None:
     data = event.data
     if event.type == "task.progress":

@@ -104,7 +104,7 @@ def measure(
 ) -> list[dict[str, Any]]:
     """Run every asset x seed mesh scene through the embedded stack (offline planner); one row per episode.
     ``rest``: the resting pose by probability (0: the likeliest), else the one nearest upright."""
-    from adaptpnp_cli.embedded import EmbeddedStack
+    from adaptpnp_cli.embedded import EmbeddedStack, episode_row
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp, EmbeddedStack(Path(tmp), planner_backend="offline") as stack:
@@ -112,22 +112,8 @@ def measure(
             for seed in seeds:
                 t0 = time.perf_counter()
                 task = stack.run(stack.submit(mesh_scene(asset, seed, rest=rest)))
-                r = task.result
-                plans = [str(j.summary.get("plan", "?")) for j in stack.jobs(task.id) if j.kind.value == "plan"]
-                row = {
-                    "asset": asset,
-                    "seed": seed,
-                    "rest": "nearest upright" if rest is None else rest,
-                    "success": bool(r and r.success),
-                    "position_error_cm": round(100 * r.position_error_m, 2) if r and r.position_error_m else None,
-                    "orientation_error_deg": round(r.orientation_error_deg, 1)
-                    if r and r.orientation_error_deg is not None
-                    else None,
-                    "replans": r.replans if r else None,
-                    "plans": plans,
-                    "wall_s": round(time.perf_counter() - t0, 1),
-                    "message": r.message if r else str(task.error),
-                }
+                rest_name = "nearest upright" if rest is None else rest
+                row = {"asset": asset, "seed": seed, "rest": rest_name, **episode_row(stack, task, t0)}
                 rows.append(row)
                 print(json.dumps(row), flush=True)
     if out is not None:

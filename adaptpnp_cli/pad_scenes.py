@@ -96,27 +96,14 @@ def _seeds(text: str) -> list[int]:
 
 def measure(seeds: list[int], out: Path | None = None) -> list[dict[str, Any]]:
     """Run every seed's tip-pad scene through the embedded stack (offline planner); one row per episode."""
-    from adaptpnp_cli.embedded import EmbeddedStack
+    from adaptpnp_cli.embedded import EmbeddedStack, episode_row
 
     rows = []
     with tempfile.TemporaryDirectory() as tmp, EmbeddedStack(Path(tmp), planner_backend="offline") as stack:
         for seed in seeds:
             t0 = time.perf_counter()
             task = stack.run(stack.submit(pad_scene(seed)))
-            r = task.result
-            plans = [str(j.summary.get("plan", "?")) for j in stack.jobs(task.id) if j.kind.value == "plan"]
-            row = {
-                "seed": seed,
-                "success": bool(r and r.success),
-                "position_error_cm": round(100 * r.position_error_m, 2) if r and r.position_error_m else None,
-                "orientation_error_deg": round(r.orientation_error_deg, 1)
-                if r and r.orientation_error_deg is not None
-                else None,
-                "replans": r.replans if r else None,
-                "plans": plans,
-                "wall_s": round(time.perf_counter() - t0, 1),
-                "message": r.message if r else str(task.error),
-            }
+            row = {"seed": seed, **episode_row(stack, task, t0)}
             rows.append(row)
             print(json.dumps(row), flush=True)
     if out is not None:
