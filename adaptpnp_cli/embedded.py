@@ -153,6 +153,14 @@ def build_report(stack: EmbeddedStack, task: Task, benchmark: str, seed: int, wa
     }
 
 
+def seed_range(text: str) -> list[int]:
+    """The seeds of a command line's ``--seeds``: a range ``"0-23"`` (both ends included) or a list ``"1,4,7"``."""
+    if "-" in text:
+        lo, hi = text.split("-", 1)
+        return list(range(int(lo), int(hi) + 1))
+    return [int(s) for s in text.split(",")]
+
+
 def episode_row(stack: EmbeddedStack, task: Task, started: float) -> dict[str, Any]:
     """One finished task as a measurement row: success, final errors (cm, deg), replans, the plans tried, wall
     seconds since ``started`` (``time.perf_counter()``) and the result's message."""

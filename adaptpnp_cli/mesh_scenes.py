@@ -29,6 +29,7 @@ from adaptpnp.assets import MeshError, nearest_resting, resting_poses
 from adaptpnp.benchmarks import get
 from adaptpnp.contracts.scene import MeshSpec
 from adaptpnp.geometry import with_heading
+from adaptpnp_cli.embedded import seed_range
 
 #: Start and target centres (the Box task's), each jittered uniformly by +-JITTER_M in x and y.
 START_CENTER = (0.45, -0.10)
@@ -90,13 +91,6 @@ def mesh_scene(
         "scene": {"spec": spec},
         "options": {"seed": seed},
     }
-
-
-def _seeds(text: str) -> list[int]:
-    if "-" in text:
-        lo, hi = text.split("-", 1)
-        return list(range(int(lo), int(hi) + 1))
-    return [int(s) for s in text.split(",")]
 
 
 def measure(
@@ -212,7 +206,8 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 print(text)
             return 0
-        rows = measure(args.assets.split(","), _seeds(args.seeds), Path(args.out) if args.out else None, rest=args.rest)
+        out = Path(args.out) if args.out else None
+        rows = measure(args.assets.split(","), seed_range(args.seeds), out, rest=args.rest)
     except MeshError as exc:
         print(exc, file=sys.stderr)
         return 2

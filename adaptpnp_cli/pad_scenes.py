@@ -27,6 +27,7 @@ import numpy as np
 
 from adaptpnp.benchmarks import get
 from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply
+from adaptpnp_cli.embedded import seed_range
 
 #: The pad: footprint (x, y) and height, metres, and its centre.
 PAD_SIZE = (0.30, 0.20, 0.012)
@@ -87,13 +88,6 @@ def pad_scene(seed: int, *, friction: float = 0.8, mass: float = 0.4) -> dict[st
     }
 
 
-def _seeds(text: str) -> list[int]:
-    if "-" in text:
-        lo, hi = text.split("-", 1)
-        return list(range(int(lo), int(hi) + 1))
-    return [int(s) for s in text.split(",")]
-
-
 def measure(seeds: list[int], out: Path | None = None) -> list[dict[str, Any]]:
     """Run every seed's tip-pad scene through the embedded stack (offline planner); one row per episode."""
     from adaptpnp_cli.embedded import EmbeddedStack, episode_row
@@ -128,7 +122,7 @@ def main(argv: list[str] | None = None) -> int:
         else:
             print(text)
         return 0
-    rows = measure(_seeds(args.seeds), Path(args.out) if args.out else None)
+    rows = measure(seed_range(args.seeds), Path(args.out) if args.out else None)
     print(f"tip-pad: {sum(r['success'] for r in rows)}/{len(rows)}")
     return 0
 

@@ -21,6 +21,7 @@ from adaptpnp.contracts.common import Pose
 from adaptpnp.contracts.scene import SceneSpec
 from adaptpnp.geometry import quat_from_axis_angle, quat_from_yaw, quat_multiply, yaw_of
 from adaptpnp.sim.world import World
+from adaptpnp_cli.embedded import seed_range
 from services.executor.arm import Arm
 from services.executor.skills.base import orientation_error, position_error
 from services.executor.skills.push import push
@@ -89,14 +90,6 @@ def run(seed: int) -> tuple[bool, str, dict[str, str]]:
         f"{time.monotonic() - t0:.0f} s{why}"
     )
     return ok, line, classes
-
-
-def seed_range(text: str) -> list[int]:
-    """``"0-23"`` or ``"1,4,7"``."""
-    if "-" in text:
-        lo, hi = text.split("-")
-        return list(range(int(lo), int(hi) + 1))
-    return [int(s) for s in text.split(",")]
 
 
 def main(argv: list[str] | None = None) -> int:
