@@ -127,11 +127,8 @@ class Scene:
 
     def target_rest_half_height(self) -> float | None:
         """Half the object's height once it rests as the target pose has it (its extent along the up axis), m."""
-        if self.d.target_pose is None:
-            return None
-        m = quat_to_matrix(self.d.target_pose.orientation)
-        up = int(np.argmax(np.abs(m[2, :])))
-        return float(self.obj.size_m[up]) / 2
+        up = self.target_up_axis()
+        return None if up is None else float(self.obj.size_m[up]) / 2
 
     def target_on_surface(self) -> bool:
         """Whether the target rests on the table top (a pose at resting height, or a region at table level).
@@ -249,10 +246,9 @@ class Scene:
 
     def extents_at_target(self) -> tuple[float, float] | None:
         """The object's horizontal extents (smaller, larger) once it rests as the target pose has it, metres."""
-        if self.d.target_pose is None:
+        up = self.target_up_axis()  # the body axis that points (most nearly) up at the target
+        if up is None:
             return None
-        m = quat_to_matrix(self.d.target_pose.orientation)
-        up = int(np.argmax(np.abs(m[2, :])))  # the body axis that points (most nearly) up at the target
         lo, hi = sorted(float(v) for i, v in enumerate(self.obj.size_m) if i != up)
         return lo, hi
 
